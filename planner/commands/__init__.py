@@ -1,0 +1,1 @@
+"""Subcommands of the ``planner`` command line (one module each)."""
