@@ -1,0 +1,313 @@
+"""The waypoint file: a TOML description of one 3-5-3 planning case for any robot.
+
+A 3-5-3 plan passes through exactly **four** waypoints (start, two via points, goal), at rest at
+both ends. Format (every key is checked; an unknown key or a bad value raises
+:class:`planner.errors.FileFormatError` naming the field)::
+
+    name = "ur5-demo"              # optional, free text
+    robot = "ur5"                  # optional; the robot the file was written for
+
+    [waypoints]
+    # EITHER joint-space waypoints, 4 rows of nq values, in rad or deg:
+    joints_rad = [[0.0, -1.57, 1.57, 0.0, 1.57, 0.0], ...]        # or joints_deg = [...]
+    # OR Cartesian tool positions, 4 rows of (x, y, z), in m or mm:
+    positions_m = [[0.4, 0.1, 0.3], ...]                           # or positions_mm = [...]
+    # with, optionally, the tool orientations (else the IK keeps the seed's orientation
+    # constraint-free: position-only IK):
+    rotations = [[[1,0,0],[0,1,0],[0,0,1]], ...]                    # 4 rotation matrices
+    # or rpy_rad / rpy_deg = [[roll, pitch, yaw], ...]   (R = Rz(yaw) Ry(pitch) Rx(roll))
+    seed_rad = [0.0, -1.0, 1.0, 0.0, 1.0, 0.0]    # optional IK seed for the first point
+                                                  # (or seed_deg)
+
+    [limits]
+    # per joint (a list of nq values) or uniform (one number); velocity is required
+    velocity_rad_s = 1.0            # or velocity_deg_s
+    acceleration_rad_s2 = 5.0       # optional, or acceleration_deg_s2
+    jerk_rad_s3 = 50.0              # optional, or jerk_deg_s3
+
+    [search]                        # optional; defaults are the paper's
+    lower_s = 0.1                   # box for every segment duration (s)
+    upper_s = 4.0
+    manual_durations_s = [4.0, 4.0, 4.0]   # the hand-picked baseline
+
+Units are converted to SI (rad, m, s) when the file is read.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planner.errors import FileFormatError
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+__all__ = ["WaypointSpec", "load_waypoints", "parse_waypoints", "rpy_to_matrix"]
+
+N_WAYPOINTS = 4
+_TOP_KEYS = {"name", "robot", "waypoints", "limits", "search"}
+_WP_KEYS = {
+    "joints_rad",
+    "joints_deg",
+    "positions_m",
+    "positions_mm",
+    "rotations",
+    "rpy_rad",
+    "rpy_deg",
+    "seed_rad",
+    "seed_deg",
+}
+_LIMIT_KEYS = {
+    "velocity_rad_s": ("velocity", 1.0),
+    "velocity_deg_s": ("velocity", math.pi / 180.0),
+    "acceleration_rad_s2": ("acceleration", 1.0),
+    "acceleration_deg_s2": ("acceleration", math.pi / 180.0),
+    "jerk_rad_s3": ("jerk", 1.0),
+    "jerk_deg_s3": ("jerk", math.pi / 180.0),
+}
+_SEARCH_KEYS = {"lower_s", "upper_s", "manual_durations_s"}
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Rotation matrices from roll-pitch-yaw (rad), ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    ``rpy``: ``(..., 3)``; returns ``(..., 3, 3)``.
+    """
+    rpy = np.asarray(rpy, dtype=float)
+    r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    R = np.empty(rpy.shape[:-1] + (3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
+
+
+@dataclass
+class WaypointSpec:
+    """A parsed waypoint file (SI units).
+
+    Attributes
+    ----------
+    name, robot: free text from the file (``robot`` may be ``None``).
+    kind: ``"joint"`` or ``"cartesian"``.
+    joints: ``(4, nq)`` rad (joint kind) or ``None``.
+    positions: ``(4, 3)`` m (Cartesian kind) or ``None``.
+    rotations: ``(4, 3, 3)`` (Cartesian kind with orientations) or ``None``.
+    seed: ``(nq,)`` rad IK seed or ``None``.
+    velocity, acceleration, jerk: per joint ``(nq,)`` or uniform scalar (rad/s, rad/s^2,
+        rad/s^3); ``acceleration`` and ``jerk`` may be ``None``.
+    lower, upper: search box of every segment duration (s).
+    manual_durations: ``(3,)`` s.
+    source: the file it came from (or ``"<string>"``).
+    """
+
+    kind: str
+    velocity: np.ndarray | float
+    name: str = ""
+    robot: str | None = None
+    joints: np.ndarray | None = None
+    positions: np.ndarray | None = None
+    rotations: np.ndarray | None = None
+    seed: np.ndarray | None = None
+    acceleration: np.ndarray | float | None = None
+    jerk: np.ndarray | float | None = None
+    lower: float = 0.1
+    upper: float = 4.0
+    manual_durations: np.ndarray = field(default_factory=lambda: np.array([4.0, 4.0, 4.0]))
+    source: str = "<string>"
+
+    def limit_arrays(self, nq: int) -> dict[str, np.ndarray | None]:
+        """The limits as ``(nq,)`` arrays (``None`` when not given); checks per-joint lengths."""
+        out: dict[str, np.ndarray | None] = {}
+        for key in ("velocity", "acceleration", "jerk"):
+            val = getattr(self, key)
+            if val is None:
+                out[key] = None
+                continue
+            arr = np.asarray(val, dtype=float)
+            if arr.ndim == 0:
+                arr = np.full(nq, float(arr))
+            elif arr.shape != (nq,):
+                raise FileFormatError(
+                    f"{self.source}: [limits] {key} has {arr.shape[0]} values; the robot has "
+                    f"{nq} joints (give {nq} values or one uniform number)"
+                )
+            out[key] = arr
+        return out
+
+
+def _fail(src: str, field_name: str, msg: str) -> FileFormatError:
+    return FileFormatError(f"{src}: {field_name}: {msg}")
+
+
+def _array(src: str, name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A finite float array of the given shape (``None`` = any length > 0)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise _fail(src, name, f"expected numbers, got {value!r}") from exc
+    if arr.ndim != len(shape) or any(
+        s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)
+    ):
+        want = " x ".join("n" if s is None else str(s) for s in shape)
+        raise _fail(src, name, f"expected an array of shape {want}, got shape {arr.shape}")
+    if arr.size == 0:
+        raise _fail(src, name, "is empty")
+    if not np.all(np.isfinite(arr)):
+        raise _fail(src, name, f"must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _limit(src: str, name: str, value: object) -> np.ndarray | float:
+    if isinstance(value, bool):
+        raise _fail(src, f"[limits] {name}", f"expected a number or a list, got {value!r}")
+    if isinstance(value, (int, float)):
+        v = float(value)
+        if not (math.isfinite(v) and v > 0):
+            raise _fail(src, f"[limits] {name}", f"must be a finite number > 0, got {value!r}")
+        return v
+    arr = _array(src, f"[limits] {name}", value, (None,))
+    if np.any(arr <= 0):
+        raise _fail(src, f"[limits] {name}", f"every value must be > 0, got {arr.tolist()}")
+    return arr
+
+
+def _check_keys(src: str, table: str, data: dict, allowed: set[str]) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise _fail(
+            src, f"{table} {unknown[0]}", f"unknown key (expected one of {sorted(allowed)})"
+        )
+
+
+def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
+    """Validate a waypoint document (already parsed TOML) and convert it to SI.
+
+    Raises :class:`FileFormatError` naming the first bad field.
+    """
+    src = source
+    if not isinstance(data, dict):
+        raise FileFormatError(f"{src}: expected a TOML table at the top level")
+    _check_keys(src, "top-level", data, _TOP_KEYS)
+    for key in ("name", "robot"):
+        if key in data and not isinstance(data[key], str):
+            raise _fail(src, key, f"expected a string, got {data[key]!r}")
+    wp = data.get("waypoints")
+    if not isinstance(wp, dict):
+        raise _fail(src, "[waypoints]", "missing table (joints_rad/_deg or positions_m/_mm)")
+    _check_keys(src, "[waypoints]", wp, _WP_KEYS)
+    joint_keys = [k for k in ("joints_rad", "joints_deg") if k in wp]
+    cart_keys = [k for k in ("positions_m", "positions_mm") if k in wp]
+    if len(joint_keys) + len(cart_keys) != 1:
+        raise _fail(
+            src,
+            "[waypoints]",
+            "give exactly one of joints_rad, joints_deg, positions_m, positions_mm "
+            f"(got {joint_keys + cart_keys or 'none'})",
+        )
+    spec_kw: dict = {"source": src, "name": data.get("name", ""), "robot": data.get("robot")}
+    if joint_keys:
+        key = joint_keys[0]
+        arr = _array(src, f"[waypoints] {key}", wp[key], (N_WAYPOINTS, None))
+        spec_kw["kind"] = "joint"
+        spec_kw["joints"] = np.deg2rad(arr) if key.endswith("deg") else arr
+        for k in ("rotations", "rpy_rad", "rpy_deg", "seed_rad", "seed_deg"):
+            if k in wp:
+                raise _fail(src, f"[waypoints] {k}", "only allowed with Cartesian positions")
+    else:
+        key = cart_keys[0]
+        arr = _array(src, f"[waypoints] {key}", wp[key], (N_WAYPOINTS, 3))
+        spec_kw["kind"] = "cartesian"
+        spec_kw["positions"] = arr * 1e-3 if key.endswith("mm") else arr
+        rot_keys = [k for k in ("rotations", "rpy_rad", "rpy_deg") if k in wp]
+        if len(rot_keys) > 1:
+            raise _fail(src, "[waypoints]", f"give at most one orientation key, got {rot_keys}")
+        if rot_keys == ["rotations"]:
+            R = _array(src, "[waypoints] rotations", wp["rotations"], (N_WAYPOINTS, 3, 3))
+            err = np.abs(np.einsum("kij,kil->kjl", R, R) - np.eye(3)).max(axis=(1, 2))
+            det = np.linalg.det(R)
+            bad = np.nonzero((err > 1e-6) | (np.abs(det - 1.0) > 1e-6))[0]
+            if bad.size:
+                raise _fail(
+                    src,
+                    f"[waypoints] rotations[{int(bad[0])}]",
+                    "is not a rotation matrix (R^T R = I, det R = 1 to 1e-6)",
+                )
+            spec_kw["rotations"] = R
+        elif rot_keys:
+            k = rot_keys[0]
+            rpy = _array(src, f"[waypoints] {k}", wp[k], (N_WAYPOINTS, 3))
+            spec_kw["rotations"] = rpy_to_matrix(np.deg2rad(rpy) if k.endswith("deg") else rpy)
+        seed_keys = [k for k in ("seed_rad", "seed_deg") if k in wp]
+        if len(seed_keys) > 1:
+            raise _fail(src, "[waypoints]", "give at most one of seed_rad, seed_deg")
+        if seed_keys:
+            k = seed_keys[0]
+            seed = _array(src, f"[waypoints] {k}", wp[k], (None,))
+            spec_kw["seed"] = np.deg2rad(seed) if k.endswith("deg") else seed
+
+    lim = data.get("limits")
+    if not isinstance(lim, dict):
+        raise _fail(src, "[limits]", "missing table (velocity_rad_s or velocity_deg_s required)")
+    _check_keys(src, "[limits]", lim, set(_LIMIT_KEYS))
+    for kind in ("velocity", "acceleration", "jerk"):
+        keys = [k for k, (what, _) in _LIMIT_KEYS.items() if what == kind and k in lim]
+        if len(keys) > 1:
+            raise _fail(src, "[limits]", f"give at most one of {keys}")
+        if not keys:
+            if kind == "velocity":
+                raise _fail(src, "[limits] velocity_rad_s", "missing (or velocity_deg_s)")
+            continue
+        k = keys[0]
+        val = _limit(src, k, lim[k])
+        spec_kw[kind] = val * _LIMIT_KEYS[k][1]
+
+    search = data.get("search", {})
+    if not isinstance(search, dict):
+        raise _fail(src, "[search]", "expected a table")
+    _check_keys(src, "[search]", search, _SEARCH_KEYS)
+    for k in ("lower_s", "upper_s"):
+        if k in search:
+            v = search[k]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise _fail(src, f"[search] {k}", f"expected a finite number, got {v!r}")
+    lower = float(search.get("lower_s", 0.1))
+    upper = float(search.get("upper_s", 4.0))
+    if not (0 < lower < upper):
+        raise _fail(
+            src, "[search] lower_s/upper_s", f"need 0 < lower < upper, got {lower}, {upper}"
+        )
+    spec_kw["lower"], spec_kw["upper"] = lower, upper
+    if "manual_durations_s" in search:
+        man = _array(src, "[search] manual_durations_s", search["manual_durations_s"], (3,))
+        if np.any(man <= 0):
+            raise _fail(src, "[search] manual_durations_s", f"must be > 0, got {man.tolist()}")
+        spec_kw["manual_durations"] = man
+    return WaypointSpec(**spec_kw)
+
+
+def load_waypoints(path: str | Path) -> WaypointSpec:
+    """Read and validate a waypoint TOML file (see the module docstring for the format)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise FileFormatError(f"{p}: waypoint file not found") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise FileFormatError(f"{p}: not valid TOML: {exc}") from exc
+    return parse_waypoints(data, source=str(p))

@@ -1,0 +1,32 @@
+"""``planner urdf DH.toml -o OUT.urdf``: generate a URDF from a DH table (TOML)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from planner._io import write_text_atomic
+from planner.kinematics.dh import load_dh
+from planner.kinematics.urdfgen import dh_to_urdf
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``planner urdf``."""
+    parser.add_argument("dh", type=Path, help="DH table file (TOML, see docs/kinematics.md)")
+    parser.add_argument(
+        "-o", "--output", type=Path, default=None,
+        help="URDF file to write (atomically); default: print to stdout",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read the DH table, write the URDF; return 0."""
+    table = load_dh(args.dh)
+    text = dh_to_urdf(table)
+    if args.output is None:
+        sys.stdout.write(text)
+    else:
+        write_text_atomic(args.output, text)
+        print(f"wrote {args.output} ({table.name}: {table.n} joints, {table.convention} DH)")
+    return 0

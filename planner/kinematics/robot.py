@@ -1,0 +1,633 @@
+"""A serial robot in Pinocchio: loading, forward kinematics and damped-least-squares IK.
+
+``Robot.load(name)`` knows the two IRB 2600 models of the repository (``"irb2600-paper"``,
+``"irb2600"``) and the fixed-base arms of example-robot-data; ``Robot.from_urdf(path)`` takes any
+URDF of a fixed-base chain of revolute/prismatic joints.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from planner._io import robots_dir
+from planner.errors import FileFormatError, IKError, InputError, RobotNotFoundError
+from planner.kinematics.dh import load_dh
+
+#: Robots of the repository: name -> (URDF, DH table it was generated from), relative to robots/.
+BUILTIN_ROBOTS: dict[str, tuple[str, str]] = {
+    "irb2600-paper": ("irb2600/irb2600_paper.urdf", "irb2600/paper.dh.toml"),
+    "irb2600": ("irb2600/irb2600.urdf", "irb2600/abb.dh.toml"),
+}
+
+#: Fixed-base arms of example-robot-data: name -> (tool frame, joints locked at 0).
+#: The Panda's two finger joints are locked at 0 (closed), so that nq = 7 (the arm only).
+EXAMPLE_ROBOT_DATA_ARMS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "ur3": ("tool0", ()),
+    "ur5": ("tool0", ()),
+    "ur10": ("tool0", ()),
+    "ur3_limited": ("tool0", ()),
+    "ur5_limited": ("tool0", ()),
+    "ur10_limited": ("tool0", ()),
+    "panda": ("panda_hand_tcp", ("panda_finger_joint1", "panda_finger_joint2")),
+    "xarm7": ("link_eef", ()),
+}
+
+#: Largest URDF text accepted (characters).
+MAX_URDF_CHARS = 20_000_000
+
+_DOCTYPE = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+
+
+def robot_names() -> list[str]:
+    """All names :meth:`Robot.load` accepts."""
+    return list(BUILTIN_ROBOTS) + list(EXAMPLE_ROBOT_DATA_ARMS)
+
+
+@dataclass
+class IKResult:
+    """Outcome of an inverse-kinematics solve.
+
+    Attributes:
+        q: joint values (rad or m), shape ``(nq,)``: the solution, or the best attempt when
+            ``success`` is False.
+        success: True only if the pose errors are within the tolerances and q is inside the
+            joint limits.
+        position_error: distance between reached and target tool positions (m).
+        orientation_error: rotation angle between reached and target tool orientations (rad);
+            0 in position-only mode.
+        iterations: DLS iterations over all attempts.
+        message: what happened (converged / why not, with the residual).
+        attempts: number of starts tried (1 + restarts used).
+    """
+
+    q: np.ndarray
+    success: bool
+    position_error: float
+    orientation_error: float
+    iterations: int
+    message: str = ""
+    attempts: int = 1
+
+
+def _check_urdf_text(text: str, where: str) -> None:
+    """Refuse URDF text that is too large, has DOCTYPE/ENTITY declarations or is not XML."""
+    if len(text) > MAX_URDF_CHARS:
+        raise FileFormatError(f"{where}: URDF has {len(text)} characters, more than "
+                              f"{MAX_URDF_CHARS}")
+    if _DOCTYPE.search(text):
+        raise FileFormatError(
+            f"{where}: URDF contains a DOCTYPE or ENTITY declaration, which is refused"
+        )
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise FileFormatError(f"{where}: URDF is not well-formed XML: {exc}") from None
+    if root.tag != "robot":
+        raise FileFormatError(f"{where}: URDF root element is <{root.tag}>, expected <robot>")
+    if root.find("link") is None:
+        raise FileFormatError(f"{where}: URDF has no <link> element")
+
+
+class Robot:
+    """A fixed-base serial robot with Pinocchio kinematics.
+
+    Attributes:
+        name: robot name.
+        model: ``pinocchio.Model``.
+        data: ``pinocchio.Data`` of ``model`` (used by :meth:`fk` and :meth:`ik`; not thread
+            safe: use one Robot per thread).
+        visual_model: ``pinocchio.GeometryModel`` of the visual geometry.
+        urdf_path: the URDF file (``None`` if built from text).
+        package_dirs: folders used to resolve ``package://`` mesh paths.
+        nq: number of joint coordinates.
+        joint_names: names of the moving joints, base to tool.
+        lower, upper: joint limits (rad or m), ``(nq,)``.
+        velocity_limits: rad/s (or m/s), ``(nq,)``.
+        acceleration_limits, jerk_limits: ``(nq,)`` or ``None`` (URDF has no such fields; the
+            IRB 2600 models read them from their DH table when it gives them).
+        tool_frame: name of the frame :meth:`fk` and :meth:`ik` work on.
+        dh_path: the DH table the URDF was generated from, if known.
+    """
+
+    #: Size of the fixed random sample of configurations that seeds IK restarts.
+    SEED_SAMPLES = 4096
+
+    def __init__(
+        self,
+        name: str,
+        model: Any,
+        visual_model: Any,
+        tool_frame: str,
+        urdf_path: str | os.PathLike[str] | None = None,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        acceleration_limits: np.ndarray | None = None,
+        jerk_limits: np.ndarray | None = None,
+        dh_path: str | os.PathLike[str] | None = None,
+    ) -> None:
+        if model.nq != model.nv:
+            raise InputError(
+                f"robot {name!r}: nq = {model.nq} differs from nv = {model.nv} (continuous or "
+                "free-flyer joints); only revolute and prismatic joints are supported"
+            )
+        if model.nq == 0:
+            raise InputError(f"robot {name!r} has no moving joints")
+        if not model.existFrame(tool_frame):
+            frames = [f.name for f in model.frames]
+            raise InputError(
+                f"tool frame {tool_frame!r} is not a frame of robot {name!r}; frames: {frames}"
+            )
+        self.name = name
+        self.model = model
+        self.data = model.createData()
+        self.visual_model = visual_model
+        self.urdf_path = Path(urdf_path) if urdf_path is not None else None
+        self.package_dirs = [str(p) for p in package_dirs] if package_dirs else []
+        self.nq = int(model.nq)
+        self.joint_names = [str(n) for n in list(model.names)[1:]]
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.velocity_limits = np.array(model.velocityLimit, dtype=float)
+        self.acceleration_limits = _opt_limits(acceleration_limits, self.nq, "acceleration")
+        self.jerk_limits = _opt_limits(jerk_limits, self.nq, "jerk")
+        self.tool_frame = tool_frame
+        self.dh_path = Path(dh_path) if dh_path is not None else None
+        self._fid = model.getFrameId(tool_frame)
+        self._seed_q: np.ndarray | None = None
+        self._seed_p: np.ndarray | None = None
+        self._seed_R: np.ndarray | None = None
+        self._revolute = np.array(
+            [j.shortname().startswith(("JointModelR", "JointModelRevolute"))
+             for j in list(model.joints)[1:]]
+        )
+        self._sample_lo = np.where(
+            self._revolute, np.maximum(self.lower, -math.pi), np.maximum(self.lower, -1.0)
+        )
+        self._sample_hi = np.where(
+            self._revolute, np.minimum(self.upper, math.pi), np.minimum(self.upper, 1.0)
+        )
+        bad = self._sample_lo >= self._sample_hi
+        self._sample_lo[bad] = self.lower[bad]
+        self._sample_hi[bad] = self.upper[bad]
+        # Upper bound on |tool position| (triangle inequality over the fixed placements);
+        # valid when every joint is revolute.
+        if np.all(self._revolute):
+            frame = model.frames[self._fid]
+            reach = sum(
+                float(np.linalg.norm(model.jointPlacements[i].translation))
+                for i in range(1, model.njoints)
+            )
+            self._reach = reach + float(np.linalg.norm(frame.placement.translation))
+        else:
+            self._reach = math.inf
+        self._base_origin = np.zeros(3)
+
+    def __repr__(self) -> str:
+        return f"Robot(name={self.name!r}, nq={self.nq}, tool_frame={self.tool_frame!r})"
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike[str],
+        tool_frame: str = "tool0",
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        name: str | None = None,
+        dh_path: str | os.PathLike[str] | None = None,
+        lock_joints: dict[str, float] | None = None,
+    ) -> Robot:
+        """Load a robot from a URDF file.
+
+        Args:
+            path: URDF file.
+            tool_frame: frame used by :meth:`fk` / :meth:`ik`.
+            package_dirs: folders to resolve ``package://`` meshes (the URDF's folder is added).
+            name: robot name (default: the URDF's ``<robot name>``).
+            dh_path: DH table (TOML) the URDF was generated from; its acceleration and jerk
+                limits (if any) become ``acceleration_limits`` / ``jerk_limits``.
+            lock_joints: joints to remove, locked at the given value (rad or m).
+
+        Raises:
+            FileFormatError: malformed URDF (not XML, DOCTYPE/ENTITY declarations, rejected by
+                Pinocchio) or DH table.
+            InputError: unknown tool frame or lock joint, unsupported joint types.
+        """
+        p = Path(path)
+        text = p.read_text(encoding="utf-8")
+        return cls.from_urdf_string(
+            text,
+            tool_frame=tool_frame,
+            package_dirs=[*(package_dirs or []), p.resolve().parent],
+            name=name,
+            urdf_path=p,
+            dh_path=dh_path,
+            lock_joints=lock_joints,
+        )
+
+    @classmethod
+    def from_urdf_string(
+        cls,
+        text: str,
+        tool_frame: str = "tool0",
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        name: str | None = None,
+        urdf_path: str | os.PathLike[str] | None = None,
+        dh_path: str | os.PathLike[str] | None = None,
+        lock_joints: dict[str, float] | None = None,
+    ) -> Robot:
+        """Like :meth:`from_urdf`, from URDF text."""
+        where = str(urdf_path) if urdf_path is not None else "<urdf string>"
+        _check_urdf_text(text, where)
+        dirs = [str(d) for d in (package_dirs or [])]
+        try:
+            model = pin.buildModelFromXML(text)
+            visual = pin.buildGeomFromUrdfString(
+                model, text, pin.GeometryType.VISUAL, package_dirs=dirs
+            )
+        except (RuntimeError, ValueError) as exc:
+            msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise FileFormatError(f"{where}: URDF rejected by Pinocchio: {msg}") from None
+        if lock_joints:
+            model, visual = _lock(model, visual, lock_joints, where)
+        acc = jerk = None
+        if dh_path is not None:
+            table = load_dh(dh_path)
+            acc, jerk = table.acceleration, table.jerk
+            if table.joint_names != [str(n) for n in list(model.names)[1:]]:
+                raise FileFormatError(
+                    f"DH table {dh_path} has joints {table.joint_names}, the URDF "
+                    f"{list(model.names)[1:]}"
+                )
+        return cls(
+            name=name or model.name,
+            model=model,
+            visual_model=visual,
+            tool_frame=tool_frame,
+            urdf_path=urdf_path,
+            package_dirs=dirs,
+            acceleration_limits=acc,
+            jerk_limits=jerk,
+            dh_path=dh_path,
+        )
+
+    @classmethod
+    def load(cls, name: str) -> Robot:
+        """Load a robot by name.
+
+        ``"irb2600-paper"`` (``robots/irb2600/irb2600_paper.urdf``, paper convention, 80 deg/s),
+        ``"irb2600"`` (``robots/irb2600/irb2600.urdf``, ABB convention, datasheet limits and the
+        assumed acceleration/jerk limits of ``abb.dh.toml``), or a fixed-base arm of
+        example-robot-data (see :data:`EXAMPLE_ROBOT_DATA_ARMS`; the Panda's fingers are locked).
+
+        Raises:
+            RobotNotFoundError: unknown name (the message lists the valid ones).
+        """
+        if name in BUILTIN_ROBOTS:
+            urdf, dh = BUILTIN_ROBOTS[name]
+            root = robots_dir()
+            return cls.from_urdf(
+                root / urdf, tool_frame="tool0", package_dirs=[root], name=name,
+                dh_path=root / dh,
+            )
+        if name in EXAMPLE_ROBOT_DATA_ARMS:
+            from example_robot_data import robots_loader
+
+            tool, locked = EXAMPLE_ROBOT_DATA_ARMS[name]
+            loader = robots_loader.loader(name)
+            wrapper = loader.robot
+            model, visual = wrapper.model, wrapper.visual_model
+            if locked:
+                model, visual = _lock(model, visual, dict.fromkeys(locked, 0.0), name)
+            return cls(
+                name=name,
+                model=model,
+                visual_model=visual,
+                tool_frame=tool,
+                urdf_path=loader.df_path,
+                package_dirs=[loader.model_path],
+            )
+        raise RobotNotFoundError(
+            f"unknown robot {name!r}; valid names: {', '.join(robot_names())}"
+        )
+
+    # ------------------------------------------------------------------ checks
+    def check_q(self, q: Any) -> np.ndarray:
+        """Return q as a float array of shape ``(nq,)``; raise InputError otherwise."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise InputError(
+                f"q must have {self.nq} joint values for robot {self.name!r}, got shape "
+                f"{q.shape}"
+            )
+        if not np.isfinite(q).all():
+            raise InputError(f"q contains NaN or infinite values: {q.tolist()}")
+        return q
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+        """True where ``lower - tol <= q <= upper + tol`` for every joint; q ``(..., nq)``."""
+        q = np.asarray(q, dtype=float)
+        return np.all((q >= self.lower - tol) & (q <= self.upper + tol), axis=-1)
+
+    # ------------------------------------------------------------------ FK
+    def fk(self, q: Any) -> np.ndarray:
+        """Tool-frame pose in the base frame (m), shape ``(4, 4)``, for q ``(nq,)``."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,) or not np.isfinite(q).all():
+            self.check_q(q)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self._fid).homogeneous
+
+    def fk_batch(self, Q: Any) -> np.ndarray:
+        """Tool poses for many configurations: Q ``(m, nq)`` -> ``(m, 4, 4)``."""
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != self.nq:
+            raise InputError(f"Q must have shape (m, {self.nq}), got {Q.shape}")
+        if not np.isfinite(Q).all():
+            raise InputError("Q contains NaN or infinite values")
+        out = np.empty((Q.shape[0], 4, 4))
+        model, data, fid = self.model, self.data, self._fid
+        for k in range(Q.shape[0]):
+            pin.forwardKinematics(model, data, Q[k])
+            out[k] = pin.updateFramePlacement(model, data, fid).homogeneous
+        return out
+
+    # ------------------------------------------------------------------ IK
+    def _target(self, target: Any) -> tuple[pin.SE3, bool]:
+        if isinstance(target, pin.SE3):
+            return target.copy(), False
+        T = np.asarray(target, dtype=float)
+        if T.shape == (3,):
+            if not np.isfinite(T).all():
+                raise InputError(f"target position contains NaN/inf: {T.tolist()}")
+            return pin.SE3(np.eye(3), T.copy()), True
+        if T.shape != (4, 4):
+            raise InputError(f"target must be a (4, 4) pose or a (3,) position, got {T.shape}")
+        if not np.isfinite(T).all():
+            raise InputError("target pose contains NaN or infinite values")
+        R = T[:3, :3]
+        dev = float(np.abs(R.T @ R - np.eye(3)).max())
+        if dev > 1e-6 or np.linalg.det(R) < 0 or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-12:
+            raise InputError(
+                f"target is not a rigid transform (|R^T R - I| = {dev:.3g}, det R = "
+                f"{np.linalg.det(R):.6g}, last row {T[3].tolist()})"
+            )
+        if dev > 1e-12:  # re-orthonormalise mildly noisy rotations
+            u, _, vt = np.linalg.svd(R)
+            R = u @ vt
+        return pin.SE3(R.copy(), T[:3, 3].copy()), False
+
+    def _errors(self, q: np.ndarray, oMdes: pin.SE3, position_only: bool) -> tuple[float, float]:
+        pin.forwardKinematics(self.model, self.data, q)
+        oMf = pin.updateFramePlacement(self.model, self.data, self._fid)
+        pe = float(np.linalg.norm(oMf.translation - oMdes.translation))
+        if position_only:
+            return pe, 0.0
+        oe = float(np.linalg.norm(pin.log3(oMf.rotation.T @ oMdes.rotation)))
+        return pe, oe
+
+    def _dls(
+        self,
+        q: np.ndarray,
+        oMdes: pin.SE3,
+        position_only: bool,
+        max_iter: int,
+        eps: float,
+        max_step: float,
+    ) -> tuple[np.ndarray, int]:
+        """One damped-least-squares descent from q; returns (q, iterations)."""
+        model, data, fid = self.model, self.data, self._fid
+        lo, hi = self.lower, self.upper
+        LOCAL = pin.ReferenceFrame.LOCAL
+        LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        p_des = oMdes.translation
+        dim = 3 if position_only else 6
+        eye = np.eye(dim)
+        best_norm, best_it, best_q = math.inf, 0, q
+        sigma_eps2 = 0.05**2  # squared singular-value threshold below which damping grows
+        lam_max = 1e-2
+        it = 0
+        for it in range(1, max_iter + 1):  # noqa: B007
+            pin.forwardKinematics(model, data, q)
+            oMf = pin.updateFramePlacement(model, data, fid)
+            if position_only:
+                e = oMf.translation - p_des
+            else:
+                iMd = oMf.actInv(oMdes)
+                e = pin.log6(iMd).vector
+            nrm = float(np.sqrt(e @ e))
+            if nrm < best_norm * 0.999:
+                best_norm, best_it, best_q = nrm, it, q
+            if nrm < eps:
+                return q, it
+            if it - best_it > 12:  # stagnating (limit or local minimum): give up this start
+                return best_q, it
+            if position_only:
+                J = pin.computeFrameJacobian(model, data, q, fid, LWA)[:3]
+            else:
+                J = pin.computeFrameJacobian(model, data, q, fid, LOCAL)
+                J = -pin.Jlog6(iMd.inverse()) @ J
+            v = self._dls_step(J, e, nrm, eye, lam_max, sigma_eps2)
+            # active set: joints at a limit that the step pushes outward are frozen, re-solve
+            for _ in range(2):
+                out = ((q <= lo) & (v < 0.0)) | ((q >= hi) & (v > 0.0))
+                if not out.any():
+                    break
+                J = J.copy()
+                J[:, out] = 0.0
+                v = self._dls_step(J, e, nrm, eye, lam_max, sigma_eps2)
+                v[out] = 0.0
+            vmax = float(np.abs(v).max())
+            if vmax > max_step:
+                v *= max_step / vmax
+            q = np.clip(pin.integrate(model, q, v), lo, hi)
+        return best_q, it
+
+    @staticmethod
+    def _dls_step(
+        J: np.ndarray, e: np.ndarray, nrm: float, eye: np.ndarray, lam_max: float,
+        sigma_eps2: float,
+    ) -> np.ndarray:
+        """Damped step ``-J^T (J J^T + lambda I)^-1 e`` with singularity-dependent lambda."""
+        JJt = J @ J.T
+        s2 = float(np.linalg.eigvalsh(JJt)[0])
+        lam = 1e-12
+        if s2 < sigma_eps2:
+            # grows near singularities, vanishes as the error does (keeps fast convergence)
+            lam += lam_max * (1.0 - max(s2, 0.0) / sigma_eps2) ** 2 * min(1.0, nrm)
+        return -J.T @ np.linalg.solve(JJt + lam * eye, e)
+
+    def _shift_revolute(self, q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """Shift revolute joints by multiples of 2 pi toward ref, staying within limits."""
+        ks = 2.0 * math.pi * np.arange(-3, 4)
+        C = q[:, None] + ks[None, :]
+        ok = (C >= self.lower[:, None]) & (C <= self.upper[:, None])
+        ok |= ks[None, :] == 0.0
+        dist = np.where(ok, np.abs(C - ref[:, None]), np.inf)
+        best = C[np.arange(self.nq), np.argmin(dist, axis=1)]
+        return np.where(self._revolute, best, q)
+
+    def _nearest_seeds(self, oMdes: pin.SE3, position_only: bool, k: int) -> list[np.ndarray]:
+        """The k configurations of a fixed random sample whose tool poses are nearest the target.
+
+        The sample (``SEED_SAMPLES`` configurations drawn with seed 0) is built on first use.
+        """
+        if self._seed_q is None:
+            rng = np.random.default_rng(0)
+            Q = rng.uniform(self._sample_lo, self._sample_hi, (self.SEED_SAMPLES, self.nq))
+            T = self.fk_batch(Q)
+            self._seed_q, self._seed_p, self._seed_R = Q, T[:, :3, 3].copy(), T[:, :3, :3].copy()
+        d = np.linalg.norm(self._seed_p - oMdes.translation, axis=1)
+        if not position_only:
+            # 0.25 m per unit of Frobenius distance between rotations
+            d = d + 0.25 * np.linalg.norm(self._seed_R - oMdes.rotation, axis=(1, 2))
+        idx = np.argsort(d, kind="stable")[:k]
+        return [self._seed_q[i] for i in idx]
+
+    def ik(
+        self,
+        target: Any,
+        q0: Any = None,
+        position_only: bool = False,
+        pos_tol: float = 1e-6,
+        rot_tol: float = 1e-6,
+        max_iter: int = 100,
+        restarts: int = 20,
+        seed: int | np.random.Generator | None = 0,
+        closest: bool = False,
+        raise_on_failure: bool = False,
+        max_step: float = 0.5,
+    ) -> IKResult:
+        """Inverse kinematics of the tool frame by damped least squares (Pinocchio).
+
+        The error is ``log6(oMf^-1 oMdes)`` in the tool's local frame, the Jacobian
+        ``-Jlog6(iMd^-1) J_local`` (position only: the world-aligned translational Jacobian),
+        the step ``v = -J^T (J J^T + lambda I)^-1 e`` with lambda growing as the smallest
+        singular value of J falls below 0.05, each step clipped to ``max_step`` (rad) and
+        projected onto the joint limits. Starts: ``q0`` (or the middle of the range), then
+        up to ``restarts`` random configurations in range (seeded).
+
+        Args:
+            target: ``(4, 4)`` pose or ``pinocchio.SE3`` (m), or a ``(3,)`` position (implies
+                ``position_only``).
+            q0: start configuration ``(nq,)``; also the reference when ``closest``.
+            position_only: ignore the orientation.
+            pos_tol: position tolerance (m) for ``success``.
+            rot_tol: orientation tolerance (rad) for ``success``.
+            max_iter: iterations per start.
+            restarts: random restarts after the first start.
+            seed: seed or generator for the restarts.
+            closest: try every start and return the solution nearest q0 (revolute joints
+                shifted by 2 pi when that brings them nearer within the limits).
+            raise_on_failure: raise :class:`IKError` instead of returning ``success=False``.
+            max_step: largest joint step per iteration (rad or m).
+
+        Returns:
+            IKResult; ``success`` is True only if both errors are within tolerance.
+        """
+        oMdes, pos_only_target = self._target(target)
+        position_only = position_only or pos_only_target
+        if q0 is None:
+            q_start = 0.5 * (self._sample_lo + self._sample_hi)
+            ref = None
+        else:
+            q_start = np.clip(self.check_q(q0), self.lower, self.upper)
+            ref = q_start
+        if not (pos_tol > 0 and rot_tol > 0 and max_iter >= 1 and restarts >= 0):
+            raise InputError(
+                f"need pos_tol > 0, rot_tol > 0, max_iter >= 1, restarts >= 0; got {pos_tol}, "
+                f"{rot_tol}, {max_iter}, {restarts}"
+            )
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        eps = 1e-6 * min(pos_tol, rot_tol)
+        dist = float(np.linalg.norm(oMdes.translation - self._base_origin))
+        unreachable = dist > self._reach * (1 + 1e-9) + pos_tol
+        n_starts = 1 if unreachable else 1 + restarts
+
+        n_near = min(restarts, max(restarts // 2, 1)) if restarts else 0
+        near = self._nearest_seeds(oMdes, position_only, n_near) if n_near else []
+        total_it = 0
+        best: tuple[float, np.ndarray, float, float] | None = None
+        sols: list[tuple[np.ndarray, float, float]] = []
+        attempts = 0
+        for k in range(n_starts):
+            attempts += 1
+            if k == 0:
+                qs = q_start
+            elif k <= len(near):
+                qs = near[k - 1]
+            else:
+                qs = rng.uniform(self._sample_lo, self._sample_hi)
+            q, it = self._dls(qs, oMdes, position_only, max_iter, eps, max_step)
+            total_it += it
+            pe, oe = self._errors(q, oMdes, position_only)
+            score = pe + oe
+            if best is None or score < best[0]:
+                best = (score, q, pe, oe)
+            if pe <= pos_tol and oe <= rot_tol:
+                if not closest:
+                    sols = [(q, pe, oe)]
+                    break
+                sols.append((q, pe, oe))
+
+        if sols:
+            if closest and ref is not None:
+                shifted = [(self._shift_revolute(q, ref), pe, oe) for q, pe, oe in sols]
+                q, pe, oe = min(shifted, key=lambda s: float(np.linalg.norm(s[0] - ref)))
+            else:
+                q, pe, oe = sols[0]
+            msg = (f"converged: position error {pe:.3g} m, orientation error {oe:.3g} rad "
+                   f"after {attempts} start(s)")
+            return IKResult(q.copy(), True, pe, oe, total_it, msg, attempts)
+
+        assert best is not None
+        _, q, pe, oe = best
+        if unreachable:
+            why = (f"target is {dist:.4g} m from the base origin, farther than the reach "
+                   f"bound {self._reach:.4g} m")
+        else:
+            why = f"no start of {attempts} converged"
+        msg = (f"IK failed for target position {np.round(oMdes.translation, 6).tolist()} m: "
+               f"{why}; best residual: position {pe:.3g} m, orientation {oe:.3g} rad")
+        if raise_on_failure:
+            raise IKError(msg)
+        return IKResult(q.copy(), False, pe, oe, total_it, msg, attempts)
+
+    def ik_closest(self, target: Any, q0: Any, **kwargs: Any) -> IKResult:
+        """IK solution nearest ``q0`` among all starts (``ik(..., closest=True)``)."""
+        return self.ik(target, q0=q0, closest=True, **kwargs)
+
+
+def _opt_limits(x: np.ndarray | None, nq: int, what: str) -> np.ndarray | None:
+    if x is None:
+        return None
+    x = np.asarray(x, dtype=float)
+    if x.shape != (nq,) or not np.all(np.isfinite(x)) or np.any(x <= 0):
+        raise InputError(f"{what} limits must be {nq} positive finite values, got {x.tolist()}")
+    return x
+
+
+def _lock(model: Any, visual: Any, joints: dict[str, float], where: str) -> tuple[Any, Any]:
+    """Remove joints from a model, locked at the given values."""
+    q_ref = pin.neutral(model)
+    ids = []
+    for jname, val in joints.items():
+        if not model.existJointName(jname):
+            raise InputError(f"{where}: cannot lock {jname!r}: no such joint; joints: "
+                             f"{list(model.names)[1:]}")
+        jid = model.getJointId(jname)
+        ids.append(jid)
+        q_ref[model.joints[jid].idx_q] = float(val)
+    reduced, geoms = pin.buildReducedModel(model, [visual], ids, q_ref)
+    return reduced, geoms[0]
+
+
+__all__ = ["Robot", "IKResult", "robot_names", "BUILTIN_ROBOTS", "EXAMPLE_ROBOT_DATA_ARMS"]

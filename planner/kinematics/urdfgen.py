@@ -1,0 +1,236 @@
+"""Generate a URDF (written with yourdfpy) from a :class:`~planner.kinematics.dh.DHTable`.
+
+Naming follows ROS-Industrial: the base link is ``table.base_link`` (``base_link``), the moving
+links are ``link_1 .. link_n``, the revolute joints carry the DH joint names (``joint_1 ..
+joint_n`` in the shipped files), and the tool frame ``table.tool_frame`` (``tool0``) is a link
+attached to ``link_n`` by a fixed joint ``joint_n-<tool>`` at DH frame n.
+
+Joint origins (``theta = q + theta_offset``):
+
+* modified DH row (alpha_{i-1}, a_{i-1}, d_i): origin of joint i in link i-1 is
+  ``Rot_x(alpha) Trans_x(a) Trans_z(d) Rot_z(theta_offset)``, i.e. xyz =
+  ``(a, -sin(alpha) d, cos(alpha) d)``, rotation ``Rot_x(alpha) Rot_z(theta_offset)``; the tool
+  joint is the identity.
+* standard DH row (alpha_i, a_i, d_i): origin of joint 1 is ``Rot_z(theta_offset_1)``, origin of
+  joint i > 1 is ``Trans_z(d_{i-1}) Trans_x(a_{i-1}) Rot_x(alpha_{i-1}) Rot_z(theta_offset_i)``,
+  the tool joint ``Trans_z(d_n) Trans_x(a_n) Rot_x(alpha_n)``.
+
+Rotations are converted to URDF rpy (extrinsic x-y-z, ``R = Rz(yaw) Ry(pitch) Rx(roll)``) by
+yourdfpy. Visual geometry is primitive: a cylinder along each leg of every link offset and a
+cylinder on each joint axis. The output is deterministic (same table -> same bytes).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import yourdfpy
+from lxml import etree
+
+from planner.kinematics.dh import DHTable
+
+#: Values with smaller magnitude are written as exact zeros (removes 1e-17 from cos(pi/2)).
+_SNAP = 1e-12
+
+_LINK_RGBA = (0.93, 0.55, 0.14, 1.0)  # industrial orange
+_JOINT_RGBA = (0.25, 0.25, 0.28, 1.0)  # dark grey
+_BASE_RGBA = (0.35, 0.35, 0.38, 1.0)
+
+
+def _rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    T = np.eye(4)
+    T[1:3, 1:3] = [[c, -s], [s, c]]
+    return T
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    T = np.eye(4)
+    T[0:2, 0:2] = [[c, -s], [s, c]]
+    return T
+
+
+def _trans(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _snap(T: np.ndarray) -> np.ndarray:
+    T = np.array(T, dtype=float)
+    T[np.abs(T) < _SNAP] = 0.0
+    return T + 0.0  # turn -0.0 into 0.0
+
+
+def joint_origins(table: DHTable) -> tuple[list[np.ndarray], np.ndarray]:
+    """Fixed origins of the URDF joints.
+
+    Returns:
+        ``(origins, tool)``: ``origins[i]`` (4x4) places joint i+1 in its parent link; ``tool``
+        (4x4) places the tool frame in ``link_n``.
+    """
+    origins: list[np.ndarray] = []
+    js = table.joints
+    if table.convention == "modified":
+        for j in js:
+            origins.append(_rot_x(j.alpha) @ _trans(j.a, 0.0, j.d) @ _rot_z(j.theta_offset))
+        tool = np.eye(4)
+    else:
+        prev = np.eye(4)
+        for j in js:
+            origins.append(prev @ _rot_z(j.theta_offset))
+            prev = _trans(0.0, 0.0, j.d) @ _trans(j.a, 0.0, 0.0) @ _rot_x(j.alpha)
+        tool = prev
+    return [_snap(T) for T in origins], _snap(tool)
+
+
+def _legs(table: DHTable, i: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Straight segments (start, end) in the frame of link i (0 = base) up to the next joint."""
+    js = table.joints
+    n = table.n
+    if table.convention == "modified":
+        if i >= n:
+            return []
+        j = js[i]
+        p1 = np.array([j.a, 0.0, 0.0])
+        p2 = np.array([j.a, -math.sin(j.alpha) * j.d, math.cos(j.alpha) * j.d])
+    else:
+        if i == 0:
+            return []
+        j = js[i - 1]
+        p1 = np.array([0.0, 0.0, j.d])
+        p2 = np.array([j.a, 0.0, j.d])
+    legs = []
+    for s, e in ((np.zeros(3), p1), (p1, p2)):
+        if np.linalg.norm(e - s) > 1e-9:
+            legs.append((s, e))
+    return legs
+
+
+def _cylinder_between(s: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, float]:
+    """Pose (4x4) of a cylinder whose axis (z) runs from s to e, and its length."""
+    v = e - s
+    length = float(np.linalg.norm(v))
+    z = v / length
+    # deterministic orthonormal frame with z along v
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2] = x, y, z
+    T[:3, 3] = (s + e) / 2.0
+    return _snap(T), length
+
+
+def _scale(table: DHTable) -> float:
+    """Characteristic size (m) for the visual radii."""
+    total = sum(abs(j.a) + abs(j.d) for j in table.joints)
+    return max(total, 0.05)
+
+
+def _r(x: float) -> float:
+    """Round a visual dimension so the file is short and deterministic."""
+    return float(f"{x:.6g}")
+
+
+def dh_to_urdf(table: DHTable) -> str:
+    """Build the URDF of a DH table with yourdfpy and return it as a string.
+
+    Joint limits, velocities (rad/s) come from the table (effort is not modelled and written as
+    0). The text is deterministic: regenerating it from the same table gives the same bytes.
+    """
+    n = table.n
+    size = _scale(table)
+    r_link = _r(0.025 * size)
+    r_joint = _r(0.035 * size)
+    l_joint = _r(0.09 * size)
+    mat_link = yourdfpy.Material(name="link", color=yourdfpy.Color(rgba=np.array(_LINK_RGBA)))
+    mat_joint = yourdfpy.Material(name="joint", color=yourdfpy.Color(rgba=np.array(_JOINT_RGBA)))
+    mat_base = yourdfpy.Material(name="base", color=yourdfpy.Color(rgba=np.array(_BASE_RGBA)))
+    origins, tool = joint_origins(table)
+    link_names = [table.base_link] + [f"link_{i}" for i in range(1, n + 1)]
+
+    links: list[yourdfpy.Link] = []
+    for i, lname in enumerate(link_names):
+        visuals: list[yourdfpy.Visual] = []
+        if i == 0:
+            h = _r(0.06 * size)
+            visuals.append(
+                yourdfpy.Visual(
+                    name=f"{lname}_pedestal",
+                    origin=_snap(_trans(0.0, 0.0, -h / 2.0)),
+                    geometry=yourdfpy.Geometry(
+                        box=yourdfpy.Box(size=np.array([_r(0.2 * size), _r(0.2 * size), h]))
+                    ),
+                    material=mat_base,
+                )
+            )
+        else:
+            visuals.append(
+                yourdfpy.Visual(
+                    name=f"{lname}_axis",
+                    origin=np.eye(4),
+                    geometry=yourdfpy.Geometry(
+                        cylinder=yourdfpy.Cylinder(radius=r_joint, length=l_joint)
+                    ),
+                    material=mat_joint,
+                )
+            )
+        for k, (s, e) in enumerate(_legs(table, i)):
+            T, length = _cylinder_between(s, e)
+            visuals.append(
+                yourdfpy.Visual(
+                    name=f"{lname}_segment_{k + 1}",
+                    origin=T,
+                    geometry=yourdfpy.Geometry(
+                        cylinder=yourdfpy.Cylinder(radius=r_link, length=_r(length))
+                    ),
+                    material=mat_link,
+                )
+            )
+        links.append(yourdfpy.Link(name=lname, visuals=visuals))
+    links.append(yourdfpy.Link(name=table.tool_frame))
+
+    joints: list[yourdfpy.Joint] = []
+    for i, j in enumerate(table.joints):
+        joints.append(
+            yourdfpy.Joint(
+                name=j.name,
+                type="revolute",
+                parent=link_names[i],
+                child=link_names[i + 1],
+                origin=origins[i],
+                axis=np.array([0.0, 0.0, 1.0]),
+                limit=yourdfpy.Limit(effort=0.0, velocity=j.velocity, lower=j.lower,
+                                     upper=j.upper),
+            )
+        )
+    joints.append(
+        yourdfpy.Joint(
+            name=f"{table.joints[-1].name}-{table.tool_frame}",
+            type="fixed",
+            parent=link_names[-1],
+            child=table.tool_frame,
+            origin=tool,
+        )
+    )
+    robot = yourdfpy.Robot(
+        name=table.name, links=links, joints=joints, materials=[mat_link, mat_joint, mat_base]
+    )
+    urdf = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
+    xml = etree.tostring(
+        urdf.write_xml(), xml_declaration=True, pretty_print=True, encoding="UTF-8"
+    ).decode("utf-8")
+    header = (
+        f"<!-- Generated by planner.kinematics.urdfgen from the DH table {table.name!r} "
+        f"({table.convention} DH). Do not edit by hand: regenerate with scripts/gen_urdfs.py "
+        "or `planner urdf`. -->\n"
+    )
+    first, rest = xml.split("\n", 1)
+    return f"{first}\n{header}{rest}"
+
+
+__all__ = ["dh_to_urdf", "joint_origins"]

@@ -1,0 +1,70 @@
+#!/usr/bin/env python
+"""Reproduce the paper's benchmark study (Section 4.1): Tables 3, 4, 5 and Figures 4, 6, 7.
+
+Usage::
+
+    python scripts/benchmark_functions.py [--runs 30] [--budget iterations|fes|both]
+        [--jobs N] [--out DIR] [--functions F1,F2,...] [--no-shifted] [--seed S]
+        [--dask-scheduler tcp://host:8786]
+
+Writes ``report.md``, ``results.json`` and PNG figures into ``DIR`` (default
+``out/benchmarks/``), atomically. ``--jobs -1`` (default) uses all cores through joblib;
+``--dask-scheduler`` runs the same cells on a Dask cluster via joblib's Dask backend
+(``pip install '.[cluster]'``). Bad arguments: one line on stderr, exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from planner._io import REPO_ROOT
+from planner.errors import PlannerError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from planner.benchmarks.functions import FUNCTIONS, SHIFTED
+
+    p = _Parser(prog="benchmark_functions.py", description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=30, help="independent runs per cell (>= 2)")
+    p.add_argument("--budget", choices=("iterations", "fes", "both"), default="both")
+    p.add_argument("--jobs", type=int, default=-1, help="joblib processes (-1: all cores)")
+    p.add_argument("--out", default=str(REPO_ROOT / "out" / "benchmarks"))
+    p.add_argument("--functions", default=None,
+                   help="comma-separated subset, e.g. F1,F5,F1s (default: F1-F9 and shifted)")
+    p.add_argument("--no-shifted", action="store_true", help="skip the shifted functions")
+    p.add_argument("--seed", type=int, default=2026)
+    p.add_argument("--dask-scheduler", default=None, help="Dask scheduler address")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = p.parse_args(argv)
+    if args.runs < 2:
+        p.error(f"--runs must be >= 2, got {args.runs}")
+    if args.jobs == 0:
+        p.error("--jobs must be a positive number or -1, got 0")
+    from planner.benchmarks.study import StudyConfig, run_study, write_outputs
+
+    budgets = ("iterations", "fes") if args.budget == "both" else (args.budget,)
+    if args.functions:
+        funcs = tuple(f.strip() for f in args.functions.split(",") if f.strip())
+    else:
+        funcs = tuple(FUNCTIONS) + (() if args.no_shifted else tuple(SHIFTED))
+    try:
+        cfg = StudyConfig(runs=args.runs, budgets=budgets, functions=funcs, seed=args.seed)
+        cfg.validate()
+        results = run_study(cfg, n_jobs=args.jobs, progress=not args.quiet,
+                            dask_scheduler=args.dask_scheduler)
+        out = write_outputs(results, args.out)
+    except (PlannerError, ValueError, OSError) as exc:
+        print(f"benchmark_functions.py: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {out}/report.md, results.json and figures in {results['elapsed_s']:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
