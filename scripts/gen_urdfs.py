@@ -1,7 +1,7 @@
 """Regenerate the committed IRB 2600 URDFs from their DH tables.
 
-    python scripts/gen_urdfs.py            # writes robots/irb2600/irb2600_paper.urdf, irb2600.urdf
-    python scripts/gen_urdfs.py --check    # exit 1 if a committed file differs
+python scripts/gen_urdfs.py            # writes robots/irb2600/irb2600_paper.urdf, irb2600.urdf
+python scripts/gen_urdfs.py --check    # exit 1 if a committed file differs
 """
 
 from __future__ import annotations

@@ -65,9 +65,13 @@ TOY_URDF = """<?xml version="1.0"?>
 </robot>
 """
 
-BUDGETS_MS = (600, 3000, 1800)  # virtual-time budgets; the third is used only if needed
+# Virtual-time budgets (ms). How much animation time a budget shows varies from run to run (the
+# page load runs on the same clock), so further budgets are tried until two images differ.
+BUDGETS_MS = (600, 3000, 1800, 1200)
 MIN_ROBOT_PIXELS = 2000
-MIN_MOVED_PIXELS = 500
+# Static pixels cancel exactly in the XOR of two robot masks (the renderer is deterministic), so
+# a few hundred changed pixels already mean the robot moved.
+MIN_MOVED_PIXELS = 200
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -97,7 +101,9 @@ def write_csv(path: Path, t: np.ndarray, q: np.ndarray) -> Path:
     n = q.shape[1]
     header = ",".join(["t", *(f"q{i + 1}" for i in range(n)), *(f"qd{i + 1}" for i in range(n))])
     qd = np.gradient(q, t, axis=0)
-    rows = [",".join(f"{v:.10g}" for v in (tk, *qk, *qdk)) for tk, qk, qdk in zip(t, q, qd)]
+    rows = [
+        ",".join(f"{v:.10g}" for v in (tk, *qk, *qdk)) for tk, qk, qdk in zip(t, q, qd, strict=True)
+    ]
     path.write_text(header + "\n" + "\n".join(rows) + "\n")
     return path
 
@@ -118,32 +124,51 @@ def chromium_or_skip() -> str:
     pytest.skip("chromium is not on PATH (Debian: apt-get install chromium); CI is not set")
 
 
-def screenshot(html: Path, budget_ms: int, webgl: bool = True) -> np.ndarray:
-    """Render ``html`` in headless Chromium for ``budget_ms`` of virtual time; RGB (768, 1024, 3)."""
+def screenshots(html: Path, runs: list[tuple[int, bool]]) -> list[np.ndarray]:
+    """Render ``html`` in headless Chromium, one fresh browser per ``(budget_ms, webgl)`` run,
+    all launched at once; return the screenshots as RGB (768, 1024, 3) integer arrays."""
     exe = chromium_or_skip()
     with tempfile.TemporaryDirectory(prefix="chromium-") as tmp:
-        png = Path(tmp) / "shot.png"
-        args = [
-            exe,
-            "--headless",
-            "--no-sandbox",
-            "--use-angle=swiftshader",
-            "--enable-unsafe-swiftshader",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            "--host-resolver-rules=MAP * ~NOTFOUND",  # nothing can be fetched from a network
-            f"--user-data-dir={Path(tmp) / 'profile'}",
-            "--window-size=1024,768",
-            f"--virtual-time-budget={budget_ms}",
-            f"--screenshot={png}",
-        ]
-        if not webgl:
-            args += ["--disable-webgl", "--disable-3d-apis"]
-        subprocess.run([*args, html.resolve().as_uri()], capture_output=True, timeout=60)
-        assert png.is_file(), "chromium wrote no screenshot"
-        return np.asarray(Image.open(png).convert("RGB")).astype(int)
+        procs, pngs = [], []
+        for k, (budget_ms, webgl) in enumerate(runs):
+            png = Path(tmp) / f"shot{k}.png"
+            args = [
+                exe,
+                "--headless",
+                "--no-sandbox",
+                "--use-angle=swiftshader",
+                "--enable-unsafe-swiftshader",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--no-first-run",
+                "--host-resolver-rules=MAP * ~NOTFOUND",  # nothing can come from a network
+                f"--user-data-dir={Path(tmp) / f'profile{k}'}",
+                "--window-size=1024,768",
+                f"--virtual-time-budget={budget_ms}",
+                f"--screenshot={png}",
+            ]
+            if not webgl:
+                args += ["--disable-webgl", "--disable-3d-apis"]
+            procs.append(
+                subprocess.Popen(
+                    [*args, html.resolve().as_uri()],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+            pngs.append(png)
+        try:
+            for proc in procs:
+                proc.wait(timeout=60)
+        finally:
+            for proc in procs:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+        for png in pngs:
+            assert png.is_file(), "chromium wrote no screenshot"
+        return [np.asarray(Image.open(png).convert("RGB")).astype(int) for png in pngs]
 
 
 def robot_mask(img: np.ndarray) -> np.ndarray:
@@ -154,24 +179,35 @@ def robot_mask(img: np.ndarray) -> np.ndarray:
     return (r >= 80) & (g >= 0.2 * r) & (g <= 0.7 * r) & (b <= 0.35 * r)
 
 
-def check_drawn_framed_and_moving(html: Path) -> dict[str, int]:
-    """The robot is drawn, inside the view, and moves; returns the measured pixel counts."""
-    first = robot_mask(screenshot(html, BUDGETS_MS[0]))
+def check_drawn_framed_and_moving(html: Path, blank_control: bool = False) -> dict[str, int]:
+    """The robot is drawn, inside the view, and moves; with ``blank_control`` also renders with
+    WebGL disabled and requires zero robot pixels. Returns the measured pixel counts."""
+    runs = [(BUDGETS_MS[0], True), (BUDGETS_MS[1], True)]
+    if blank_control:
+        runs.append((BUDGETS_MS[0], False))
+    shots = screenshots(html, runs)
+    first = robot_mask(shots[0])
+    counts = {"robot_pixels": int(first.sum())}
+    if blank_control:
+        counts["robot_pixels_webgl_disabled"] = int(robot_mask(shots[2]).sum())
+        assert counts["robot_pixels_webgl_disabled"] == 0
     assert first.sum() >= MIN_ROBOT_PIXELS, f"only {first.sum()} robot pixels"
     rows, cols = np.nonzero(first)
     h, w = first.shape
     # Framed: the robot does not touch the image border and covers a fair part of it.
     assert rows.min() > 0 and cols.min() > 0 and rows.max() < h - 1 and cols.max() < w - 1
     assert (rows.max() - rows.min()) > 0.15 * h or (cols.max() - cols.min()) > 0.15 * w
-    moved = 0
-    for budget in BUDGETS_MS[1:]:
-        other = robot_mask(screenshot(html, budget))
-        assert other.sum() >= MIN_ROBOT_PIXELS
-        moved = int((first ^ other).sum())
-        if moved >= MIN_MOVED_PIXELS:
+    other = shots[1]
+    for budget in (None, *BUDGETS_MS[2:]):
+        if budget is not None:
+            other = screenshots(html, [(budget, True)])[0]
+        mask = robot_mask(other)
+        assert mask.sum() >= MIN_ROBOT_PIXELS
+        counts["moved_pixels"] = int((first ^ mask).sum())
+        if counts["moved_pixels"] >= MIN_MOVED_PIXELS:
             break
-    assert moved >= MIN_MOVED_PIXELS, f"robot pixels changed by only {moved} between budgets"
-    return {"robot_pixels": int(first.sum()), "moved_pixels": moved}
+    assert counts["moved_pixels"] >= MIN_MOVED_PIXELS, f"robot pixels: {counts}"
+    return counts
 
 
 # ------------------------------------------------------------------------------ scene contents
@@ -278,10 +314,8 @@ def test_irb2600_ten_second_file_is_small(tmp_path: Path) -> None:
 
 @pytest.mark.browser
 def test_irb2600_drawn_and_moves_in_chromium(irb_html: Path) -> None:
-    counts = check_drawn_framed_and_moving(irb_html)
+    counts = check_drawn_framed_and_moving(irb_html, blank_control=True)
     print("irb2600-paper", counts)
-    blank = robot_mask(screenshot(irb_html, BUDGETS_MS[0], webgl=False))
-    assert blank.sum() == 0
 
 
 @pytest.mark.browser
@@ -297,7 +331,7 @@ def test_ur5_meshes_drawn_and_move_in_chromium(tmp_path: Path) -> None:
     meshes = [c for c in cmds if c["type"] == "set_object" and "/robot/" in c["path"]]
     assert len(meshes) == len(ur5.visual_model.geometryObjects) == 7
     assert all(m["object"]["geometries"][0]["type"] == "BufferGeometry" for m in meshes)
-    counts = check_drawn_framed_and_moving(html)
+    counts = check_drawn_framed_and_moving(html, blank_control=True)
     print("ur5", counts)
 
 

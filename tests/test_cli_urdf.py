@@ -26,11 +26,15 @@ def test_urdf_command_to_stdout(capsys):
 
 def test_bad_dh_file_one_line_exit_2(tmp_path):
     bad = tmp_path / "bad.dh.toml"
-    bad.write_text((IRB / "paper.dh.toml").read_text().replace('length_unit = "mm"',
-                                                               'length_unit = "furlong"'))
+    bad.write_text(
+        (IRB / "paper.dh.toml").read_text().replace('length_unit = "mm"', 'length_unit = "furlong"')
+    )
     out = tmp_path / "out.urdf"
-    r = subprocess.run([sys.executable, "-m", "planner", "urdf", str(bad), "-o", str(out)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "planner", "urdf", str(bad), "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "length_unit = 'furlong'" in lines[0]

@@ -25,8 +25,9 @@ tool_frame = "tool0"
 
 
 def joint(name="j1", **kw):
-    fields = dict(alpha=0.0, a=0.0, d=100.0, theta_offset=0.0, lower=-90.0, upper=90.0,
-                  velocity=80.0)
+    fields = dict(
+        alpha=0.0, a=0.0, d=100.0, theta_offset=0.0, lower=-90.0, upper=90.0, velocity=80.0
+    )
     fields.update(kw)
     body = "\n".join(f"{k} = {v}" for k, v in fields.items() if v is not None)
     return f'\n[[joints]]\nname = "{name}"\n{body}\n'
@@ -53,8 +54,14 @@ def test_paper_table_is_table6_in_si():
     assert t.convention == "modified" and t.n == 6
     assert t.joint_names == [f"joint_{i}" for i in range(1, 7)]
     rows = [(j.alpha, j.a, j.d, j.theta_offset) for j in t.joints]
-    expect = [(0, 0, 0.445, 0), (-90, 0.150, 0, 0), (0, -0.700, 0, 0), (90, -0.115, 0.795, 0),
-              (-90, 0, 0, 0), (90, 0, 0.085, 0)]
+    expect = [
+        (0, 0, 0.445, 0),
+        (-90, 0.150, 0, 0),
+        (0, -0.700, 0, 0),
+        (90, -0.115, 0.795, 0),
+        (-90, 0, 0, 0),
+        (90, 0, 0.085, 0),
+    ]
     for (al, a, d, off), (eal, ea, ed, eoff) in zip(rows, expect, strict=True):
         assert al == pytest.approx(math.radians(eal), abs=1e-15)
         assert (a, d, off) == pytest.approx((ea, ed, eoff), abs=1e-15)
@@ -84,15 +91,22 @@ def test_fk_is_vectorised_and_matches_explicit_product_modified():
     for idx in np.ndindex(2, 3):
         M = np.eye(4)
         for j, qi in zip(t.joints, Q[idx], strict=True):
-            M = M @ rot_x(j.alpha) @ trans(j.a, 0, 0) @ rot_z(qi + j.theta_offset) @ trans(
-                0, 0, j.d)
+            M = (
+                M
+                @ rot_x(j.alpha)
+                @ trans(j.a, 0, 0)
+                @ rot_z(qi + j.theta_offset)
+                @ trans(0, 0, j.d)
+            )
         np.testing.assert_allclose(T[idx], M, atol=1e-14)
 
 
 def test_standard_convention_matches_explicit_product():
-    text = HEADER.replace("modified", "standard") + joint("a", alpha=90, a=50, d=300,
-                                                          theta_offset=30) + joint(
-        "b", alpha=-45, a=400, d=20, theta_offset=-60)
+    text = (
+        HEADER.replace("modified", "standard")
+        + joint("a", alpha=90, a=50, d=300, theta_offset=30)
+        + joint("b", alpha=-45, a=400, d=20, theta_offset=-60)
+    )
     t = parse_dh(text)
     q = np.array([0.3, -1.1])
     M = np.eye(4)
@@ -150,8 +164,15 @@ def test_bad_file_names_the_file(tmp_path):
 
 def test_si_conversion_of_rad_and_m():
     text = HEADER.replace('"mm"', '"m"').replace('"deg"', '"rad"') + joint(
-        d=0.5, lower=-1.5, upper=2.0, velocity=3.0, acceleration=4.0, jerk=5.0)
+        d=0.5, lower=-1.5, upper=2.0, velocity=3.0, acceleration=4.0, jerk=5.0
+    )
     t = parse_dh(text)
     j = t.joints[0]
-    assert (j.d, j.lower, j.upper, j.velocity, j.acceleration, j.jerk) == (0.5, -1.5, 2.0, 3.0,
-                                                                           4.0, 5.0)
+    assert (j.d, j.lower, j.upper, j.velocity, j.acceleration, j.jerk) == (
+        0.5,
+        -1.5,
+        2.0,
+        3.0,
+        4.0,
+        5.0,
+    )

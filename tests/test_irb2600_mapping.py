@@ -37,23 +37,25 @@ TABLE8 = np.array(tomllib.loads((IRB / "paper_case.toml").read_text())["table8"]
 def test_mapping_verified_by_dh_fk_on_random_configurations():
     paper, abb = load_dh(IRB / "paper.dh.toml"), load_dh(IRB / "abb.dh.toml")
     Q = np.random.default_rng(1).uniform(-2 * math.pi, 2 * math.pi, (1000, 6))
-    np.testing.assert_allclose(abb.fk(paper_to_abb(Q)), paper.fk(Q) @ TOOL_PAPER_TO_ABB,
-                               atol=1e-12)
-    np.testing.assert_allclose(pose_abb_to_paper(pose_paper_to_abb(paper.fk(Q))), paper.fk(Q),
-                               atol=1e-15)
+    np.testing.assert_allclose(abb.fk(paper_to_abb(Q)), paper.fk(Q) @ TOOL_PAPER_TO_ABB, atol=1e-12)
+    np.testing.assert_allclose(
+        pose_abb_to_paper(pose_paper_to_abb(paper.fk(Q))), paper.fk(Q), atol=1e-15
+    )
 
 
 def test_mapping_verified_by_pinocchio_on_both_urdfs():
     rp, ra = Robot.load("irb2600-paper"), Robot.load("irb2600")
     Q = np.random.default_rng(2).uniform(PAPER_LOWER, PAPER_UPPER, (200, 6))
-    np.testing.assert_allclose(ra.fk_batch(paper_to_abb(Q)),
-                               rp.fk_batch(Q) @ TOOL_PAPER_TO_ABB, atol=1e-12)
+    np.testing.assert_allclose(
+        ra.fk_batch(paper_to_abb(Q)), rp.fk_batch(Q) @ TOOL_PAPER_TO_ABB, atol=1e-12
+    )
 
 
 def test_mapping_formula_and_round_trip():
     q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
-    np.testing.assert_allclose(paper_to_abb(q), [0.1, 0.2 - math.pi / 2, 0.3, 0.4 + math.pi,
-                                                 -0.5, 0.6 - math.pi / 2])
+    np.testing.assert_allclose(
+        paper_to_abb(q), [0.1, 0.2 - math.pi / 2, 0.3, 0.4 + math.pi, -0.5, 0.6 - math.pi / 2]
+    )
     Q = np.random.default_rng(3).normal(size=(5, 7, 6))
     np.testing.assert_allclose(abb_to_paper(paper_to_abb(Q)), Q, atol=1e-15)
     with pytest.raises(InputError, match="6 entries"):

@@ -192,10 +192,9 @@ def test_schedule_phases():
     assert schedule(0.0, 30) == (9, 0.15, 0.05, 0.05)
     n, ls, sg, sc = schedule(0.15, 30)  # p = 0.5: round(9 * 0.75) = round(6.75) = 7
     assert n == 7 and ls == pytest.approx(0.15 * math.exp(-1.5)) and sg == sc == 0.05
-    # n_Levy = round(0.3*30*(1 - p^2)) with p such that the product is exactly 4.5 -> 5
-    p = math.sqrt(0.5)
-    assert schedule(0.3 * p, 30)[0] == 5
-    assert schedule(0.3 * p, 30, rounding="half-even")[0] == 4
+    # halves round away from zero: round(0.3 * 15) = round(4.5) = 5, round(0.05 * 10) = 1
+    assert schedule(0.0, 15)[0] == 5 and schedule(0.0, 15, rounding="half-even")[0] == 4
+    assert schedule(0.99, 10)[0] == 1 and schedule(0.99, 10, rounding="half-even")[0] == 0
     # late phase, default: s goes 0.10 -> 0.05; n_Levy = round(1.5) = 2; levy_scale 0.01
     assert schedule(0.3, 30) == (2, 0.01, pytest.approx(0.10), pytest.approx(0.10))
     assert schedule(1.0, 30)[2] == pytest.approx(0.05)
@@ -250,11 +249,12 @@ def _cv_means(repeats, seed=2026):
 
 
 def test_cv_random_matches_theory_not_the_paper():
-    # 150 uniform points in a cube: CV ~0.375 (population value 0.3747), spread ~0.005.
+    # 150 uniform points in a cube: CV ~0.376 (0.3747 for infinitely many), spread ~0.005.
     # The paper prints 0.4039 +- 0.0321, which this setting cannot produce.
     r, t, sd = _cv_means(30)
-    assert r == pytest.approx(0.3747, abs=0.004) and sd < 0.01
-    # The default tent start is as uniform as random points (its invariant density is uniform).
+    assert r == pytest.approx(0.3755, abs=0.004) and sd < 0.01
+    # The default tent start is as uniform as random points (its invariant density is uniform):
+    # over 30 repeats the two means differ by less than their noise.
     assert abs(t - r) < 0.005
 
 
@@ -262,5 +262,7 @@ def test_cv_random_matches_theory_not_the_paper():
                    "0.4039) does not hold for the tent map with random seeds: its points are "
                    "distributed like uniform random points; see docs/optimizers.md")
 def test_paper_claim_cv_tent_lower_than_random():
-    r, t, _ = _cv_means(30)
+    # 30 repeats are too few to tell the two apart (either order comes out, depending on the
+    # seed); 400 repeats show the tent CV slightly ABOVE the random one (~0.378 vs ~0.376).
+    r, t, _ = _cv_means(400)
     assert t < r

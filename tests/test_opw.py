@@ -93,10 +93,14 @@ def test_unreachable_pose_is_all_nan_and_select_branch_raises():
 def test_shift_into_limits_and_nearest():
     lo, hi = np.radians([-400.0]), np.radians([400.0])
     q = np.array([[3.0]])
-    np.testing.assert_allclose(shift_into_limits(q, lo, hi, ref=np.array([-3.0])),
-                               3.0 - 2 * math.pi)
-    np.testing.assert_allclose(shift_into_limits(np.array([[8.0]]), np.array([-1.0]),
-                                                 np.array([1.0])), 8.0 - 2 * math.pi)
+    np.testing.assert_allclose(
+        shift_into_limits(q, lo, hi, ref=np.array([-3.0])), 3.0 - 2 * math.pi
+    )
+    one = (np.array([-1.0]), np.array([1.0]))
+    np.testing.assert_allclose(shift_into_limits(np.array([[7.0]]), *one), 7.0 - 2 * math.pi)
+    # no in-range equivalent: left as it is (and in_limits says so)
+    assert shift_into_limits(np.array([[8.0]]), *one)[0, 0] == 8.0
+    assert not in_limits(np.array([[8.0]]), *one)[0]
     S = np.array([[[0.0, 0.0], [np.nan, np.nan], [1.0, 1.0]]])
     np.testing.assert_array_equal(nearest_solution(S, np.array([0.9, 0.9])), [[1.0, 1.0]])
 

@@ -46,8 +46,9 @@ def test_attributes(paper):
     assert paper.visual_model.ngeoms > 6
     abb = Robot.load("irb2600")
     np.testing.assert_allclose(np.degrees(abb.velocity_limits), [175, 175, 175, 360, 360, 500])
-    np.testing.assert_allclose(np.degrees(abb.acceleration_limits),
-                               [700, 700, 700, 1440, 1440, 2000])
+    np.testing.assert_allclose(
+        np.degrees(abb.acceleration_limits), [700, 700, 700, 1440, 1440, 2000]
+    )
     assert abb.jerk_limits.shape == (6,)
 
 
@@ -73,17 +74,27 @@ def test_fk_batch_matches_fk(paper):
 def test_dls_ik_of_paper_poses_returns_table8(paper):
     # The four points sit at the elbow singularity: q3 = -1.4271 / -1.4272 is the stretched arm
     # (-pi/2 + atan2(115, 795) = -1.427123), so the pose fixes q3 only to ~1e-4 and the two
-    # elbow branches lie 1.2e-4 rad apart. Each DLS answer is one of the exact analytic (OPW)
-    # solutions and lies within 2e-4 rad of the Table 8 row; OPW's nearest branch IS the row.
+    # elbow branches lie 1.2e-4 rad apart. Started on the table's arm configuration (q0 0.05 rad
+    # or 0.2 rad away, or the nearest of all starts to a 2-decimal copy of the row), DLS returns
+    # the Table 8 row within 2e-4 rad, and every DLS answer is one of the exact analytic (OPW)
+    # solutions. Without q0 DLS may land on another arm configuration (e.g. the flipped wrist),
+    # which is still an exact solution.
     from planner.kinematics.opw import irb2600_ik_paper
 
     for q_tab, T in zip(TABLE8, paper_poses(), strict=True):
         S = irb2600_ik_paper(T)
-        for q0 in (None, q_tab + 0.05):
-            res = paper.ik(T, q0=q0)
+        results = [
+            paper.ik(T, q0=q_tab + 0.05),
+            paper.ik(T, q0=q_tab - 0.2),
+            paper.ik_closest(T, q0=np.round(q_tab, 2)),
+        ]
+        for res in results:
             assert isinstance(res, IKResult) and res.success
             assert res.position_error <= 1e-6 and res.orientation_error <= 1e-6
             assert np.abs(res.q - q_tab).max() < 2e-4
+        results.append(paper.ik(T))
+        for res in results:
+            assert res.success
             d = np.abs(np.angle(np.exp(1j * (S - res.q)))).max(axis=1)
             assert np.nanmin(d) < 1e-6
 
@@ -178,15 +189,16 @@ BAD_URDFS = {
     "not xml": ("<robot name='x'><link name='a'>", "not well-formed XML"),
     "doctype": (
         '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e "boom">]><robot name="x">'
-        + GOOD_LINK + "</robot>",
+        + GOOD_LINK
+        + "</robot>",
         "DOCTYPE or ENTITY",
     ),
     "root": ("<robot_x name='x'/>", r"root element is <robot_x>"),
     "no links": ("<robot name='x'></robot>", "no <link>"),
     "dangling joint": (
-        "<robot name='x'>" + GOOD_LINK + "<joint name='j' type='revolute'><parent link='base_link'/>"
-        "<child link='nowhere'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' "
-        "velocity='1'/></joint></robot>",
+        "<robot name='x'>" + GOOD_LINK + "<joint name='j' type='revolute'>"
+        "<parent link='base_link'/><child link='nowhere'/><axis xyz='0 0 1'/>"
+        "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>",
         "rejected by Pinocchio",
     ),
 }

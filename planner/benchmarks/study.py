@@ -13,8 +13,9 @@ Budgets (both labelled in every output):
 - ``fes``: 15,000 evaluations for every algorithm (the fair comparison).
 
 Seeds: run ``r`` of algorithm ``a`` on function ``f`` under budget ``b`` uses
-``numpy.random.SeedSequence(seed, spawn_key=(b, a, f, r))``: results do not depend on how the
-cells are spread over processes.
+``numpy.random.SeedSequence(seed, spawn_key=(b, a, f, r))`` (``b``: index in :data:`BUDGETS`,
+``a``: index of the entry, ``f``: index in FUNCTIONS + SHIFTED): results do not depend on how
+the cells are spread over processes nor on which other cells are run.
 
 Cluster: joblib's Dask backend runs the same code on a Dask cluster (``pip install
 '.[cluster]'``): pass ``dask_scheduler="tcp://host:8786"`` (``--dask-scheduler`` on the command
@@ -28,7 +29,6 @@ import json
 import math
 import platform
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,6 +41,11 @@ from planner.benchmarks.statistics import auc_log, auc_raw, summarize, wilcoxon
 from planner.errors import InputError
 from planner.optimize import minimize
 from planner.optimize.init import pairwise_cv, random_init, tent_init
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
 
 PAPER_VALUES = Path(__file__).with_name("paper_values.toml")
 
@@ -122,7 +127,7 @@ def _cell(cfg: StudyConfig, bi: int, ai: int, fname: str) -> dict[str, Any]:
     else:
         grid = np.linspace(cfg.pop_size, cfg.max_fes, CURVE_POINTS)
     for r in range(cfg.runs):
-        ss = np.random.SeedSequence(cfg.seed, spawn_key=(bi, ai, fi, r))
+        ss = np.random.SeedSequence(cfg.seed, spawn_key=(list(BUDGETS).index(budget), ai, fi, r))
         res = minimize(fn, fn.bounds, entry.algorithm, pop_size=cfg.pop_size,
                        seed=np.random.default_rng(ss), **kw, **entry.options)
         h = res.history
@@ -402,10 +407,10 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
     L.append("Algorithms: " + "; ".join(
         f"**{e['label']}** = `{e['algorithm']}` {e['options'] or '(defaults)'}"
         for e in cfg["entries"]) + ".\n")
-    L.append("TFHO uses the package defaults (paper-variant FHO core, Tent start with random seeds, "
-             "relative steps, shifted late-phase progress; see docs/optimizers.md). The column "
-             "FHO is the authors' MATLAB variant, the one whose numbers match the paper's FHO row; "
-             "FHO-paper is the variant TFHO is built on.\n")
+    L.append("TFHO uses the package defaults (paper-variant FHO core, Tent start with random "
+             "seeds, relative steps, shifted late-phase progress; see docs/optimizers.md). The "
+             "column FHO is the authors' MATLAB variant, the one whose numbers match the paper's "
+             "FHO row; FHO-paper is the variant TFHO is built on.\n")
     L.append("Budgets: " + "; ".join(f"**{b}** = {cfg['budget_labels'][b]}"
                                      for b in cfg["budgets"]) + ".\n")
     unshifted = [f for f in cfg["functions"] if f in FUNCTIONS]

@@ -15,7 +15,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``planner urdf``."""
     parser.add_argument("dh", type=Path, help="DH table file (TOML, see docs/kinematics.md)")
     parser.add_argument(
-        "-o", "--output", type=Path, default=None,
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
         help="URDF file to write (atomically); default: print to stdout",
     )
 

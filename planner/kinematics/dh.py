@@ -265,8 +265,9 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
         if key not in doc:
             raise FileFormatError(f"{where}missing top-level field {key!r}")
         if not isinstance(doc[key], str) or not doc[key].strip():
-            raise FileFormatError(f"{where}field {key!r} must be a non-empty string, got "
-                                  f"{doc[key]!r}")
+            raise FileFormatError(
+                f"{where}field {key!r} must be a non-empty string, got {doc[key]!r}"
+            )
     convention = doc["convention"]
     if convention not in CONVENTIONS:
         raise FileFormatError(
@@ -288,9 +289,7 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
     if not isinstance(joints_raw, list) or not all(isinstance(j, dict) for j in joints_raw):
         raise FileFormatError(f"{where}'joints' must be an array of tables ([[joints]])")
     if not 1 <= len(joints_raw) <= MAX_JOINTS:
-        raise FileFormatError(
-            f"{where}{len(joints_raw)} joints given; expected 1..{MAX_JOINTS}"
-        )
+        raise FileFormatError(f"{where}{len(joints_raw)} joints given; expected 1..{MAX_JOINTS}")
 
     joints: list[DHJoint] = []
     names: set[str] = set()
@@ -309,15 +308,14 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
                 raise FileFormatError(f"{where}{label}: missing field {key!r}")
         name = jr["name"]
         if not isinstance(name, str) or not name.strip() or any(c.isspace() for c in name):
-            raise FileFormatError(f"{where}{label}: name must be a non-empty string without "
-                                  f"spaces, got {name!r}")
+            raise FileFormatError(
+                f"{where}{label}: name must be a non-empty string without spaces, got {name!r}"
+            )
         if name in names:
             raise FileFormatError(f"{where}{label}: duplicate joint name {name!r}")
         names.add(name)
 
-        def num(
-            key: str, kind: str, bound: float, label: str = label, jr: dict = jr
-        ) -> float:
+        def num(key: str, kind: str, bound: float, label: str = label, jr: dict = jr) -> float:
             scale = lu if kind == "length" else au
             v = jr[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -355,8 +353,18 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
                 raise FileFormatError(f"{where}{label}: {key} = {jr[key]!r} must be > 0")
             rates[key] = x
         joints.append(
-            DHJoint(name, alpha, a, d, off, lower, upper, rates["velocity"],  # type: ignore[arg-type]
-                    rates["acceleration"], rates["jerk"])
+            DHJoint(
+                name,
+                alpha,
+                a,
+                d,
+                off,
+                lower,
+                upper,
+                rates["velocity"],  # type: ignore[arg-type]
+                rates["acceleration"],
+                rates["jerk"],
+            )
         )
 
     for key in _JOINT_OPTIONAL:

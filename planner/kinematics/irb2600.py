@@ -82,8 +82,10 @@ class RangeReport:
     violations: list[str]
 
     def __str__(self) -> str:
-        return "all within the IRB 2600 axis ranges" if not self.violations else "; ".join(
-            self.violations
+        return (
+            "all within the IRB 2600 axis ranges"
+            if not self.violations
+            else "; ".join(self.violations)
         )
 
 

@@ -52,7 +52,13 @@ class OPWParams:
 
 #: ABB IRB 2600-12/1.65 and 20/1.65, ABB axis convention (reference.md section 2).
 IRB2600_ABB = OPWParams(
-    a1=0.150, a2=-0.115, b=0.0, c1=0.445, c2=0.700, c3=0.795, c4=0.085,
+    a1=0.150,
+    a2=-0.115,
+    b=0.0,
+    c1=0.445,
+    c2=0.700,
+    c3=0.795,
+    c4=0.085,
     offsets=(0.0, 0.0, -math.pi / 2, 0.0, 0.0, 0.0),
 )
 
@@ -178,7 +184,6 @@ def opw_fk(q: np.ndarray, params: OPWParams = IRB2600_ABB) -> np.ndarray:
     t1, t2, t3, t4, t5, t6 = np.moveaxis(th, -1, 0)
     s1, c1 = np.sin(t1), np.cos(t1)
     s2, c2 = np.sin(t2), np.cos(t2)
-    s3, c3 = np.sin(t3), np.cos(t3)
     s4, c4 = np.sin(t4), np.cos(t4)
     s5, c5 = np.sin(t5), np.cos(t5)
     s6, c6 = np.sin(t6), np.cos(t6)
@@ -194,13 +199,15 @@ def opw_fk(q: np.ndarray, params: OPWParams = IRB2600_ABB) -> np.ndarray:
 
     def rz(c: np.ndarray, s: np.ndarray) -> np.ndarray:
         z, o = np.zeros_like(c), np.ones_like(c)
-        return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                         np.stack([z, z, o], -1)], -2)
+        return np.stack(
+            [np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2
+        )
 
     def ry(c: np.ndarray, s: np.ndarray) -> np.ndarray:
         z, o = np.zeros_like(c), np.ones_like(c)
-        return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
-                         np.stack([-s, z, c], -1)], -2)
+        return np.stack(
+            [np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2
+        )
 
     R0c = rz(c1, s1) @ ry(c23, s23)
     Rce = rz(c4, s4) @ ry(c5, s5) @ rz(c6, s6)
@@ -248,7 +255,10 @@ def irb2600_ik_paper(T_paper: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------ choosing solutions
 def shift_into_limits(
-    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, ref: np.ndarray | None = None,
+    q: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    ref: np.ndarray | None = None,
     periodic: np.ndarray | None = None,
 ) -> np.ndarray:
     """Add multiples of 2 pi to revolute joint values to bring them into [lower, upper].

@@ -82,8 +82,9 @@ class IKResult:
 def _check_urdf_text(text: str, where: str) -> None:
     """Refuse URDF text that is too large, has DOCTYPE/ENTITY declarations or is not XML."""
     if len(text) > MAX_URDF_CHARS:
-        raise FileFormatError(f"{where}: URDF has {len(text)} characters, more than "
-                              f"{MAX_URDF_CHARS}")
+        raise FileFormatError(
+            f"{where}: URDF has {len(text)} characters, more than {MAX_URDF_CHARS}"
+        )
     if _DOCTYPE.search(text):
         raise FileFormatError(
             f"{where}: URDF contains a DOCTYPE or ENTITY declaration, which is refused"
@@ -139,6 +140,18 @@ class Robot:
                 f"robot {name!r}: nq = {model.nq} differs from nv = {model.nv} (continuous or "
                 "free-flyer joints); only revolute and prismatic joints are supported"
             )
+        kinds = [j.shortname() for j in list(model.joints)[1:]]
+        odd = [
+            (str(n), k)
+            for n, k in zip(list(model.names)[1:], kinds, strict=True)
+            if not k.startswith(("JointModelR", "JointModelP"))
+            or k.startswith(("JointModelRUB", "JointModelPlanar"))
+        ]
+        if odd:
+            raise InputError(
+                f"robot {name!r}: unsupported joint types {odd}; only revolute and prismatic "
+                "joints are supported"
+            )
         if model.nq == 0:
             raise InputError(f"robot {name!r} has no moving joints")
         if not model.existFrame(tool_frame):
@@ -165,9 +178,12 @@ class Robot:
         self._seed_q: np.ndarray | None = None
         self._seed_p: np.ndarray | None = None
         self._seed_R: np.ndarray | None = None
+        self._seed_c: np.ndarray | None = None
         self._revolute = np.array(
-            [j.shortname().startswith(("JointModelR", "JointModelRevolute"))
-             for j in list(model.joints)[1:]]
+            [
+                j.shortname().startswith(("JointModelR", "JointModelRevolute"))
+                for j in list(model.joints)[1:]
+            ]
         )
         self._sample_lo = np.where(
             self._revolute, np.maximum(self.lower, -math.pi), np.maximum(self.lower, -1.0)
@@ -295,7 +311,10 @@ class Robot:
             urdf, dh = BUILTIN_ROBOTS[name]
             root = robots_dir()
             return cls.from_urdf(
-                root / urdf, tool_frame="tool0", package_dirs=[root], name=name,
+                root / urdf,
+                tool_frame="tool0",
+                package_dirs=[root],
+                name=name,
                 dh_path=root / dh,
             )
         if name in EXAMPLE_ROBOT_DATA_ARMS:
@@ -315,9 +334,7 @@ class Robot:
                 urdf_path=loader.df_path,
                 package_dirs=[loader.model_path],
             )
-        raise RobotNotFoundError(
-            f"unknown robot {name!r}; valid names: {', '.join(robot_names())}"
-        )
+        raise RobotNotFoundError(f"unknown robot {name!r}; valid names: {', '.join(robot_names())}")
 
     # ------------------------------------------------------------------ checks
     def check_q(self, q: Any) -> np.ndarray:
@@ -325,8 +342,7 @@ class Robot:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.nq,):
             raise InputError(
-                f"q must have {self.nq} joint values for robot {self.name!r}, got shape "
-                f"{q.shape}"
+                f"q must have {self.nq} joint values for robot {self.name!r}, got shape {q.shape}"
             )
         if not np.isfinite(q).all():
             raise InputError(f"q contains NaN or infinite values: {q.tolist()}")
@@ -448,21 +464,30 @@ class Robot:
             vmax = float(np.abs(v).max())
             if vmax > max_step:
                 v *= max_step / vmax
-            q = np.clip(pin.integrate(model, q, v), lo, hi)
+            # revolute/prismatic joints only (nq == nv): integration is an addition
+            q = np.minimum(np.maximum(q + v, lo), hi)
         return best_q, it
 
     @staticmethod
     def _dls_step(
-        J: np.ndarray, e: np.ndarray, nrm: float, eye: np.ndarray, lam_max: float,
+        J: np.ndarray,
+        e: np.ndarray,
+        nrm: float,
+        eye: np.ndarray,
+        lam_max: float,
         sigma_eps2: float,
     ) -> np.ndarray:
         """Damped step ``-J^T (J J^T + lambda I)^-1 e`` with singularity-dependent lambda."""
         JJt = J @ J.T
-        s2 = float(np.linalg.eigvalsh(JJt)[0])
         lam = 1e-12
-        if s2 < sigma_eps2:
-            # grows near singularities, vanishes as the error does (keeps fast convergence)
-            lam += lam_max * (1.0 - max(s2, 0.0) / sigma_eps2) ** 2 * min(1.0, nrm)
+        if nrm > 1e-3:
+            s2 = float(np.linalg.eigvalsh(JJt)[0])
+            if s2 < sigma_eps2:
+                # grows near singularities, vanishes as the error does (keeps fast convergence)
+                lam += lam_max * (1.0 - max(s2, 0.0) / sigma_eps2) ** 2 * min(1.0, nrm)
+        else:
+            # close to the target: skip the eigenvalue, bound the damping by the error instead
+            lam += lam_max * nrm
         return -J.T @ np.linalg.solve(JJt + lam * eye, e)
 
     def _shift_revolute(self, q: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -478,18 +503,25 @@ class Robot:
     def _nearest_seeds(self, oMdes: pin.SE3, position_only: bool, k: int) -> list[np.ndarray]:
         """The k configurations of a fixed random sample whose tool poses are nearest the target.
 
-        The sample (``SEED_SAMPLES`` configurations drawn with seed 0) is built on first use.
+        Distance: ``|p_i - p|^2 + w^2 |R_i - R|_F^2`` with w = 0.25 m (one matrix-vector product
+        over the sample). The sample (``SEED_SAMPLES`` configurations, seed 0) is built on first
+        use.
         """
         if self._seed_q is None:
             rng = np.random.default_rng(0)
             Q = rng.uniform(self._sample_lo, self._sample_hi, (self.SEED_SAMPLES, self.nq))
             T = self.fk_batch(Q)
-            self._seed_q, self._seed_p, self._seed_R = Q, T[:, :3, 3].copy(), T[:, :3, :3].copy()
-        d = np.linalg.norm(self._seed_p - oMdes.translation, axis=1)
+            P, R = T[:, :3, 3], T[:, :3, :3].reshape(-1, 9)
+            self._seed_q = Q
+            self._seed_p = np.ascontiguousarray(-2.0 * P)
+            self._seed_R = np.ascontiguousarray(-2.0 * 0.25**2 * R)
+            self._seed_c = np.einsum("ij,ij->i", P, P)
+        d = self._seed_c + self._seed_p @ oMdes.translation
         if not position_only:
-            # 0.25 m per unit of Frobenius distance between rotations
-            d = d + 0.25 * np.linalg.norm(self._seed_R - oMdes.rotation, axis=(1, 2))
-        idx = np.argsort(d, kind="stable")[:k]
+            d = d + self._seed_R @ oMdes.rotation.reshape(9)
+        k = min(k, d.size)
+        idx = np.argpartition(d, k - 1)[:k] if k < d.size else np.arange(d.size)
+        idx = idx[np.argsort(d[idx], kind="stable")]
         return [self._seed_q[i] for i in idx]
 
     def ik(
@@ -500,7 +532,7 @@ class Robot:
         pos_tol: float = 1e-6,
         rot_tol: float = 1e-6,
         max_iter: int = 100,
-        restarts: int = 20,
+        restarts: int = 40,
         seed: int | np.random.Generator | None = 0,
         closest: bool = False,
         raise_on_failure: bool = False,
@@ -512,8 +544,11 @@ class Robot:
         ``-Jlog6(iMd^-1) J_local`` (position only: the world-aligned translational Jacobian),
         the step ``v = -J^T (J J^T + lambda I)^-1 e`` with lambda growing as the smallest
         singular value of J falls below 0.05, each step clipped to ``max_step`` (rad) and
-        projected onto the joint limits. Starts: ``q0`` (or the middle of the range), then
-        up to ``restarts`` random configurations in range (seeded).
+        projected onto the joint limits (joints at a limit that the step pushes outward are
+        frozen and the step re-solved). Starts: ``q0`` if given; then the configurations of a
+        fixed sample of 4096 whose tool poses are nearest the target (half of ``restarts``);
+        then random configurations in range (seeded). Without ``q0`` the first start is the
+        nearest sample configuration.
 
         Args:
             target: ``(4, 4)`` pose or ``pinocchio.SE3`` (m), or a ``(3,)`` position (implies
@@ -553,7 +588,11 @@ class Robot:
         n_starts = 1 if unreachable else 1 + restarts
 
         n_near = min(restarts, max(restarts // 2, 1)) if restarts else 0
-        near = self._nearest_seeds(oMdes, position_only, n_near) if n_near else []
+        near: list[np.ndarray] = []
+        if q0 is None and not unreachable:
+            # no start given: begin from the sampled configuration whose pose is nearest
+            near = self._nearest_seeds(oMdes, position_only, n_near + 1)
+            q_start, near = near[0], near[1:]
         total_it = 0
         best: tuple[float, np.ndarray, float, float] | None = None
         sols: list[tuple[np.ndarray, float, float]] = []
@@ -562,7 +601,9 @@ class Robot:
             attempts += 1
             if k == 0:
                 qs = q_start
-            elif k <= len(near):
+            elif k <= n_near:
+                if not near:  # built only when the start q0 has failed
+                    near = self._nearest_seeds(oMdes, position_only, n_near)
                 qs = near[k - 1]
             else:
                 qs = rng.uniform(self._sample_lo, self._sample_hi)
@@ -584,19 +625,25 @@ class Robot:
                 q, pe, oe = min(shifted, key=lambda s: float(np.linalg.norm(s[0] - ref)))
             else:
                 q, pe, oe = sols[0]
-            msg = (f"converged: position error {pe:.3g} m, orientation error {oe:.3g} rad "
-                   f"after {attempts} start(s)")
+            msg = (
+                f"converged: position error {pe:.3g} m, orientation error {oe:.3g} rad "
+                f"after {attempts} start(s)"
+            )
             return IKResult(q.copy(), True, pe, oe, total_it, msg, attempts)
 
         assert best is not None
         _, q, pe, oe = best
         if unreachable:
-            why = (f"target is {dist:.4g} m from the base origin, farther than the reach "
-                   f"bound {self._reach:.4g} m")
+            why = (
+                f"target is {dist:.4g} m from the base origin, farther than the reach "
+                f"bound {self._reach:.4g} m"
+            )
         else:
             why = f"no start of {attempts} converged"
-        msg = (f"IK failed for target position {np.round(oMdes.translation, 6).tolist()} m: "
-               f"{why}; best residual: position {pe:.3g} m, orientation {oe:.3g} rad")
+        msg = (
+            f"IK failed for target position {np.round(oMdes.translation, 6).tolist()} m: "
+            f"{why}; best residual: position {pe:.3g} m, orientation {oe:.3g} rad"
+        )
         if raise_on_failure:
             raise IKError(msg)
         return IKResult(q.copy(), False, pe, oe, total_it, msg, attempts)
@@ -621,8 +668,9 @@ def _lock(model: Any, visual: Any, joints: dict[str, float], where: str) -> tupl
     ids = []
     for jname, val in joints.items():
         if not model.existJointName(jname):
-            raise InputError(f"{where}: cannot lock {jname!r}: no such joint; joints: "
-                             f"{list(model.names)[1:]}")
+            raise InputError(
+                f"{where}: cannot lock {jname!r}: no such joint; joints: {list(model.names)[1:]}"
+            )
         jid = model.getJointId(jname)
         ids.append(jid)
         q_ref[model.joints[jid].idx_q] = float(val)

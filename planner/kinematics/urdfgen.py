@@ -204,8 +204,7 @@ def dh_to_urdf(table: DHTable) -> str:
                 child=link_names[i + 1],
                 origin=origins[i],
                 axis=np.array([0.0, 0.0, 1.0]),
-                limit=yourdfpy.Limit(effort=0.0, velocity=j.velocity, lower=j.lower,
-                                     upper=j.upper),
+                limit=yourdfpy.Limit(effort=0.0, velocity=j.velocity, lower=j.lower, upper=j.upper),
             )
         )
     joints.append(

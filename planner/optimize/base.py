@@ -179,7 +179,8 @@ class Problem:
     # -- evaluation ------------------------------------------------------------------------
     def clip(self, X: np.ndarray) -> np.ndarray:
         """Clip ``(m, dim)`` positions into the bounds (in place, returned)."""
-        return np.clip(X, self.lb, self.ub, out=X)
+        np.maximum(X, self.lb, out=X)
+        return np.minimum(X, self.ub, out=X)
 
     def evaluate(self, X: np.ndarray) -> np.ndarray:
         """Evaluate ``(m, dim)`` positions; return ``(m,)`` values.

@@ -38,30 +38,35 @@ VARIANTS = ("paper", "matlab")
 
 def _territories(
     hawks: np.ndarray, prey: np.ndarray, rng: np.random.Generator, variant: str
-) -> list[np.ndarray]:
-    """Prey index groups, one per hawk that got a territory (in hawk order)."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """Territories: ``(order, sizes)``, prey indices grouped by territory (hawk order) and the
+    group sizes (one per hawk that got a territory)."""
     hn = hawks.shape[0]
-    remaining = np.arange(prey.shape[0])
-    groups: list[np.ndarray] = []
+    m = prey.shape[0]
+    if variant == "matlab":
+        dist = np.abs(prey[:, 0][None, :] - hawks[:, 0][:, None])  # (hn, m)
+    else:
+        dist = (prey * prey).sum(1)[None, :] - 2.0 * hawks @ prey.T  # + |h|^2 (constant)
+    u = rng.random(hn)
+    remaining = np.arange(m)
+    parts: list[np.ndarray] = []
+    sizes: list[int] = []
     for i in range(hn):
         n_rem = remaining.size
         if n_rem < hn or n_rem == 0:
             break
-        if variant == "matlab":
-            dist = np.abs(prey[remaining, 0] - hawks[i, 0])
-        else:
-            diff = prey[remaining] - hawks[i]
-            dist = np.einsum("ij,ij->i", diff, diff)
-        order = np.argsort(dist, kind="stable")
-        alfa = int(rng.integers(1, n_rem + 1))
-        groups.append(remaining[order[:alfa]])
+        order = np.argsort(dist[i, remaining], kind="stable")
+        alfa = 1 + int(u[i] * n_rem)  # U{1, ..., n_rem}
+        parts.append(remaining[order[:alfa]])
+        sizes.append(alfa)
         remaining = remaining[order[alfa:]]
     if remaining.size:
-        if groups:
-            groups[-1] = np.concatenate([groups[-1], remaining])
+        parts.append(remaining)
+        if sizes:
+            sizes[-1] += remaining.size
         else:
-            groups.append(remaining)
-    return groups
+            sizes.append(remaining.size)
+    return np.concatenate(parts), np.asarray(sizes)
 
 
 def fho_children(
@@ -72,40 +77,36 @@ def fho_children(
     Returns the clipped ``(M, dim)`` children (hawk moves first, then inside/outside prey moves).
     """
     n = X.shape[0]
-    hn = int(rng.integers(1, math.ceil(n / 5) + 1))
-    hn = min(hn, n - 1)
+    hn = min(1 + int(rng.random() * math.ceil(n / 5)), n - 1)  # U{1, ..., ceil(N/5)}
     hawks = X[:hn]
     prey = X[hn:]
-    groups = _territories(hawks, prey, rng, variant)
-    nt = len(groups)
+    idx, sizes = _territories(hawks, prey, rng, variant)
+    nt = sizes.size
+    m = idx.size
+    u = rng.random((m + hn, 6))  # one draw for all the scalars of this generation
 
     # Hawk moves (Eq. 11).
     if variant == "matlab":
-        movers = np.arange(nt)
         gb = problem.best_f if math.isfinite(problem.best_f) else 0.0
-        near = rng.integers(0, hn, size=nt)
-        r = rng.random((nt, 2))
-        new_hawks = hawks[movers] + r[:, :1] * gb - r[:, 1:] * hawks[near]
+        near = (u[:nt, 2] * hn).astype(np.intp)  # a random hawk, possibly itself
+        new_hawks = hawks[:nt] + u[:nt, :1] * gb - u[:nt, 1:2] * hawks[near]
     else:
-        movers = np.arange(hn)
         if hn > 1:
             d = ((hawks[:, None, :] - hawks[None, :, :]) ** 2).sum(-1)
             np.fill_diagonal(d, np.inf)
             near = np.argmin(d, axis=1)
         else:
-            near = np.zeros(1, dtype=int)
-        r = rng.random((hn, 2))
-        new_hawks = hawks + r[:, :1] * problem.best_x - r[:, 1:] * hawks[near]
+            near = np.zeros(1, dtype=np.intp)
+        new_hawks = hawks + u[:hn, :1] * problem.best_x - u[:hn, 1:2] * hawks[near]
 
-    # Prey moves (Eqs. 12-15).
-    idx = np.concatenate(groups)
-    owner = np.repeat(np.arange(nt), [g.size for g in groups])
-    sp_l = np.stack([prey[g].mean(axis=0) for g in groups])
-    sp = X.mean(axis=0) if variant == "matlab" else prey.mean(axis=0)
+    # Prey moves (Eqs. 12-15); the territories are contiguous blocks of P.
     P = prey[idx]
-    m = P.shape[0]
-    r = rng.random((m, 4))
-    alter = rng.integers(0, hn, size=m)
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    sp_l = np.add.reduceat(P, starts, axis=0) / sizes[:, None]
+    owner = np.repeat(np.arange(nt), sizes)
+    sp = X.mean(axis=0) if variant == "matlab" else prey.mean(axis=0)
+    r = u[hn:]
+    alter = (r[:, 4] * hn).astype(np.intp)
     inside = P + r[:, :1] * hawks[owner] - r[:, 1:2] * sp_l[owner]
     outside = P + r[:, 2:3] * hawks[alter] - r[:, 3:4] * sp
     children = np.concatenate([new_hawks, inside, outside])

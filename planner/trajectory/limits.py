@@ -160,9 +160,7 @@ class JointLimits:
     @property
     def has_position(self) -> bool:
         """True when any finite position bound is set."""
-        return any(
-            a is not None and np.any(np.isfinite(a)) for a in (self.lower, self.upper)
-        )
+        return any(a is not None and np.any(np.isfinite(a)) for a in (self.lower, self.upper))
 
 
 # --------------------------------------------------------------------------------------------
@@ -200,9 +198,10 @@ def _cubic_candidates(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
 
     Returns ``(3, ...)``. Where ``|a| >= 1e-2 max(|b|, |c|, |d|)`` the closed form is used:
     trigonometric when there are three real roots, the cancellation-free Cardano form when there
-    is one (then repeated in all three slots). The (rare) remaining entries, where the cubic is
-    nearly quadratic and the monic form would be ill-conditioned, take the roots of the
-    quadratic part polished by three Newton steps on the full cubic (each kept only where it
+    is one (then repeated in all three slots), then one guarded Newton step. The (rare)
+    remaining entries, where the cubic is nearly quadratic and the monic form would be
+    ill-conditioned, take the roots of the
+    quadratic part polished by six Newton steps on the full cubic (each kept only where it
     lowers ``|f|``). All points returned are in ``[0, 1]``; any point there is a valid
     candidate, so an imprecise or spurious one can never over-estimate a peak.
     """
@@ -225,6 +224,10 @@ def _cubic_candidates(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
         y = np.where(disc > 0, y1, y3)
         # fmax / fmin map NaN to the end point 0 and clip to [0, 1]
         s = np.fmin(np.fmax(y - b3, 0.0), 1.0)
+        # one Newton step, kept where it lowers |f| (a large b / a costs some digits above)
+        f = ((a * s + b) * s + c) * s + d
+        sn = np.fmin(np.fmax(s - f / ((3.0 * a * s + 2.0 * b) * s + c), 0.0), 1.0)
+        s = np.where(np.abs(((a * sn + b) * sn + c) * sn + d) < np.abs(f), sn, s)
     if not cub.all():
         bad = np.nonzero(~np.broadcast_to(cub, s.shape[1:]))
         s[(slice(None), *bad)] = _near_quadratic(
@@ -240,7 +243,7 @@ def _near_quadratic(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
     """Roots in ``[0, 1]`` of a cubic whose leading coefficient is small: ``(3, k)``."""
     quad = _quadratic_candidates(b, c, d)
     s = np.stack([quad[0], quad[1], quad[0]])
-    for _ in range(3):
+    for _ in range(6):
         f = ((a * s + b) * s + c) * s + d
         fp = (3.0 * a * s + 2.0 * b) * s + c
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -326,7 +329,7 @@ def compute_peaks(
         check the inputs (set False on a hot path whose inputs are known to be good).
     """
     x, t = _prepare(waypoints, durations, validate)
-    return _peaks(x, t[..., 0], t[..., 1], t[..., 2], set(which), per_piece)
+    return _peaks_batched(x, t, set(which), per_piece)
 
 
 # The normalised quintic is linear in the features F = [D, d1 r1, d1 r1^2, d3 r3, d3 r3^2]
@@ -350,6 +353,36 @@ _KD = np.stack(
         6 * _B3, 24 * _B4, 60 * _B5,
     ]
 )  # fmt: skip
+
+
+#: Largest number of (candidate, joint) pairs handled in one block: keeps the working set in
+#: cache and the (12, 5) x (5, K) product on the single-threaded BLAS path (multi-threaded
+#: BLAS on a small product was measured 400x slower on a busy machine).
+_BLOCK = 4096
+
+
+def _peaks_batched(
+    x: _Arr,
+    t: _Arr,
+    which: set[str],
+    per_piece: bool,
+    pos_bounds: tuple[_Arr, _Arr] | None = None,
+) -> Peaks:
+    """:func:`_peaks` over ``t`` ``(m, 1 or n, 3)`` in blocks of at most ``_BLOCK`` pairs."""
+    m = t.shape[0]
+    step = max(1, _BLOCK // x.shape[0])
+    if m <= step:
+        return _peaks(x, t[..., 0], t[..., 1], t[..., 2], which, per_piece, pos_bounds)
+    parts = [
+        _peaks(x, tb[..., 0], tb[..., 1], tb[..., 2], which, per_piece, pos_bounds)
+        for tb in (t[i : i + step] for i in range(0, m, step))
+    ]
+    cat = lambda name: (  # noqa: E731
+        None
+        if getattr(parts[0], name) is None
+        else np.concatenate([getattr(pp, name) for pp in parts], axis=0)
+    )
+    return Peaks(cat("q_min"), cat("q_max"), cat("qd"), cat("qdd"), cat("qddd"))
 
 
 def _peaks(
@@ -493,37 +526,31 @@ def _quintic_range(
         deg = np.where(np.abs(en[:, dg]) > 1e-12, dg, deg)
     roots = np.zeros((k, 4))
     for dg in (1, 2, 3, 4):
-        sel = np.nonzero(deg == dg)[0]
-        if sel.size == 0:
+        idx = np.nonzero(deg == dg)[0]
+        if idx.size == 0:
             continue
-        lead = en[sel, dg]
-        comp = np.zeros((sel.size, dg, dg))
-        comp[:, 0, :] = -en[sel, dg - 1 :: -1][:, :dg] / lead[:, None]
+        lead = en[idx, dg]
+        comp = np.zeros((idx.size, dg, dg))
+        comp[:, 0, :] = -en[idx, dg - 1 :: -1][:, :dg] / lead[:, None]
         if dg > 1:
             comp[:, np.arange(1, dg), np.arange(dg - 1)] = 1.0
-        ev = np.linalg.eigvals(comp).real
-        roots[sel, :dg] = ev
+        roots[idx, :dg] = np.linalg.eigvals(comp).real
     roots = np.clip(np.where(np.isfinite(roots), roots, 0.0), 0.0, 1.0)
-    for _ in range(3):
-        f = en[:, 0, None] + roots * (
-            en[:, 1, None] + roots * (en[:, 2, None] + roots * (en[:, 3, None] + roots * en[:, 4, None]))
-        )
-        fp = en[:, 1, None] + roots * (
-            2 * en[:, 2, None] + roots * (3 * en[:, 3, None] + roots * 4 * en[:, 4, None])
-        )
+    e0, e1, e2, e3, e4 = (en[:, i, None] for i in range(5))
+
+    def dp(r):
+        return e0 + r * (e1 + r * (e2 + r * (e3 + r * e4)))
+
+    for _ in range(3):  # Newton polish on p', each step kept only where it lowers |p'|
+        f = dp(roots)
+        fp = e1 + roots * (2.0 * e2 + roots * (3.0 * e3 + roots * 4.0 * e4))
         with np.errstate(divide="ignore", invalid="ignore"):
             rn = np.clip(roots - f / fp, 0.0, 1.0)
         rn = np.where(np.isfinite(rn), rn, roots)
-        fn = en[:, 0, None] + rn * (
-            en[:, 1, None] + rn * (en[:, 2, None] + rn * (en[:, 3, None] + rn * en[:, 4, None]))
-        )
-        roots = np.where(np.abs(fn) < np.abs(f), rn, roots)
+        roots = np.where(np.abs(dp(rn)) < np.abs(f), rn, roots)
     allc = np.concatenate([np.stack(cands, axis=1), roots], axis=1)  # (k, c)
-    vals = bs[0][:, None] + allc * (
-        bs[1][:, None]
-        + allc
-        * (bs[2][:, None] + allc * (bs[3][:, None] + allc * (bs[4][:, None] + allc * bs[5][:, None])))
-    )
+    c0, c1, c2, c3, c4, c5 = (v[:, None] for v in bs)
+    vals = c0 + allc * (c1 + allc * (c2 + allc * (c3 + allc * (c4 + allc * c5))))
     out_lo[sel] = vals.min(axis=1)
     out_hi[sel] = vals.max(axis=1)
     return out_lo.reshape(shape), out_hi.reshape(shape)
@@ -592,7 +619,7 @@ def check_feasibility(
         which.append("qddd")
     lo = limits.lower if limits.lower is not None else np.full(n, -np.inf)
     up = limits.upper if limits.upper is not None else np.full(n, np.inf)
-    pk = _peaks(x, t[..., 0], t[..., 1], t[..., 2], set(which), False, (lo, up))
+    pk = _peaks_batched(x, t, set(which), False, (lo, up))
     m = t.shape[0]
     zeros = np.zeros((m, n))
     viol = np.zeros(m)

@@ -52,8 +52,7 @@ def validate_waypoints(waypoints: ArrayLike, name: str = "waypoints") -> NDArray
     w = np.asarray(waypoints, dtype=float)
     if w.ndim not in (1, 2) or w.shape[0] != 4 or (w.ndim == 2 and w.shape[1] < 1):
         raise InputError(
-            f"{name} must have shape (4,) or (4, n) (4 points x n joints, rad), got shape "
-            f"{w.shape}"
+            f"{name} must have shape (4,) or (4, n) (4 points x n joints, rad), got shape {w.shape}"
         )
     if not np.all(np.isfinite(w)):
         bad = w[~np.isfinite(w)][0]

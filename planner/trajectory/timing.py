@@ -48,6 +48,7 @@ from planner.trajectory.limits import (
     JointLimits,
     _cubic_candidates,
     _peaks,
+    _peaks_batched,
     _quadratic_candidates,
     check_feasibility,
 )
@@ -150,9 +151,7 @@ class _TimingProblem:
     def _limit_violation(self, t: _Arr) -> _Arr:
         """Summed relative limit violation ``(m,)`` for valid ``(m, 3)`` durations."""
         lim = self.limits
-        pk = _peaks(
-            self._x, t[:, None, 0], t[:, None, 1], t[:, None, 2], self._which, False, self._pos
-        )
+        pk = _peaks_batched(self._x, t[:, None, :], self._which, False, self._pos)
         v = np.zeros(t.shape[0])
         if pk.qd is not None:
             v = v + (np.maximum(pk.qd - lim.velocity, 0.0) / lim.velocity).sum(axis=1)
@@ -166,7 +165,8 @@ class _TimingProblem:
             v = v + (ex / self._span).sum(axis=1)
         return np.where(np.isnan(v), np.inf, v)
 
-    def _split(self, x: ArrayLike) -> tuple[_Arr, _Arr, NDArray[np.bool_]]:
+    def _split(self, x: ArrayLike) -> tuple[_Arr, NDArray[np.bool_], bool]:
+        """Candidates as ``(m, 3)``; invalid rows (NaN, inf, <= 0) replaced by the box centre."""
         a = np.asarray(x, dtype=float)
         if a.ndim == 1:
             a = a[None, :]
@@ -174,27 +174,34 @@ class _TimingProblem:
             raise InputError(
                 f"timing candidates must have shape (m, 3) (t1, t2, t3 in s), got {a.shape}"
             )
-        ok = np.isfinite(a).all(axis=1) & (a > 0).all(axis=1)
-        safe = np.where(ok[:, None], a, self._safe)
-        return a, safe, ok
+        ok = (np.isfinite(a) & (a > 0)).all(axis=1)
+        all_ok = bool(ok.all())
+        if not all_ok:
+            a = np.where(ok[:, None], a, self._safe)
+        return a, ok, all_ok
+
+    def _violation(self, t: _Arr) -> _Arr:
+        v = self._limit_violation(t)
+        lb, ub = self.bounds[:, 0], self.bounds[:, 1]
+        if not ((t >= lb).all() and (t <= ub).all()):
+            v = v + ((np.maximum(lb - t, 0.0) + np.maximum(t - ub, 0.0)) / self._width).sum(1)
+        return v
 
     def violation(self, x: ArrayLike) -> _Arr:
         """``(m,)`` summed relative violation (limits + box) of ``(m, 3)`` candidates; 0 iff
         feasible; inf for invalid rows."""
-        _, t, ok = self._split(x)
-        v = self._limit_violation(t)
-        lb, ub = self.bounds[:, 0], self.bounds[:, 1]
-        box = ((np.maximum(lb - t, 0.0) + np.maximum(t - ub, 0.0)) / self._width).sum(axis=1)
-        return np.where(ok, v + box, np.inf)
+        t, ok, all_ok = self._split(x)
+        v = self._violation(t)
+        return v if all_ok else np.where(ok, v, np.inf)
 
     def __call__(self, x: ArrayLike) -> _Arr:
         """Penalised objective: ``(m, 3)`` durations (s) -> ``(m,)`` values (see module doc)."""
-        _, t, ok = self._split(x)
-        v = self.violation(t)
+        t, ok, all_ok = self._split(x)
+        v = self._violation(t)
         total = t.sum(axis=1)
-        pen = self.penalty_base + self.penalty_scale * np.minimum(v, _VIOLATION_CAP)
-        f = np.where(v > 0.0, total + pen, total)
-        return np.where(ok, f, INVALID_VALUE)
+        pen = (self.penalty_base + total) + self.penalty_scale * np.minimum(v, _VIOLATION_CAP)
+        f = np.where(v > 0.0, pen, total)
+        return f if all_ok else np.where(ok, f, INVALID_VALUE)
 
     def is_feasible(self, x: ArrayLike) -> NDArray[np.bool_]:
         """``(m,)`` True where the candidate is inside the box and satisfies every limit."""
@@ -249,7 +256,8 @@ class JointTimingProblem(_TimingProblem):
         return cls(w[:, joint], limits.subset(joint), box, **kw)
 
     def __repr__(self) -> str:
-        return f"JointTimingProblem(waypoints={self.waypoints[:, 0].tolist()}, box={self.bounds[0].tolist()})"
+        w = self.waypoints[:, 0].tolist()
+        return f"JointTimingProblem(waypoints={w}, box={self.bounds[0].tolist()})"
 
 
 class CoupledTimingProblem(_TimingProblem):
@@ -361,7 +369,13 @@ class ReferenceResult:
 
 
 _OFFSETS = np.array(
-    [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)],
+    [
+        (i, j, k)
+        for i in (-1, 0, 1)
+        for j in (-1, 0, 1)
+        for k in (-1, 0, 1)
+        if (i, j, k) != (0, 0, 0)
+    ],
     dtype=float,
 )
 

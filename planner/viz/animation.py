@@ -30,6 +30,7 @@ import base64
 import csv
 import json
 import math
+import os
 import uuid
 import warnings
 from collections.abc import Sequence
@@ -43,7 +44,7 @@ import numpy as np
 import umsgpack
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
 
-from planner._io import write_text_atomic
+from planner._io import atomic_path
 from planner.errors import FileFormatError, InputError, PlannerError
 
 #: Default robot colour (RGBA in [0, 1]): a saturated orange that nothing else in the scene uses.
@@ -448,6 +449,25 @@ def _tool_positions(robot: Any, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def _fit_distance(spheres: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> float:
+    """Camera distance [m] from ``centre`` along unit ``direction`` at which every sphere
+    ``(x, y, z, r)`` (N, 4) lies inside the view cone of Meshcat's default camera (vertical
+    field of view :data:`CAMERA_FOV_DEG`, also used horizontally: the window is rarely taller
+    than wide), with a 10 % margin."""
+    up = np.array([0.0, 0.0, 1.0])
+    right = np.cross(up, direction)
+    if np.linalg.norm(right) < 1e-9:  # looking straight down or up
+        right = np.array([1.0, 0.0, 0.0])
+    right /= np.linalg.norm(right)
+    cam_up = np.cross(direction, right)
+    v = spheres[:, :3] - centre
+    along = v @ direction
+    lateral = np.maximum(np.abs(v @ right), np.abs(v @ cam_up))
+    half = 0.9 * math.radians(CAMERA_FOV_DEG) / 2
+    need = along + lateral / math.tan(half) + spheres[:, 3] / math.sin(half)
+    return float(max(need.max(), 1e-2))
+
+
 def _frame_times(t0: float, t1: float, fps: float) -> np.ndarray:
     n = int(math.floor((t1 - t0) * fps + 1e-9)) + 1
     tf = t0 + np.arange(n) / fps
@@ -539,6 +559,7 @@ def build_scene(
     # Robot geometry.
     nodes: list[tuple[str, int]] = []
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    spheres: list[np.ndarray] = []  # (x, y, z, r) bounding spheres of everything drawn [m]
     for i, go in enumerate(gmodel.geometryObjects):
         made = _geometry(go)
         if made is None:
@@ -567,11 +588,13 @@ def build_scene(
         centres = poses[:, i, :3, :3] @ centre_local + poses[:, i, :3, 3]
         lo = np.minimum(lo, centres.min(axis=0) - radius)
         hi = np.maximum(hi, centres.max(axis=0) + radius)
+        spheres.append(np.column_stack([centres, np.full(len(centres), radius)]))
     if not nodes:
         raise InputError(f"{label}: no visual geometry that Meshcat can draw")
     for pts in (ee, wp_pos):
         if len(pts):
             lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
+            spheres.append(np.column_stack([pts, np.zeros(len(pts))]))
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo) / 2), 1e-3)
 
@@ -597,12 +620,12 @@ def build_scene(
         vis[path].set_object(obj)
 
     # Framing: put the centre of the swept volume at the orbit centre (world origin of the
-    # viewer), and the camera at a distance that fits the bounding sphere into the view.
+    # viewer), and the camera on the view direction at a distance that fits the whole motion.
     shift = np.eye(4)
     shift[:3, 3] = -centre
     for node in ("/meshcat", "/Grid", "/Axes"):
         vis[node].set_transform(shift)
-    distance = 0.9 * radius / math.sin(math.radians(CAMERA_FOV_DEG) / 2)
+    distance = _fit_distance(np.concatenate(spheres), centre, direction)
     offset = distance * direction
     # The camera lives in /Cameras/default/rotated, which is y-up: world (x, y, z) -> (x, z, -y).
     vis["/Cameras/default/rotated/<object>"].set_property(
@@ -693,10 +716,17 @@ def write_animation(
 ) -> Path:
     """Write :func:`animation_html` to ``path`` atomically and return the path.
 
-    On bad input nothing is written (the error is raised before the file is touched).
+    On bad input nothing is written (the error is raised before the file is touched). The file
+    gets the usual permissions for a new file (``0o666`` minus the umask), not the private
+    ``0o600`` of the temporary file: it is meant to be opened, shared or served.
     """
     html = animation_html(robot, times, q, waypoints, **options)
-    return write_text_atomic(path, html)
+    umask = os.umask(0)
+    os.umask(umask)
+    with atomic_path(path) as tmp:
+        tmp.write_text(html, encoding="utf-8")
+        os.chmod(tmp, 0o666 & ~umask)
+    return Path(path)
 
 
 __all__ = [

@@ -1,0 +1,171 @@
+#!/usr/bin/env python
+"""Wall time of 15,000 evaluations of F1 (sphere, 30-D, [-100, 100]) per algorithm.
+
+Usage::
+
+    python scripts/bench_optimizers.py [--repeats 5] [--fes 15000] [--no-peers]
+        [--study] [--write-docs]
+
+Prints, side by side in the same run, the median wall time over ``--repeats`` runs of each of
+our algorithms and of peer libraries' algorithms at the same budget (niapy GWO and PSO, from
+the optional ``compare`` extra; "not installed" when niapy is missing). Target: each of ours
+<= 30 ms per 15,000 evaluations. ``--study`` also times the whole
+``scripts/benchmark_functions.py --runs 30 --budget both`` (target <= 120 s) into a temporary
+folder. ``--write-docs`` writes the numbers into the "Optimizers" section of
+``docs/performance.md`` (other sections are left untouched). Machine load from other processes
+makes the numbers pessimistic; the load average is printed with them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from planner._io import REPO_ROOT, write_text_atomic
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+OURS = [
+    ("fho (paper)", "fho", {"variant": "paper"}),
+    ("fho (matlab)", "fho", {"variant": "matlab"}),
+    ("tent-fho", "tent-fho", {}),
+    ("tfho", "tfho", {}),
+    ("pso", "pso", {}),
+    ("gwo", "gwo", {}),
+    ("woa", "woa", {}),
+]
+
+
+def _median_time(fn, repeats: int) -> tuple[float, float]:
+    times, vals = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        vals.append(fn())
+        times.append(time.perf_counter() - t)
+    return float(np.median(times)), float(np.median(vals))
+
+
+def bench_ours(fes: int, repeats: int) -> list[tuple[str, float, float, int]]:
+    from planner.benchmarks import FUNCTIONS
+    from planner.optimize import minimize
+
+    f1 = FUNCTIONS["F1"]
+    rows = []
+    for label, alg, opts in OURS:
+        minimize(f1, f1.bounds, alg, max_fes=2000, seed=0, **opts)  # warm-up
+        counter = {"n": 0}
+
+        def run(alg=alg, opts=opts, counter=counter):
+            counter["n"] += 1
+            r = minimize(f1, f1.bounds, alg, max_fes=fes, seed=counter["n"], **opts)
+            assert r.nfev == fes
+            return r.fun
+
+        t, v = _median_time(run, repeats)
+        rows.append((label, t, v, fes))
+    return rows
+
+
+def bench_peers(fes: int, repeats: int) -> list[tuple[str, float | None, float | None, str]]:
+    try:
+        import niapy
+        from niapy.algorithms.basic import GreyWolfOptimizer, ParticleSwarmAlgorithm
+        from niapy.problems import Sphere
+        from niapy.task import Task
+    except ImportError:
+        return [("niapy GWO", None, None, "not installed (pip install '.[compare]')"),
+                ("niapy PSO", None, None, "not installed (pip install '.[compare]')")]
+    rows = []
+    for label, cls in (("GWO", GreyWolfOptimizer), ("PSO", ParticleSwarmAlgorithm)):
+        counter = {"n": 0}
+
+        def run(cls=cls, counter=counter):
+            counter["n"] += 1
+            task = Task(problem=Sphere(dimension=30, lower=-100, upper=100), max_evals=fes)
+            _, f = cls(population_size=30, seed=counter["n"]).run(task)
+            return f
+
+        t, v = _median_time(run, repeats)
+        rows.append((f"niapy {niapy.__version__} {label}", t, v, "one solution per call"))
+    return rows
+
+
+def time_study() -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "benchmark_functions.py"),
+                        "--runs", "30", "--budget", "both", "--quiet", "--out", tmp + "/b"],
+                       check=True)
+        return time.perf_counter() - t
+
+
+def write_docs(text: str) -> None:
+    path = REPO_ROOT / "docs" / "performance.md"
+    old = path.read_text(encoding="utf-8") if path.exists() else "# Performance\n"
+    section = "## Optimizers\n\n" + text.strip() + "\n"
+    pat = re.compile(r"^## Optimizers\n.*?(?=^## |\Z)", re.S | re.M)
+    if pat.search(old):
+        new = pat.sub(lambda _m: section + "\n", old, count=1)
+    else:
+        new = old.rstrip("\n") + "\n\n" + section
+    write_text_atomic(path, new.rstrip("\n") + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = _Parser(prog="bench_optimizers.py", description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--fes", type=int, default=15000)
+    p.add_argument("--no-peers", action="store_true")
+    p.add_argument("--study", action="store_true", help="also time the whole benchmark study")
+    p.add_argument("--write-docs", action="store_true")
+    args = p.parse_args(argv)
+    if args.repeats < 1 or args.fes < 100:
+        p.error(f"--repeats must be >= 1 and --fes >= 100, got {args.repeats}, {args.fes}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    ours = bench_ours(args.fes, args.repeats)
+    peers = [] if args.no_peers else bench_peers(args.fes, args.repeats)
+    load2 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines = [
+        f"Wall time of {args.fes:,} evaluations of F1 (sphere, 30-D), population 30, median of "
+        f"{args.repeats} runs, measured by `scripts/bench_optimizers.py` on "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
+        f"{load:.1f} -> {load2:.1f} (other processes running: numbers are pessimistic).",
+        "",
+        "| algorithm | median time (ms) | target | median final F1 |",
+        "|---|---|---|---|",
+    ]
+    for label, t, v, _ in ours:
+        ok = "ok" if t <= 0.030 else "**missed**"
+        lines.append(f"| {label} (ours) | {t * 1e3:.1f} | <= 30 ms {ok} | {v:.3g} |")
+    for label, t, v, note in peers:
+        if t is None:
+            lines.append(f"| {label} | {note} | - | - |")
+        else:
+            lines.append(f"| {label} | {t * 1e3:.1f} | ({note}) | {v:.3g} |")
+    if args.study:
+        s = time_study()
+        ok = "ok" if s <= 120 else "**missed**"
+        lines += ["", f"Whole study `benchmark_functions.py --runs 30 --budget both` (all cores): "
+                  f"{s:.1f} s (target <= 120 s: {ok})."]
+    text = "\n".join(lines)
+    print(text)
+    if args.write_docs:
+        write_docs(text)
+        print("\nwrote the 'Optimizers' section of docs/performance.md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,216 @@
+"""End to end: `planner plan` on the paper's IRB 2600 case and on a UR5 waypoint file.
+
+Runs the real command (few ablation runs) into tmp_path and checks every output of issue 5,
+the consistency between report.json and trajectory.csv, the limits at every sample, the
+waypoints at the knots, the paper's totals, and the bad-input contract (exit 2, one line, no
+output folder).
+"""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planner._io import REPO_ROOT
+
+TABLE10_SUMS = np.array([4.1330, 1.5112, 0.3000, 0.6496, 0.3000, 9.8808])
+V80 = math.radians(80.0)
+
+
+def _plan(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "planner", "plan", "--quiet", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
+    )
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("irb")
+    out = tmp / "irb2600"
+    res = _plan("--out", str(out), "--runs", "3", cwd=tmp)
+    assert res.returncode == 0, res.stderr
+    rows = list(csv.reader((out / "trajectory.csv").open(encoding="utf-8")))
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    return out, report, header, data
+
+
+def test_every_output_exists(paper_run):
+    out, _, _, _ = paper_run
+    for name in ("report.md", "report.json", "trajectory.csv", "animation.html"):
+        assert (out / name).is_file(), name
+    for name in ("joints.png", "ee_path.png", "ablation.png", "toppra.png"):
+        png = (out / "figures" / name).read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000, name
+    html = (out / "animation.html").read_text(encoding="utf-8")
+    assert "<html" in html.lower()
+    assert not list(out.parent.glob(".irb2600.*")), "temporary folders left behind"
+
+
+def test_report_json_has_the_contract_keys(paper_run):
+    _, rep, _, _ = paper_run
+    assert rep["robot"] == "irb2600-paper"
+    assert rep["limits_preset"] == "paper"
+    assert rep["seed"] == 0
+    assert rep["plan"] == "synchronized_coupled"
+    assert np.shape(rep["waypoints_rad"]) == (4, 6)
+    for k in ("max_position_error_m", "max_orientation_error_rad", "max_deviation_from_table8_rad"):
+        assert rep["ik"][k] is not None
+    assert rep["ik"]["max_position_error_m"] < 1e-6
+    assert rep["ik"]["max_deviation_from_table8_rad"] < 1e-4
+    pj = rep["per_joint"]
+    assert np.shape(pj["durations_s"]) == (6, 3)
+    assert len(pj["totals_s"]) == 6 and len(pj["reference_optimum_s"]) == 6
+    for key in ("synchronized_max", "synchronized_coupled", "manual"):
+        assert len(rep[key]["durations_s"]) == 3
+        assert set(rep[key]) >= {"durations_s", "total_s", "feasible"}
+    tp = rep["toppra"]
+    assert len(tp["acceleration_limits_rad_s2"]) == 6
+    assert tp["same_path_total_s"] > 0 and tp["spline_path_total_s"] > 0
+    ab = rep["ablation"]
+    assert (ab["runs"], ab["max_fes"], ab["pop_size"], ab["joint"]) == (3, 15000, 30, 1)
+    for name in ("FHO", "Tent-FHO", "TFHO"):
+        assert set(ab[name]) >= {"best", "mean", "std"}
+    assert set(rep["timings_s"]) >= {"ik", "per_joint", "synchronize", "ablation", "toppra"}
+
+
+def test_paper_numbers(paper_run):
+    _, rep, _, _ = paper_run
+    totals = np.array(rep["per_joint"]["totals_s"])
+    assert np.all(totals <= TABLE10_SUMS + 0.001)
+    # each per-joint optimum is the reference optimum (gap below 1e-6 s)
+    assert np.all(np.abs(totals - np.array(rep["per_joint"]["reference_optimum_s"])) < 1e-6)
+    for key in ("synchronized_max", "synchronized_coupled"):
+        assert rep[key]["feasible"]
+        assert rep[key]["total_s"] <= 9.881
+    assert rep["synchronized_coupled"]["total_s"] <= rep["synchronized_max"]["total_s"] + 1e-9
+    assert rep["manual"]["total_s"] == 12.0 and rep["manual"]["feasible"]
+    assert round(rep["reduction_vs_manual_percent"], 2) == 17.66
+    tfho = rep["ablation"]["TFHO"]
+    assert tfho["mean"] <= 4.1331 and tfho["std"] <= 0.0023
+    # TOPP-RA on the same path is the lower bound for that path under the same limits
+    assert rep["toppra"]["same_path_total_s"] <= rep["synchronized_coupled"]["total_s"]
+
+
+def test_trajectory_csv_matches_report(paper_run):
+    _, rep, header, data = paper_run
+    n = 6
+    expect = ["t"] + [f"{p}{j}" for p in ("q", "qd", "qdd", "qddd") for j in range(1, n + 1)]
+    assert header == expect
+    t = data[:, 0]
+    q, qd, qdd = data[:, 1:7], data[:, 7:13], data[:, 13:19]
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0) and np.max(np.diff(t)) <= 0.01 + 1e-12
+    d = np.array(rep["synchronized_coupled"]["durations_s"])
+    knots = np.concatenate([[0.0], np.cumsum(d)])
+    assert t[-1] == pytest.approx(rep["synchronized_coupled"]["total_s"], abs=1e-9)
+    W = np.array(rep["waypoints_rad"])
+    for k, tk in enumerate(knots):
+        i = int(np.argmin(np.abs(t - tk)))
+        assert abs(t[i] - tk) < 1e-9, f"knot {k} missing"
+        np.testing.assert_allclose(q[i], W[k], atol=1e-9)
+    # rest at both ends
+    assert np.max(np.abs(qd[[0, -1]])) < 1e-9 and np.max(np.abs(qdd[[0, -1]])) < 1e-9
+    # limits at every sample (the plan's only limit: 80 deg/s)
+    assert np.max(np.abs(qd)) <= V80 * (1 + 1e-9)
+    assert rep["checks"]["samples"] == len(t)
+    # peaks in report.json agree with the samples
+    pv = np.array(rep["synchronized_coupled"]["peak_velocity_rad_s"])
+    assert np.all(np.max(np.abs(qd), axis=0) <= pv + 1e-9)
+    np.testing.assert_allclose(np.max(np.abs(qd), axis=0), pv, rtol=1e-3, atol=1e-6)
+
+
+def test_report_md_names_the_paper_tables(paper_run):
+    out, _, _, _ = paper_run
+    md = (out / "report.md").read_text(encoding="utf-8")
+    for s in ("Table 8", "Table 9", "Table 10", "9.88", "17.66", "TOPP-RA", "paper"):
+        assert s in md, s
+
+
+def _bad(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    out = tmp_path / "out"
+    res = _plan("--out", str(out), "--runs", "0", "--fes", "600", *args, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not out.exists()
+    assert not list(tmp_path.glob(".out.*"))
+    return res
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "wp.toml"
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+JOINTS = "joints_deg = [[0,-90,90,0,90,0],[20,-80,80,0,90,0],[40,-70,70,0,90,0],[60,-60,60,0,90,0]]"
+
+
+def test_unknown_robot_exits_2(tmp_path):
+    res = _bad(tmp_path, "--robot", "no-such-robot", "--waypoints", "x.toml")
+    assert "no-such-robot" in res.stderr
+
+
+def test_malformed_waypoint_file_exits_2(tmp_path):
+    wp = _write(tmp_path, f"[waypoints]\n{JOINTS}\n[limits]\nvelocity_deg_s = 'fast'\n")
+    res = _bad(tmp_path, "--robot", "ur5", "--waypoints", str(wp))
+    assert "velocity_deg_s" in res.stderr
+
+
+def test_unreachable_cartesian_waypoint_exits_2(tmp_path):
+    wp = _write(
+        tmp_path,
+        "[waypoints]\npositions_m = [[0.4,0.1,0.4],[0.4,0.2,0.4],[5.0,5.0,5.0],[0.3,0.3,0.4]]\n"
+        "[limits]\nvelocity_deg_s = 90.0\n",
+    )
+    res = _bad(tmp_path, "--robot", "ur5", "--waypoints", str(wp))
+    assert "waypoint 3" in res.stderr and "unreachable" in res.stderr
+
+
+def test_limits_with_no_feasible_timing_exit_2(tmp_path):
+    wp = _write(tmp_path, f"[waypoints]\n{JOINTS}\n[limits]\nvelocity_deg_s = 1.0\n")
+    res = _bad(tmp_path, "--robot", "ur5", "--waypoints", str(wp))
+    assert "no timing" in res.stderr
+
+
+def test_any_robot_from_a_file_and_rerun_replaces_the_folder(tmp_path):
+    out = tmp_path / "ur5"
+    out.mkdir()
+    (out / "stale.txt").write_text("old", encoding="utf-8")
+    wp = REPO_ROOT / "robots" / "examples" / "ur5_waypoints.toml"
+    res = _plan(
+        "--robot",
+        "ur5",
+        "--waypoints",
+        str(wp),
+        "--out",
+        str(out),
+        "--runs",
+        "0",
+        "--fes",
+        "3000",
+        "--no-animation",
+        cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr
+    assert not (out / "stale.txt").exists()
+    rep = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert rep["robot"] == "ur5" and rep["synchronized_coupled"]["feasible"]
+    data = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    lim = rep["limits"]
+    assert np.max(np.abs(data[:, 7:13]) / np.array(lim["velocity_rad_s"])) <= 1 + 1e-9
+    assert np.max(np.abs(data[:, 13:19]) / np.array(lim["acceleration_rad_s2"])) <= 1 + 1e-9
+    np.testing.assert_allclose(data[-1, 1:7], np.array(rep["waypoints_rad"])[3], atol=1e-9)
+    # a failing run leaves the previous folder as it was
+    bad = _write(tmp_path, f"[waypoints]\n{JOINTS}\n[limits]\nvelocity_deg_s = 1.0\n")
+    res2 = _plan("--robot", "ur5", "--waypoints", str(bad), "--out", str(out), cwd=tmp_path)
+    assert res2.returncode == 2
+    assert (out / "report.json").is_file()
