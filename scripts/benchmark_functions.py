@@ -5,7 +5,7 @@ Usage::
 
     python scripts/benchmark_functions.py [--runs 30] [--budget iterations|fes|both]
         [--jobs N] [--out DIR] [--functions F1,F2,...] [--no-shifted] [--seed S]
-        [--dask-scheduler tcp://host:8786]
+        [--dask-scheduler tcp://host:8786] [--from-results results.json]
 
 Writes ``report.md``, ``results.json`` and PNG figures into ``DIR`` (default
 ``out/benchmarks/``), atomically. ``--jobs -1`` (default) uses all cores through joblib;
@@ -41,6 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=2026)
     p.add_argument("--dask-scheduler", default=None, help="Dask scheduler address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--from-results", default=None, metavar="JSON",
+                   help="only rewrite report and figures from an existing results.json")
     args = p.parse_args(argv)
     if args.runs < 2:
         p.error(f"--runs must be >= 2, got {args.runs}")
@@ -53,6 +55,19 @@ def main(argv: list[str] | None = None) -> int:
         funcs = tuple(f.strip() for f in args.functions.split(",") if f.strip())
     else:
         funcs = tuple(FUNCTIONS) + (() if args.no_shifted else tuple(SHIFTED))
+    if args.from_results:
+        import json
+
+        try:
+            with open(args.from_results, encoding="utf-8") as fh:
+                results = json.load(fh)
+            results.pop("analysis", None)
+            out = write_outputs(results, args.out)
+        except (PlannerError, ValueError, OSError, KeyError) as exc:
+            print(f"benchmark_functions.py: error: {exc}", file=sys.stderr)
+            return 2
+        print(f"rewrote {out}/report.md and figures from {args.from_results}")
+        return 0
     try:
         cfg = StudyConfig(runs=args.runs, budgets=budgets, functions=funcs, seed=args.seed)
         cfg.validate()

@@ -213,6 +213,7 @@ def check_drawn_framed_and_moving(html: Path, blank_control: bool = False) -> di
 # ------------------------------------------------------------------------------ scene contents
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # meshcat's server imports old zmq API
 def test_offline_window_sends_what_a_meshcat_server_stores(toy: SimpleNamespace) -> None:
     """Cross-check: the offline recorder and a real Meshcat server hold the same commands."""
     t, q = monotone_motion(np.zeros(3), np.array([1.0, -0.5, 0.8]), 2.0, n=50)
@@ -343,6 +344,11 @@ def test_read_trajectory_csv_round_trip(tmp_path: Path) -> None:
     times, qq = read_trajectory_csv(write_csv(tmp_path / "ok.csv", t, q), nq=3)
     np.testing.assert_allclose(times, t)
     np.testing.assert_allclose(qq, q, rtol=1e-9)
+    # numpy.savetxt's default "# " header comment and t,q1..qn only are accepted too.
+    plain = tmp_path / "plain.csv"
+    np.savetxt(plain, np.column_stack([t, q]), delimiter=",", header="t,q1,q2,q3")
+    times, qq = read_trajectory_csv(plain)
+    np.testing.assert_allclose(qq, q)
 
 
 @pytest.mark.parametrize(
@@ -434,3 +440,19 @@ def test_cli_writes_the_animation(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert cli_main(args) == 0
     assert out.is_file() and "wrote" in capsys.readouterr().out
     assert len(commands_of(out.read_text())) > 10
+
+
+def test_cli_ur5_with_waypoint_file(tmp_path: Path) -> None:
+    from planner._io import robots_dir
+
+    qa = np.radians([0.0, -90.0, 90.0, -90.0, -90.0, 0.0])
+    qb = np.radians([120.0, -80.0, 95.0, -100.0, -90.0, 60.0])
+    t, q = monotone_motion(qa, qb, 2.0, n=101)
+    csv_path = write_csv(tmp_path / "ur5.csv", t, q)
+    out = tmp_path / "ur5.html"
+    wp_file = robots_dir() / "examples" / "ur5_waypoints.toml"
+    args = ["animate", "--robot", "ur5", "--trajectory", str(csv_path), "-o", str(out)]
+    assert cli_main([*args, "--waypoints", str(wp_file)]) == 0
+    cmds = commands_of(out.read_text())
+    markers = [c for c in cmds if c["type"] == "set_object" and "/waypoints/" in c["path"]]
+    assert len(markers) == 4

@@ -94,6 +94,22 @@ def test_cubic_candidates_against_numpy_roots():
             assert np.min(np.abs(s[:, i] - r)) < 1e-8
 
 
+def test_cubic_candidates_few_nearly_quadratic_entries():
+    # a handful of nearly quadratic cubics take the scalar path
+    rng = np.random.default_rng(2)
+    for trial in range(200):
+        coef = rng.normal(size=(4, 3))
+        coef[0] *= 10 ** rng.uniform(-12, -2.1, 3)
+        if trial % 7 == 0:
+            coef[0, 0] = 0.0
+        s = _cubic_candidates(*coef)
+        for i in range(3):
+            roots = np.roots(coef[:, i])
+            real = roots[np.abs(roots.imag) < 1e-9].real
+            for r in real[(real > 1e-9) & (real < 1 - 1e-9)]:
+                assert np.min(np.abs(s[:, i] - r)) < 1e-8
+
+
 def test_peaks_vectorised_over_batch_and_joints():
     rng = np.random.default_rng(5)
     w = rng.uniform(-2, 2, (4, 3))

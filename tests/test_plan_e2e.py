@@ -214,3 +214,53 @@ def test_any_robot_from_a_file_and_rerun_replaces_the_folder(tmp_path):
     res2 = _plan("--robot", "ur5", "--waypoints", str(bad), "--out", str(out), cwd=tmp_path)
     assert res2.returncode == 2
     assert (out / "report.json").is_file()
+
+
+# ---- library level (fast) -------------------------------------------------------------------
+
+
+def test_scaled_objective_lands_on_the_limit_and_matches_the_penalty_form():
+    from planner.case.pipeline import ScaledObjective
+    from planner.trajectory.limits import JointLimits, check_feasibility
+    from planner.trajectory.timing import JointTimingProblem
+
+    W = np.array(
+        [
+            [-0.1974, 2.6103, -1.4271, -0.0014, -0.1634, 1.2424],
+            [0.2113, 2.7113, -1.4272, -0.0608, -0.1603, 1.8252],
+            [1.7682, 3.6742, -1.4272, -0.0764, -0.1623, 0.5747],
+            [2.6180, 3.8563, -1.4272, -0.0005, -0.1668, 1.5479],
+        ]
+    )
+    lim = JointLimits.uniform(1, velocity=V80, acceleration=0.3)
+    obj = ScaledObjective(W[:, :1], lim, 0.1, 4.0)
+    pen = JointTimingProblem(W[:, 0], lim, (0.1, 4.0))
+    X = np.random.default_rng(1).uniform(0.1, 4.0, (200, 3))
+    T = obj.scaled(X)
+    f = obj(X)
+    inside = T.max(axis=1) <= 4.0
+    rep = check_feasibility(W[:, :1], T[inside], lim)
+    assert rep.feasible.all()
+    # scaled timings sit on a limit: the peak of velocity or acceleration equals it
+    ratio = np.maximum(rep.peaks.qd[:, 0] / V80, np.sqrt(rep.peaks.qdd[:, 0] / 0.3))
+    at_box = np.isclose(T[inside].min(axis=1), 0.1)
+    assert np.allclose(ratio[~at_box], 1.0, rtol=1e-9)
+    # the value is the total of the scaled timing, equal to the penalty form's value there
+    np.testing.assert_allclose(f[inside], T[inside].sum(axis=1))
+    np.testing.assert_allclose(pen(T[inside]), T[inside].sum(axis=1))
+    assert np.all(f[~inside] > 1000.0)
+
+
+def test_datasheet_case_maps_the_waypoints_into_the_abb_ranges():
+    from planner.case.pipeline import load_paper_case
+    from planner.kinematics.irb2600 import ABB_LOWER, ABB_UPPER, paper_to_abb
+
+    case = load_paper_case("datasheet")
+    assert case.robot_name == "irb2600" and case.limits_preset == "datasheet"
+    np.testing.assert_allclose(case.waypoints, paper_to_abb(case.waypoints_paper_convention))
+    assert np.all((case.waypoints >= ABB_LOWER) & (case.waypoints <= ABB_UPPER))
+    # the same tool positions in both conventions (the tool frames differ by Rz(90 deg) only)
+    assert case.ik["max_mapped_tool_position_difference_m"] < 1e-9
+    np.testing.assert_allclose(case.limits.velocity, np.radians([175, 175, 175, 360, 360, 500]))
+    assert case.limits.acceleration is not None
+    assert any("ASSUMPTIONS" in n for n in case.notes)

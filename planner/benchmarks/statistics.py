@@ -78,17 +78,26 @@ def auc_log(frac: np.ndarray, best: np.ndarray, f_opt: float = 0.0, tiny: float 
 @dataclass(frozen=True)
 class WilcoxonResult:
     """Two-sided Wilcoxon signed-rank test: ``W = min(W+, W-)``, ``z`` (<= 0), ``p``, ``n``
-    (non-zero differences) and ``median_diff = median(a - b)`` (negative: ``a`` lower)."""
+    (non-zero differences), the rank sums ``w_plus`` (pairs with ``a > b``) and ``w_minus``,
+    and ``median_diff = median(a - b)``. ``a_lower`` is ``True`` when ``W- > W+`` (``a`` tends
+    to be the lower sample)."""
 
     w: float
     z: float
     p: float
     n: int
     median_diff: float
+    w_plus: float = 0.0
+    w_minus: float = 0.0
+
+    @property
+    def a_lower(self) -> bool:
+        return self.w_minus > self.w_plus
 
     def as_dict(self) -> dict[str, float]:
         return {"W": self.w, "Z": self.z, "p": self.p, "n": self.n,
-                "median_diff": self.median_diff}
+                "median_diff": self.median_diff, "W+": self.w_plus, "W-": self.w_minus,
+                "a_lower": self.a_lower}
 
 
 def wilcoxon(a: np.ndarray, b: np.ndarray) -> WilcoxonResult:
@@ -102,7 +111,10 @@ def wilcoxon(a: np.ndarray, b: np.ndarray) -> WilcoxonResult:
         return WilcoxonResult(0.0, 0.0, 1.0, 0, med)
     res = stats.wilcoxon(a, b, method="approx", correction=False)
     z = float(res.zstatistic)
-    return WilcoxonResult(float(res.statistic), z, float(res.pvalue), n, med)
+    nz = d[d != 0]
+    ranks = stats.rankdata(np.abs(nz))
+    return WilcoxonResult(float(res.statistic), z, float(res.pvalue), n, med,
+                          float(ranks[nz > 0].sum()), float(ranks[nz < 0].sum()))
 
 
 def wilcoxon_z_from_w(w: float, n: int) -> float:

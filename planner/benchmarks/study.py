@@ -56,6 +56,9 @@ BUDGET_LABELS = {
     "fes": "15,000 evaluations (equal budget, the fair comparison)",
 }
 
+#: Errors below this are drawn at this value in Figure 6 (the log-error AUC floor).
+PLOT_FLOOR = 1e-100
+
 #: Number of points of the stored convergence curves.
 CURVE_POINTS = 101
 
@@ -70,7 +73,8 @@ class Entry:
 
 
 #: The columns: the paper's five (TFHO = package defaults; FHO = the authors' MATLAB variant, the
-#: one whose numbers match the paper's FHO row) plus the paper-variant FHO that TFHO builds on.
+#: one whose numbers match the paper's FHO row) plus the paper-variant FHO that TFHO builds on
+#: and TFHO built on the MATLAB variant (same core as the FHO column).
 DEFAULT_ENTRIES: tuple[Entry, ...] = (
     Entry("TFHO", "tfho"),
     Entry("FHO", "fho", {"variant": "matlab"}),
@@ -78,6 +82,7 @@ DEFAULT_ENTRIES: tuple[Entry, ...] = (
     Entry("GWO", "gwo"),
     Entry("WOA", "woa"),
     Entry("FHO-paper", "fho", {"variant": "paper"}),
+    Entry("TFHO-matlab", "tfho", {"variant": "matlab"}),
 )
 PAPER_COLUMNS = ("TFHO", "FHO", "PSO", "GWO", "WOA")
 
@@ -357,10 +362,11 @@ def _diff_paragraphs(t3: dict, labels: list[str], paper: dict) -> list[str]:
                 notes.append(f"the paper's {c} BEST {_fmt(pv['best'][j])} exceeds its MEAN "
                              f"{_fmt(pv['mean'][j])}, which is impossible")
         if f == "F4":
+            best_ours = min(t3[f][c]["best"] for c in labels)
             notes.append("the paper's TFHO/FHO/GWO Rosenbrock values of ~1e-7..1e-40 are not "
                          "credible: Rosenbrock's minimum (x = 1) lies at the end of a narrow "
-                         "curved valley that none of these methods follows to such precision in "
-                         "this budget; we do not tune toward them")
+                         "curved valley; the best of all our runs of all algorithms is "
+                         f"{_fmt(best_ours)}; we do not tune toward them")
         if diffs or notes:
             text = f"**{f}.** "
             if diffs:
@@ -472,14 +478,23 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
                         pz, pp = "-", "-"
                     L.append(f"| {lab} | {r_['Z']:.3f} | {_fmt(r_['p'])} | {g_['Z']:.3f} | "
                              f"{_fmt(g_['p'])} | {g_['median_diff']:.3g} | {pz} | {pp} |")
-                for lab in labels:
-                    if lab == "TFHO":
-                        continue
-                    g_ = a["table5"]["auc_log"][lab]
-                    if not (g_["p"] <= 0.05 and g_["median_diff"] < 0):
-                        L.append(f"\n**TFHO is not significantly better than {lab}** on the "
-                                 f"log-error AUC (Z = {g_['Z']:.3f}, p = {_fmt(g_['p'])}, median "
-                                 f"difference TFHO - {lab} = {g_['median_diff']:.3g}).")
+                L.append("\nZ <= 0 always (W is the smaller rank sum); the direction is given "
+                         "by which rank sum is larger, reported below.")
+                for kind in ("auc_raw", "auc_log"):
+                    for lab in labels:
+                        if lab == "TFHO":
+                            continue
+                        g_ = a["table5"][kind][lab]
+                        sig = g_["p"] <= 0.05
+                        if sig and g_["a_lower"]:
+                            continue
+                        what = ("significantly WORSE than" if sig else
+                                "not significantly different from")
+                        L.append(f"\n**TFHO is {what} {lab}** on {kind} (Z = {g_['Z']:.3f}, "
+                                 f"p = {_fmt(g_['p'])}, W+ = {g_['W+']:.0f}, "
+                                 f"W- = {g_['W-']:.0f}: "
+                                 f"TFHO has the {'lower' if g_['a_lower'] else 'higher'} AUC "
+                                 "in most pairs).")
         if shifted:
             L.append(f"\n### Shifted functions ({budget}): mean final error (optimum moved off "
                      "the origin)\n")
@@ -549,12 +564,12 @@ def write_figures(results: dict, analysis: dict, out: Path) -> list[str]:
                 ax = axes[k // ncol][k % ncol]
                 for lab in labels:
                     c = idx[(budget, lab, f)]
-                    y = np.maximum(np.asarray(c["curve_median_error"]), 1e-300)
+                    y = np.maximum(np.asarray(c["curve_median_error"]), PLOT_FLOOR)
                     ax.semilogy(c["curve_x"], y, label=lab, lw=1.2)
                 ax.set_title(f"{f}: {get(f).label}", fontsize=9)
                 ax.set_xlabel("iteration" if budget == "iterations" else "evaluations",
                               fontsize=8)
-                ax.set_ylabel("median f - f*", fontsize=8)
+                ax.set_ylabel("median f - f* (floor 1e-100)", fontsize=8)
                 ax.tick_params(labelsize=7)
             for k in range(len(funcs), nrow * ncol):
                 axes[k // ncol][k % ncol].axis("off")

@@ -116,10 +116,11 @@ def plot_ablation(
     reference: float | None = None,
     title: str = "",
 ) -> Path:
-    """Figure 8: mean best-so-far value against evaluations, one curve per algorithm.
+    """Figure 8: best-so-far value against evaluations, one curve per algorithm.
 
-    ``curves[name]``: one ``(nfev (k,), best (k,))`` pair per run (s); the band is the
-    10-90 % range over the runs; ``reference``: the reference optimum (dashed).
+    ``curves[name]``: one ``(nfev (k,), best (k,))`` pair per run (s). Left: the median gap to
+    ``reference`` (the reference optimum) on a log scale, with the 10-90 % band over the runs;
+    right: the mean best-so-far total near the optimum (Figure 8's view).
     """
     fig, (ax, axz) = plt.subplots(1, 2, figsize=(11, 4.6))
     grid = np.linspace(0, max_fes, 301)[1:]
@@ -133,22 +134,35 @@ def plot_ablation(
             vals.append(v)
         arr = np.asarray(vals, dtype=float)
         arr[~np.isfinite(arr)] = np.nan
-        mean = np.nanmean(arr, axis=0)
-        lo, hi = np.nanpercentile(arr, 10, axis=0), np.nanpercentile(arr, 90, axis=0)
-        for a in (ax, axz):
-            (line,) = a.plot(grid, mean, lw=1.6, label=f"{name} (mean of {len(runs)})")
-            a.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.15)
-    for a in (ax, axz):
         if reference is not None:
-            a.axhline(reference, color="k", ls="--", lw=0.8, label="reference optimum")
+            gap = np.maximum(arr - reference, 1e-12)
+            med = np.nanmedian(gap, axis=0)
+            lo, hi = np.nanpercentile(gap, 10, axis=0), np.nanpercentile(gap, 90, axis=0)
+            (line,) = ax.semilogy(grid, med, lw=1.6, label=f"{name} (median of {len(runs)})")
+            ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.15)
+        else:
+            (line,) = ax.plot(grid, np.nanmedian(arr, axis=0), lw=1.6, label=name)
+        axz.plot(
+            grid,
+            np.nanmean(arr, axis=0),
+            lw=1.6,
+            color=line.get_color(),
+            label=f"{name} (mean of {len(runs)})",
+        )
+    if reference is not None:
+        ax.set_ylabel("best - reference optimum (s)")
+        axz.axhline(reference, color="k", ls="--", lw=0.8, label="reference optimum")
+        axz.set_ylim(reference - 0.002, reference + 0.06)
+    else:
+        ax.set_ylabel("best total time (s)")
+    for a in (ax, axz):
         a.set_xlabel("function evaluations")
         a.grid(alpha=0.3)
-    ax.set_ylabel("best total time t1 + t2 + t3 (s)")
-    ax.set_title("convergence")
-    if reference is not None:
-        axz.set_ylim(reference - 0.002, reference + 0.05)
-    axz.set_title("zoom near the optimum")
+    ax.set_title("gap to the optimum (10-90 % band)")
+    axz.set_ylabel("best total time t1 + t2 + t3 (s)")
+    axz.set_title("mean best-so-far near the optimum")
     ax.legend(fontsize=8)
+    axz.legend(fontsize=8)
     fig.suptitle(title or "Ablation: convergence curves")
     fig.tight_layout()
     return _save(fig, path)

@@ -604,104 +604,130 @@ def _ablation_run(
     return total, feas, np.asarray(res.history.nfev), np.asarray(res.history.best)
 
 
-def _ablation_batch(args_list: list[tuple]) -> list[tuple]:
-    return [_ablation_run(*a) for a in args_list]
+def _ablation_indexed(item: tuple[int, tuple]) -> tuple[int, tuple]:
+    return item[0], _ablation_run(*item[1])
 
 
-def _run_parallel(args: list[tuple], n_jobs: int, progress: Progress | None) -> list[tuple]:
-    """Run :func:`_ablation_run` on every argument tuple, in ``n_jobs`` processes.
+class _AblationRunner:
+    """The ablation runs, started early in worker processes so that they overlap the other
+    phases of the pipeline (they depend on nothing but the case).
 
-    On Linux the extra processes are forked (no re-import, ~ms to start) and this process
-    computes one share itself; elsewhere joblib's loky backend is used. Results keep the order
-    of ``args``.
+    With ``n_jobs > 1`` on a platform with ``fork``, ``n_jobs`` forked workers (no re-import,
+    milliseconds to start) take the runs as soon as :meth:`start` is called; :meth:`collect`
+    waits for them. Otherwise (``n_jobs == 1``, or no fork: joblib's loky backend) the runs
+    happen in :meth:`collect`. Results keep the order of the jobs; each run has its own seed, so
+    the numbers do not depend on ``n_jobs``.
     """
-    n_jobs = max(1, min(int(n_jobs), len(args)))
-    if n_jobs == 1:
-        out = []
-        for a in args:
-            out.append(_ablation_run(*a))
-            if progress:
-                progress("ablation", 1)
-        return out
-    chunks = [args[i::n_jobs] for i in range(n_jobs)]
-    import multiprocessing as mp
 
-    try:
-        ctx = mp.get_context("fork")
-    except ValueError:  # pragma: no cover - no fork on this platform
-        from joblib import Parallel, delayed
-
-        parts = Parallel(n_jobs=n_jobs)(delayed(_ablation_batch)(ch) for ch in chunks)
-        if progress:
-            progress("ablation", len(args))
-    else:
-        with ctx.Pool(n_jobs - 1) as pool:
-            pending = [pool.apply_async(_ablation_batch, (ch,)) for ch in chunks[1:]]
-            mine = []
-            for a in chunks[0]:
-                mine.append(_ablation_run(*a))
-                if progress:
-                    progress("ablation", n_jobs)  # the other processes run at the same pace
-            parts = [mine] + [p.get() for p in pending]
-    out: list[tuple | None] = [None] * len(args)
-    for c_idx, part in enumerate(parts):
-        for k, r in enumerate(part):
-            out[c_idx + k * n_jobs] = r
-    return out  # type: ignore[return-value]
-
-
-def _run_ablation(
-    case: Case,
-    kind: str,
-    runs: int,
-    pop_size: int,
-    max_fes: int,
-    seed: int,
-    n_jobs: int,
-    progress: Progress | None,
-) -> dict[str, Any]:
-    j = case.ablation_joint
-    w = case.waypoints[:, j : j + 1]
-    lim = case.limits.subset(j)
-    out: dict[str, Any] = {
-        "runs": int(runs),
-        "max_fes": int(max_fes),
-        "pop_size": int(pop_size),
-        "joint": int(j + 1),
-        "objective": kind,
-    }
-    if runs <= 0:
-        for name in ABLATION_ALGORITHMS:
-            out[name] = {"best": None, "mean": None, "std": None}
-        out["curves"] = {}
-        return out
-    jobs = []
-    for a_idx, (name, alg) in enumerate(ABLATION_ALGORITHMS.items()):
-        for r in range(runs):
-            s = int(np.random.SeedSequence([seed, 1000 + a_idx, r]).generate_state(1)[0])
-            jobs.append((name, (kind, w, lim, case.lower, case.upper, alg, pop_size, max_fes, s)))
-    args = [a for _, a in jobs]
-    results = _run_parallel(args, n_jobs, progress)
-    curves: dict[str, list] = {name: [] for name in ABLATION_ALGORITHMS}
-    finals: dict[str, list] = {name: [] for name in ABLATION_ALGORITHMS}
-    infeasible: dict[str, int] = dict.fromkeys(ABLATION_ALGORITHMS, 0)
-    for (name, _), (total, feas, nfev, best) in zip(jobs, results, strict=True):
-        finals[name].append(total if feas else math.nan)
-        infeasible[name] += 0 if feas else 1
-        # the curve in the same units as the final value (the objective's best-so-far)
-        curves[name].append((nfev, best))
-    for name in ABLATION_ALGORITHMS:
-        vals = np.asarray(finals[name], dtype=float)
-        good = vals[np.isfinite(vals)]
-        out[name] = {
-            "best": float(good.min()) if good.size else None,
-            "mean": float(good.mean()) if good.size else None,
-            "std": float(good.std(ddof=1)) if good.size > 1 else 0.0 if good.size else None,
-            "infeasible_runs": int(infeasible[name]),
-            "values": vals.tolist(),
+    def __init__(
+        self,
+        case: Case,
+        kind: str,
+        runs: int,
+        pop_size: int,
+        max_fes: int,
+        seed: int,
+        n_jobs: int,
+    ) -> None:
+        j = case.ablation_joint
+        w = case.waypoints[:, j : j + 1]
+        lim = case.limits.subset(j)
+        self.meta: dict[str, Any] = {
+            "runs": int(runs),
+            "max_fes": int(max_fes),
+            "pop_size": int(pop_size),
+            "joint": int(j + 1),
+            "objective": kind,
         }
-    out["curves"] = curves
-    return out
+        self.jobs: list[tuple[str, tuple]] = []
+        for a_idx, (name, alg) in enumerate(ABLATION_ALGORITHMS.items()):
+            for r in range(max(0, runs)):
+                s = int(np.random.SeedSequence([seed, 1000 + a_idx, r]).generate_state(1)[0])
+                self.jobs.append(
+                    (name, (kind, w, lim, case.lower, case.upper, alg, pop_size, max_fes, s))
+                )
+        self.n_jobs = max(1, min(int(n_jobs), len(self.jobs) or 1))
+        self._pool = None
+        self._iter = None
+        self.t_start = time.perf_counter()
+
+    def start(self) -> _AblationRunner:
+        """Hand the runs to forked workers (no-op for ``n_jobs == 1`` or no fork)."""
+        if self.n_jobs > 1 and self.jobs:
+            import multiprocessing as mp
+
+            try:
+                ctx = mp.get_context("fork")
+            except ValueError:  # pragma: no cover - no fork on this platform
+                return self
+            self._pool = ctx.Pool(self.n_jobs)
+            items = list(enumerate(a for _, a in self.jobs))
+            self._iter = self._pool.imap_unordered(_ablation_indexed, items, chunksize=2)
+        self.t_start = time.perf_counter()
+        return self
+
+    def close(self) -> None:
+        """Stop the workers (also on errors and Ctrl-C)."""
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def _results(self, progress: Progress | None) -> list[tuple]:
+        args = [a for _, a in self.jobs]
+        out: list[tuple | None] = [None] * len(args)
+        if self._iter is not None:
+            for i, r in self._iter:
+                out[i] = r
+                if progress:
+                    progress("ablation", 1)
+            self.close()
+        elif self.n_jobs > 1:  # pragma: no cover - platforms without fork
+            from joblib import Parallel, delayed
+
+            res = Parallel(n_jobs=self.n_jobs)(delayed(_ablation_run)(*a) for a in args)
+            out = list(res)
+            if progress:
+                progress("ablation", len(args))
+        else:
+            for i, a in enumerate(args):
+                out[i] = _ablation_run(*a)
+                if progress:
+                    progress("ablation", 1)
+        return out  # type: ignore[return-value]
+
+    def collect(self, progress: Progress | None = None) -> dict[str, Any]:
+        """Wait for every run; return the ablation summary (Table 9) with the curves."""
+        out = dict(self.meta)
+        if not self.jobs:
+            for name in ABLATION_ALGORITHMS:
+                out[name] = {"best": None, "mean": None, "std": None}
+            out["curves"] = {}
+            return out
+        try:
+            results = self._results(progress)
+        finally:
+            self.close()
+        curves: dict[str, list] = {name: [] for name in ABLATION_ALGORITHMS}
+        finals: dict[str, list] = {name: [] for name in ABLATION_ALGORITHMS}
+        infeasible: dict[str, int] = dict.fromkeys(ABLATION_ALGORITHMS, 0)
+        for (name, _), (total, feas, nfev, best) in zip(self.jobs, results, strict=True):
+            finals[name].append(total if feas else math.nan)
+            infeasible[name] += 0 if feas else 1
+            curves[name].append((nfev, best))
+        for name in ABLATION_ALGORITHMS:
+            vals = np.asarray(finals[name], dtype=float)
+            good = vals[np.isfinite(vals)]
+            out[name] = {
+                "best": float(good.min()) if good.size else None,
+                "mean": float(good.mean()) if good.size else None,
+                "std": float(good.std(ddof=1)) if good.size > 1 else 0.0 if good.size else None,
+                "infeasible_runs": int(infeasible[name]),
+                "values": vals.tolist(),
+            }
+        out["curves"] = curves
+        out["wall_s"] = time.perf_counter() - self.t_start
+        return out
 
 
 # ------------------------------------------------------------------------------------------
@@ -760,6 +786,37 @@ def plan_case(
     if objective not in OBJECTIVES:
         raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     timings = dict(case.timings)
+    # the ablation depends on nothing else: start it first, it overlaps the other phases
+    ablation_runner = _AblationRunner(case, objective, runs, pop_size, max_fes, seed, n_jobs)
+    try:
+        return _plan_phases(
+            case,
+            algorithm,
+            max_fes,
+            pop_size,
+            seed,
+            objective,
+            progress,
+            toppra,
+            timings,
+            ablation_runner.start(),
+        )
+    finally:
+        ablation_runner.close()
+
+
+def _plan_phases(
+    case: Case,
+    algorithm: str,
+    max_fes: int,
+    pop_size: int,
+    seed: int,
+    objective: str,
+    progress: Progress | None,
+    toppra: bool,
+    timings: dict[str, float],
+    ablation_runner: _AblationRunner,
+) -> PlanResult:
     W, lim, lo, up = case.waypoints, case.limits, case.lower, case.upper
     n = case.n
     box = (lo, up)
@@ -829,12 +886,6 @@ def plan_case(
     man = manual_baseline(W, lim, case.manual)
     manual = _sync_dict(man)
 
-    # ---- ablation ---------------------------------------------------------------------------
-    t0 = time.perf_counter()
-    ablation = _run_ablation(case, objective, runs, pop_size, max_fes, seed, n_jobs, progress)
-    ablation["reference_optimum_s"] = float(refs[case.ablation_joint].total_s)
-    timings["ablation"] = time.perf_counter() - t0
-
     # ---- the plan, sampled ----------------------------------------------------------------
     t0 = time.perf_counter()
     traj = Trajectory353(W, dc)
@@ -850,6 +901,13 @@ def plan_case(
     if toppra:
         toppra_out = _toppra(case, traj, samples)
     timings["toppra"] = time.perf_counter() - t0
+
+    # ---- ablation ---------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    ablation = ablation_runner.collect(progress)
+    ablation["reference_optimum_s"] = float(refs[case.ablation_joint].total_s)
+    timings["ablation_wait"] = time.perf_counter() - t0
+    timings["ablation"] = float(ablation.pop("wall_s", timings["ablation_wait"]))
 
     return PlanResult(
         case=case,

@@ -515,11 +515,13 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
                 "about 1e-10 s, so this ablation no longer separates them: the difficulty of the "
                 "paper's version of the problem is the penalty, not the landscape. With the "
                 "paper's penalty formulation (`--objective penalty`) the minimum lies on the "
-                "velocity-limit boundary, infeasible neighbours cost > 1000 s, and fixed-size "
-                "mutation steps (0.05-0.15 of the box) almost never land in the thin improving "
-                "sliver next to the boundary: in 15,000 evaluations TFHO ends near 4.17 s (std "
-                "about 0.01 s), FHO and Tent-FHO near 4.17-4.19 s (std 0.02-0.03 s), all worse "
-                "than the paper's TFHO and all better than its FHO (4.407 s, std 0.3157 s). "
+                "velocity-limit boundary, infeasible neighbours cost > 1000 s, and mutation "
+                "steps of fixed size (0.01-0.15 of the box width) almost never land in the thin "
+                "improving sliver next to the boundary: in 15,000 evaluations (30 runs) TFHO "
+                "ends near 4.18 s (std about 0.02 s), FHO and Tent-FHO likewise; the best TFHO "
+                "options we found (absolute steps, 60,000 evaluations) give 4.1385 s, std "
+                "0.0042 s: still short of the paper's TFHO, all far better than its FHO "
+                "(4.407 s, std 0.3157 s). "
                 "See docs/reproduction.md for those runs."
             )
         else:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+import time
 from pathlib import Path
 
 from planner.errors import InputError
@@ -98,7 +99,7 @@ class _Progress:
             bar.close()
 
 
-def _summary(rd: dict, out: Path) -> str:
+def _summary(rd: dict, out: Path, wall: float) -> str:
     lines = []
     pj = rd["per_joint"]
     lines.append(f"{'joint':>5} {'t1':>8} {'t2':>8} {'t3':>8} {'total':>8} {'ref.opt':>8}")
@@ -130,8 +131,7 @@ def _summary(rd: dict, out: Path) -> str:
             if ab[n]["mean"] is not None
         )
         lines.append(f"ablation (joint {ab['joint']}, {ab['runs']} runs): {stats}")
-    total = sum(v for k, v in rd["timings_s"].items())
-    lines.append(f"wrote {out} ({total:.1f} s)")
+    lines.append(f"wrote {out} in {wall:.1f} s")
     return "\n".join(lines)
 
 
@@ -147,6 +147,7 @@ def _command_line() -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline; bad input raises (the CLI turns it into one line, exit 2)."""
+    t_start = time.perf_counter()
     from planner.case.pipeline import case_from_spec, load_paper_case, plan_case
     from planner.case.report import write_outputs
 
@@ -206,5 +207,5 @@ def run(args: argparse.Namespace) -> int:
         progress.close()
     rd = write_outputs(res, out, command=_command_line(), animation=not args.no_animation)
     if not args.quiet:
-        print(_summary(rd, out))
+        print(_summary(rd, out, time.perf_counter() - t_start))
     return 0

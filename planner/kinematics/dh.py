@@ -241,7 +241,12 @@ def load_dh(path: str | os.PathLike[str]) -> DHTable:
     size = p.stat().st_size
     if size > MAX_FILE_BYTES:
         raise FileFormatError(f"{p}: DH file is {size} bytes, larger than {MAX_FILE_BYTES}")
-    text = p.read_text(encoding="utf-8")
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(
+            f"{p}: DH file is not UTF-8 text (byte {exc.start}: {exc.reason}); expected TOML"
+        ) from None
     return parse_dh(text, source=p)
 
 

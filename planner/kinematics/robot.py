@@ -7,11 +7,14 @@ URDF of a fixed-base chain of revolute/prismatic joints.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -79,8 +82,36 @@ class IKResult:
     attempts: int = 1
 
 
+#: Largest number of ``<joint>`` elements accepted in a URDF.
+MAX_URDF_JOINTS = 1000
+
+_URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+
+
+def _floats(text: str | None, n: int, what: str, where: str) -> list[float] | None:
+    """Parse an attribute of n finite numbers (None if absent); FileFormatError otherwise."""
+    if text is None:
+        return None
+    parts = text.split()
+    try:
+        vals = [float(v) for v in parts]
+    except ValueError:
+        vals = []
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise FileFormatError(
+            f"{where}: {what} = {text!r}; expected {n} finite number{'s' if n > 1 else ''}"
+        )
+    return vals
+
+
 def _check_urdf_text(text: str, where: str) -> None:
-    """Refuse URDF text that is too large, has DOCTYPE/ENTITY declarations or is not XML."""
+    """Refuse URDF text before any XML library expands or resolves anything in it.
+
+    Checks, in order: size (``MAX_URDF_CHARS``), no DOCTYPE/ENTITY declarations (entity bombs,
+    external entities), well-formed XML with a ``<robot>`` root and a ``<link>``, at most
+    ``MAX_URDF_JOINTS`` joints of known types, and finite numbers in every origin, axis, limit
+    and primitive geometry (so that Pinocchio never sees NaN or text where numbers belong).
+    """
     if len(text) > MAX_URDF_CHARS:
         raise FileFormatError(
             f"{where}: URDF has {len(text)} characters, more than {MAX_URDF_CHARS}"
@@ -97,6 +128,90 @@ def _check_urdf_text(text: str, where: str) -> None:
         raise FileFormatError(f"{where}: URDF root element is <{root.tag}>, expected <robot>")
     if root.find("link") is None:
         raise FileFormatError(f"{where}: URDF has no <link> element")
+    joints = root.findall("joint")
+    if len(joints) > MAX_URDF_JOINTS:
+        raise FileFormatError(
+            f"{where}: URDF has {len(joints)} joints, more than {MAX_URDF_JOINTS}"
+        )
+    for elem in root.iter("origin"):
+        for attr in ("xyz", "rpy"):
+            _floats(elem.get(attr), 3, f"<origin {attr}>", where)
+    for js in joints:
+        jname = js.get("name")
+        label = f"joint {jname!r}"
+        jtype = js.get("type")
+        if jtype not in _URDF_JOINT_TYPES:
+            raise FileFormatError(
+                f"{where}: {label} has type {jtype!r}; expected one of {list(_URDF_JOINT_TYPES)}"
+            )
+        axis = js.find("axis")
+        if axis is not None:
+            xyz = _floats(axis.get("xyz"), 3, f"{label} <axis xyz>", where)
+            if xyz is not None and jtype != "fixed" and math.hypot(*xyz) < 1e-9:
+                raise FileFormatError(f"{where}: {label} <axis xyz> is the zero vector")
+        limit = js.find("limit")
+        if limit is not None:
+            vals = {}
+            for attr in ("lower", "upper", "effort", "velocity"):
+                v = _floats(limit.get(attr), 1, f"{label} <limit {attr}>", where)
+                vals[attr] = None if v is None else v[0]
+            for attr in ("effort", "velocity"):
+                if vals[attr] is not None and vals[attr] < 0:
+                    raise FileFormatError(
+                        f"{where}: {label} <limit {attr}> = {vals[attr]:g}; expected >= 0"
+                    )
+            lo, hi = vals["lower"], vals["upper"]
+            if lo is not None and hi is not None and lo > hi:
+                raise FileFormatError(
+                    f"{where}: {label} <limit> lower = {lo:g} is above upper = {hi:g}"
+                )
+    for tag, attrs in (
+        ("box", {"size": 3}),
+        ("cylinder", {"radius": 1, "length": 1}),
+        ("sphere", {"radius": 1}),
+        ("mesh", {"scale": 3}),
+    ):
+        for elem in root.iter(tag):
+            for attr, n in attrs.items():
+                vals = _floats(elem.get(attr), n, f"<{tag} {attr}>", where)
+                if vals is not None and tag != "mesh" and min(vals) < 0:
+                    raise FileFormatError(
+                        f"{where}: <{tag} {attr}> = {elem.get(attr)!r}; expected >= 0"
+                    )
+
+
+@contextlib.contextmanager
+def _stderr_to(buffer: list[str]) -> Iterator[None]:
+    """Redirect the process's file descriptor 2 (C++ parser messages) into ``buffer``."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = 2
+    try:
+        saved = os.dup(fd)
+    except OSError:  # no usable stderr: nothing to capture
+        yield
+        return
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        with contextlib.suppress(Exception):
+            sys.stderr.flush()
+        os.dup2(tmp.fileno(), fd)
+        try:
+            yield
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            tmp.seek(0)
+            buffer.append(tmp.read(100_000).decode("utf-8", "replace"))
+
+
+def _parser_message(captured: str) -> str:
+    """The first error line printed by urdfdom/console_bridge, without the C++ location."""
+    for line in captured.splitlines():
+        line = line.strip()
+        if line.startswith("Error:"):
+            return line[len("Error:") :].strip()
+    return ""
 
 
 class Robot:
@@ -238,7 +353,15 @@ class Robot:
             InputError: unknown tool frame or lock joint, unsupported joint types.
         """
         p = Path(path)
-        text = p.read_text(encoding="utf-8")
+        size = p.stat().st_size
+        if size > MAX_URDF_CHARS:
+            raise FileFormatError(f"{p}: URDF file is {size} bytes, more than {MAX_URDF_CHARS}")
+        try:
+            text = p.read_bytes().decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise FileFormatError(
+                f"{p}: URDF is not UTF-8 text (byte {exc.start}: {exc.reason}); expected XML"
+            ) from None
         return cls.from_urdf_string(
             text,
             tool_frame=tool_frame,
@@ -264,14 +387,27 @@ class Robot:
         where = str(urdf_path) if urdf_path is not None else "<urdf string>"
         _check_urdf_text(text, where)
         dirs = [str(d) for d in (package_dirs or [])]
+        captured: list[str] = []
         try:
-            model = pin.buildModelFromXML(text)
-            visual = pin.buildGeomFromUrdfString(
-                model, text, pin.GeometryType.VISUAL, package_dirs=dirs
-            )
+            with _stderr_to(captured):
+                model = pin.buildModelFromXML(text)
+                visual = pin.buildGeomFromUrdfString(
+                    model, text, pin.GeometryType.VISUAL, package_dirs=dirs
+                )
         except (RuntimeError, ValueError) as exc:
-            msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+            # Pinocchio's messages start with a C++ location ("From file: ..."); skip it
+            text_lines = [
+                ln.removeprefix("message:").strip()
+                for ln in lines
+                if not ln.startswith(("From file:", "in function:", "at line:"))
+            ]
+            msg = _parser_message("".join(captured)) or (
+                text_lines[0] if text_lines else (lines[0] if lines else type(exc).__name__)
+            )
             raise FileFormatError(f"{where}: URDF rejected by Pinocchio: {msg}") from None
+        if captured and captured[0].strip():
+            sys.stderr.write(captured[0])  # warnings of a successful parse stay visible
         if lock_joints:
             model, visual = _lock(model, visual, lock_joints, where)
         acc = jerk = None

@@ -193,12 +193,14 @@ def _quadratic_candidates(a: _Arr, b: _Arr, c: _Arr) -> _Arr:
 _TWO_PI_3 = 2.0 * math.pi / 3.0
 
 
-def _cubic_candidates(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
+def _cubic_candidates(a: _Arr, b: _Arr, c: _Arr, d: _Arr, newton: bool = True) -> _Arr:
     """Candidate points in ``[0, 1]`` for the real roots of ``a s^3 + b s^2 + c s + d``.
 
     Returns ``(3, ...)``. Where ``|a| >= 1e-2 max(|b|, |c|, |d|)`` the closed form is used:
     trigonometric when there are three real roots, the cancellation-free Cardano form when there
-    is one (then repeated in all three slots), then one guarded Newton step. The (rare)
+    is one (then repeated in all three slots), then (``newton=True``) one guarded Newton step
+    (root locations to ~1e-12; without it ~1e-7, which still gives peak VALUES to ~1e-14
+    because a peak's error is quadratic in the location error). The (rare)
     remaining entries, where the cubic is nearly quadratic and the monic form would be
     ill-conditioned, take the roots of the
     quadratic part polished by six Newton steps on the full cubic (each kept only where it
@@ -224,14 +226,16 @@ def _cubic_candidates(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
         y = np.where(disc > 0, y1, y3)
         # fmax / fmin map NaN to the end point 0 and clip to [0, 1]
         s = np.fmin(np.fmax(y - b3, 0.0), 1.0)
-        # one Newton step, kept where it lowers |f| (a large b / a costs some digits above)
-        f = ((a * s + b) * s + c) * s + d
-        sn = np.fmin(np.fmax(s - f / ((3.0 * a * s + 2.0 * b) * s + c), 0.0), 1.0)
-        s = np.where(np.abs(((a * sn + b) * sn + c) * sn + d) < np.abs(f), sn, s)
+        if newton:
+            # one Newton step, kept where it lowers |f| (a large b / a costs some digits)
+            f = ((a * s + b) * s + c) * s + d
+            sn = np.fmin(np.fmax(s - f / ((3.0 * a * s + 2.0 * b) * s + c), 0.0), 1.0)
+            s = np.where(np.abs(((a * sn + b) * sn + c) * sn + d) < np.abs(f), sn, s)
     if not cub.all():
-        bad = np.nonzero(~np.broadcast_to(cub, s.shape[1:]))
+        shp = s.shape[1:]
+        bad = np.nonzero(~np.broadcast_to(cub, shp))
         s[(slice(None), *bad)] = _near_quadratic(
-            *(np.broadcast_to(v, s.shape[1:])[bad] for v in (a, b, c, d))
+            *((v if v.shape == shp else np.broadcast_to(v, shp))[bad] for v in (a, b, c, d))
         )
     return s
 
@@ -239,8 +243,46 @@ def _cubic_candidates(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
 _OFF3 = np.array([0.0, _TWO_PI_3, -_TWO_PI_3])
 
 
+def _near_quadratic_scalar(a: float, b: float, c: float, d: float) -> list[float]:
+    """Scalar version of :func:`_near_quadratic` (plain floats, for a handful of entries)."""
+    if not all(math.isfinite(v) for v in (a, b, c, d)):
+        return [0.0, 0.0, 0.0]
+    if abs(b) <= 1e-14 * (abs(c) + abs(d)):
+        roots = [-d / c if c != 0 else 0.0]
+    else:
+        disc = c * c - 4.0 * b * d
+        if disc >= 0:
+            q = -0.5 * (c + math.copysign(math.sqrt(disc), c))
+            roots = [q / b, d / q if q != 0 else 0.0]
+        else:
+            roots = [-0.5 * c / b]
+    out = []
+    for r in roots:
+        s = min(max(r, 0.0), 1.0)
+        for _ in range(6):
+            f = ((a * s + b) * s + c) * s + d
+            fp = (3.0 * a * s + 2.0 * b) * s + c
+            if fp == 0:
+                break
+            sn = min(max(s - f / fp, 0.0), 1.0)
+            if abs(((a * sn + b) * sn + c) * sn + d) >= abs(f):
+                break
+            s = sn
+        out.append(s)
+    return (out + [out[0]] * 3)[:3]
+
+
 def _near_quadratic(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
-    """Roots in ``[0, 1]`` of a cubic whose leading coefficient is small: ``(3, k)``."""
+    """Roots in ``[0, 1]`` of a cubic whose leading coefficient is small: ``(3, k)``.
+
+    A few entries (the usual case) go through ``numpy.roots`` one by one (cheaper than the
+    vectorised path's fixed overhead); more take the quadratic's roots + Newton steps.
+    """
+    if a.size <= 8:
+        out = np.zeros((3, a.size))
+        for i in range(a.size):
+            out[:, i] = _near_quadratic_scalar(float(a[i]), float(b[i]), float(c[i]), float(d[i]))
+        return out
     quad = _quadratic_candidates(b, c, d)
     s = np.stack([quad[0], quad[1], quad[0]])
     for _ in range(6):
@@ -445,7 +487,7 @@ def _peaks(
             qdd = np.maximum(np.maximum(c1, c3), aq)
     s_vel = None
     if "qd" in which or "q" in which:
-        s_vel = _cubic_candidates(g[8], g[7], g[6], g[5])
+        s_vel = _cubic_candidates(g[8], g[7], g[6], g[5], newton=False)
     if "qd" in which:
         # interior extrema of the velocity at the roots of the second derivative; its end
         # values are the cubics' knot values 3 d1 / t1 and 3 d3 / t3

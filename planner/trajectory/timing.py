@@ -163,7 +163,7 @@ class _TimingProblem:
             lo, up = self._pos
             ex = np.maximum(np.maximum(lo - pk.q_min, pk.q_max - up), 0.0)
             v = v + (ex / self._span).sum(axis=1)
-        return np.where(np.isnan(v), np.inf, v)
+        return v
 
     def _split(self, x: ArrayLike) -> tuple[_Arr, NDArray[np.bool_], bool]:
         """Candidates as ``(m, 3)``; invalid rows (NaN, inf, <= 0) replaced by the box centre."""
@@ -174,7 +174,7 @@ class _TimingProblem:
             raise InputError(
                 f"timing candidates must have shape (m, 3) (t1, t2, t3 in s), got {a.shape}"
             )
-        ok = (np.isfinite(a) & (a > 0)).all(axis=1)
+        ok = ((a > 0) & (a < np.inf)).all(axis=1)  # False for NaN too
         all_ok = bool(ok.all())
         if not all_ok:
             a = np.where(ok[:, None], a, self._safe)

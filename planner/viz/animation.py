@@ -269,12 +269,13 @@ def read_trajectory_csv(path: str | Path, nq: int | None = None) -> tuple[np.nda
         InputError: wrong number of joints, NaN/inf, times not strictly increasing.
     """
     p = Path(path)
-    with p.open(newline="", encoding="utf-8") as fh:
+    with p.open(newline="", encoding="utf-8-sig") as fh:
         rows = [(i + 1, r) for i, r in enumerate(csv.reader(fh)) if r and any(c.strip() for c in r)]
     if not rows:
         raise FileFormatError(f"{p}: empty file; expected a header 't,q1,...,qn' and data rows")
     header_line, header = rows[0]
     header = [h.strip() for h in header]
+    header[0] = header[0].lstrip("#").strip()  # numpy.savetxt writes "# t,q1,..." by default
     if header[0] != "t":
         raise FileFormatError(
             f"{p}: line {header_line}: first column is {header[0]!r}; expected 't'"
@@ -375,6 +376,8 @@ def _geometry(geometry_object: Any) -> tuple[Any, np.ndarray, float] | None:
         cap = trimesh.creation.capsule(height=h, radius=r, count=[16, 16])
         return mg.TriangularMeshGeometry(cap.vertices, cap.faces), zero, h / 2 + r
     if isinstance(g, coal.BVHModelBase):
+        # Pinocchio loads meshes with the URDF scale already applied to the vertices (checked:
+        # scale="2 2 2" doubles them), so meshScale is not applied again.
         vertices = np.asarray(g.vertices(), dtype=float)
         faces = np.array(
             [[tri[0], tri[1], tri[2]] for tri in (g.tri_indices(k) for k in range(g.num_tris))],
