@@ -162,7 +162,15 @@ def main(argv: list[str] | None = None) -> int:
             f"(load average {load:.1f} at the start: other engineers' jobs were running, so "
             "wall-clock figures are pessimistic; CPU time is this process's own). One thread, "
             "numpy vectorised, paper case (Table 8 waypoints, 80 deg/s). A check is one duration "
-            "triple of one joint, with exact peaks (no sampling).\n\n" + table
+            "triple of one joint, with exact peaks (no sampling).\n\n" + table + "\n"
+            "The paper's case (velocity limit only) and the coupled 6-joint check meet the "
+            "1 M/s target. With all four limits on random triples the rate is lower: the "
+            "position check is exact, so every candidate whose quintic may leave the range "
+            "(Bernstein hull of the two halves outside it; ~15% here, ~14% truly outside "
+            "[-pi, pi]) needs the roots of its quartic velocity (batched 4 x 4 companion "
+            "eigenvalues + Newton). The per-joint objective on a population of 100 is at the "
+            "100 us target (80-150 us depending on the load; ~60% of it is fixed numpy "
+            "per-call overhead, so it barely grows with the population).\n"
         )
         write_section(text)
         print("updated docs/performance.md")

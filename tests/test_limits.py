@@ -193,3 +193,16 @@ def test_joint_limits_validation():
     assert rl.n == 2 and rl.velocity.tolist() == [3.0, 4.0] and rl.acceleration is None
     with pytest.raises(InputError, match="joints"):
         check_feasibility(np.zeros((4, 3)), np.ones((1, 3)), rl)
+
+
+def test_position_excess_in_a_mixed_batch_is_exact():
+    # hull-decided and exactly-computed candidates in one batch agree with the exact peaks
+    rng = np.random.default_rng(4)
+    w = np.array([[-0.2, 1.0], [0.2, 0.5], [1.8, -0.5], [2.6, 0.0]])
+    t = rng.uniform(0.1, 4.0, (500, 3))
+    lim = JointLimits(lower=[-np.pi, -1.0], upper=[np.pi, 1.5])
+    rep = check_feasibility(w, t, lim)
+    pk = compute_peaks(w, t, which=("q",))
+    exact = np.maximum(np.maximum(lim.lower - pk.q_min, pk.q_max - lim.upper), 0.0)
+    np.testing.assert_allclose(rep.excess_position, exact, rtol=1e-12, atol=1e-12)
+    assert 0 < rep.feasible.sum() < len(t)

@@ -266,3 +266,27 @@ def test_paper_claim_cv_tent_lower_than_random():
     # seed); 400 repeats show the tent CV slightly ABOVE the random one (~0.378 vs ~0.376).
     r, t, _ = _cv_means(400)
     assert t < r
+
+
+def test_history_best_at_evaluations():
+    res = minimize(sphere, np.tile([-5.0, 5.0], (3, 1)), "gwo", pop_size=10, max_iter=6, seed=0)
+    h = res.history
+    assert h.best_at(h.nfev[3]) == h.best[3]
+    assert h.best_at(h.nfev[3] + 5) == h.best[3]
+    assert h.best_at(h.nfev[3] - 1) == h.best[2]
+    assert np.isinf(h.best_at(5))
+
+
+def test_tfho_with_only_max_iter_runs_the_late_phase():
+    # With only max_iter, FEs/MaxFEs is the iteration fraction: the late phase (n_Levy = 2
+    # for N = 30) starts after 30 % of the generations.
+    b = np.tile([-100.0, 100.0], (5, 1))
+    res = minimize(sphere, b, "tfho", max_iter=20, seed=0, gaussian=False, cauchy=False)
+    assert res.nit == 20 and np.diff(res.history.nfev).size == 20
+    from planner.optimize.base import Problem
+
+    p = Problem(sphere, b[:, 0], b[:, 1], 30, None, 20)
+    p.nfev, p.nit = 12345, 6
+    assert p.progress() == pytest.approx(0.3)
+    assert p.total_fes() == pytest.approx(12345 / 0.3)
+    assert schedule(p.progress(), 30)[0] == 2

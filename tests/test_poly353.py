@@ -185,3 +185,16 @@ def test_bad_inputs_name_the_value():
         Trajectory353(np.zeros((4, 3)), np.ones((2, 3)))
     with pytest.raises(InputError, match="shape"):
         solve_353_linear(np.zeros((4, 2)), [1.0, 1.0, 1.0])
+
+
+def test_trajectory_peaks_bound_the_samples():
+    rng = np.random.default_rng(9)
+    w = rng.uniform(-2, 2, (4, 3))
+    tr = Trajectory353(w, rng.uniform(0.3, 3, (3, 3)))
+    pk = tr.peaks()
+    times, q, qd, qdd, _ = tr.sample(dt=tr.duration / 5000)
+    assert pk.qd.shape == (3,)
+    assert np.all(pk.q_min <= q.min(axis=0) + 1e-12) and np.all(pk.q_max >= q.max(axis=0) - 1e-12)
+    assert np.all(pk.qd >= np.abs(qd).max(axis=0) - 1e-12)
+    assert np.all(pk.qdd >= np.abs(qdd).max(axis=0) - 1e-12)
+    np.testing.assert_allclose(pk.qd, np.abs(qd).max(axis=0), rtol=1e-3)

@@ -74,7 +74,8 @@ class Entry:
 
 #: The columns: the paper's five (TFHO = package defaults; FHO = the authors' MATLAB variant, the
 #: one whose numbers match the paper's FHO row) plus the paper-variant FHO that TFHO builds on
-#: and TFHO built on the MATLAB variant (same core as the FHO column).
+#: and "TFHO-lit", the literal reading on the authors' code (MATLAB core, absolute steps,
+#: Eqs. 24/26 as printed), which reproduces the paper's Table 9 on the IRB 2600 joint 1.
 DEFAULT_ENTRIES: tuple[Entry, ...] = (
     Entry("TFHO", "tfho"),
     Entry("FHO", "fho", {"variant": "matlab"}),
@@ -82,7 +83,8 @@ DEFAULT_ENTRIES: tuple[Entry, ...] = (
     Entry("GWO", "gwo"),
     Entry("WOA", "woa"),
     Entry("FHO-paper", "fho", {"variant": "paper"}),
-    Entry("TFHO-matlab", "tfho", {"variant": "matlab"}),
+    Entry("TFHO-lit", "tfho", {"variant": "matlab", "steps": "absolute",
+                               "late_progress": "literal"}),
 )
 PAPER_COLUMNS = ("TFHO", "FHO", "PSO", "GWO", "WOA")
 
@@ -416,7 +418,10 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
     L.append("TFHO uses the package defaults (paper-variant FHO core, Tent start with random "
              "seeds, relative steps, shifted late-phase progress; see docs/optimizers.md). The "
              "column FHO is the authors' MATLAB variant, the one whose numbers match the paper's "
-             "FHO row; FHO-paper is the variant TFHO is built on.\n")
+             "FHO row; FHO-paper is the variant TFHO is built on; TFHO-lit is the literal "
+             "reading on the authors' code (MATLAB FHO core, absolute mutation steps, Eqs. 24/26 "
+             "with p = FEs/theta as printed), the reading that reproduces the paper's Table 9 "
+             "(IRB 2600 joint 1: mean 4.1329, std 0.0014 vs the paper's 4.1331, 0.0023).\n")
     L.append("Budgets: " + "; ".join(f"**{b}** = {cfg['budget_labels'][b]}"
                                      for b in cfg["budgets"]) + ".\n")
     unshifted = [f for f in cfg["functions"] if f in FUNCTIONS]
@@ -546,6 +551,11 @@ def write_figures(results: dict, analysis: dict, out: Path) -> list[str]:
     cv = results["cv"]
     fig, ax = plt.subplots(figsize=(4.5, 4))
     ax.boxplot([cv["random"], cv["tent"]], tick_labels=["random", "tent"])
+    pcv = load_paper_values()["cv"]
+    ax.errorbar([1.25, 2.25], [pcv["random"][0], pcv["tent"][0]],
+                yerr=[pcv["random"][1], pcv["tent"][1]], fmt="rx", capsize=3,
+                label="paper: mean +- std")
+    ax.legend(fontsize=8)
     ax.set_ylabel("CV of pairwise distances (lower = more uniform)")
     ax.set_title(f"Figure 4: N={cv['n']}, d={cv['d']}, {cv['repeats']} repeats")
     fig.tight_layout()

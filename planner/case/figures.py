@@ -161,8 +161,19 @@ def plot_ablation(
     ax.set_title("gap to the optimum (10-90 % band)")
     axz.set_ylabel("best total time t1 + t2 + t3 (s)")
     axz.set_title("mean best-so-far near the optimum")
-    ax.legend(fontsize=8)
-    axz.legend(fontsize=8)
+    if any(curves.values()):
+        ax.legend(fontsize=8)
+        axz.legend(fontsize=8)
+    else:
+        for a in (ax, axz):
+            a.text(
+                0.5,
+                0.5,
+                "ablation skipped (0 runs)",
+                ha="center",
+                va="center",
+                transform=a.transAxes,
+            )
     fig.suptitle(title or "Ablation: convergence curves")
     fig.tight_layout()
     return _save(fig, path)

@@ -164,6 +164,32 @@ class PlanResult:
     samples: dict[str, np.ndarray]  # t, q, qd, qdd, qddd, ee (T, 3), ee_knots (4, 3)
     timings: dict[str, float]
     plan_name: str = "synchronized_coupled"
+    #: the ablation still running (``plan_case(..., defer_ablation=True)``), else ``None``
+    pending_ablation: Any = field(default=None, repr=False)
+
+    def finish_ablation(self, progress: Progress | None = None) -> dict[str, Any]:
+        """Wait for a deferred ablation and store it in :attr:`ablation` (no-op otherwise)."""
+        runner, self.pending_ablation = self.pending_ablation, None
+        if runner is not None:
+            t0 = time.perf_counter()
+            try:
+                ablation = runner.collect(progress)
+            finally:
+                runner.close()
+            ablation["reference_optimum_s"] = float(
+                self.per_joint_reference[self.case.ablation_joint]
+            )
+            _add_speed(ablation)
+            self.timings["ablation_wait"] = time.perf_counter() - t0
+            self.timings["ablation"] = float(ablation.pop("wall_s", self.timings["ablation_wait"]))
+            self.ablation = ablation
+        return self.ablation
+
+    def close(self) -> None:
+        """Stop a deferred ablation that will not be collected (errors, Ctrl-C)."""
+        runner, self.pending_ablation = self.pending_ablation, None
+        if runner is not None:
+            runner.close()
 
 
 # ------------------------------------------------------------------------------------------
@@ -604,6 +630,24 @@ def _ablation_run(
     return total, feas, np.asarray(res.history.nfev), np.asarray(res.history.best)
 
 
+#: Tolerance of the "evaluations to the optimum" statistic of the ablation (s).
+REACH_TOL = 1e-6
+
+
+def _add_speed(ablation: dict[str, Any]) -> None:
+    """Per algorithm: median over runs of the evaluations after which the best-so-far is
+    within :data:`REACH_TOL` of the reference optimum (``None`` if fewer than half get there)."""
+    ref = ablation.get("reference_optimum_s")
+    for name, runs in ablation.get("curves", {}).items():
+        hits = []
+        for nfev, best in runs:
+            ok = np.nonzero(np.asarray(best) <= ref + REACH_TOL)[0]
+            hits.append(float(np.asarray(nfev)[ok[0]]) if ok.size else math.inf)
+        med = float(np.median(hits)) if hits else math.inf
+        ablation[name]["evaluations_to_optimum"] = med if math.isfinite(med) else None
+    ablation["reach_tolerance_s"] = REACH_TOL
+
+
 def _ablation_indexed(item: tuple[int, tuple]) -> tuple[int, tuple]:
     return item[0], _ablation_run(*item[1])
 
@@ -760,6 +804,7 @@ def plan_case(
     n_jobs: int = 2,
     progress: Progress | None = None,
     toppra: bool = True,
+    defer_ablation: bool = False,
 ) -> PlanResult:
     """Run stages 2-7 of the pipeline on ``case`` (see the module docstring).
 
@@ -774,6 +819,10 @@ def plan_case(
     n_jobs: processes for the ablation (joblib); 1 runs it in this process.
     progress: ``callback(phase, steps_done)`` for progress bars.
     toppra: run the TOPP-RA comparison.
+    defer_ablation: return while the ablation still runs in its worker processes (it started
+        first and overlaps everything else); :meth:`PlanResult.finish_ablation` waits for it
+        (:func:`planner.case.report.write_outputs` does). Call :meth:`PlanResult.close` if the
+        result is abandoned.
 
     Raises
     ------
@@ -788,8 +837,9 @@ def plan_case(
     timings = dict(case.timings)
     # the ablation depends on nothing else: start it first, it overlaps the other phases
     ablation_runner = _AblationRunner(case, objective, runs, pop_size, max_fes, seed, n_jobs)
+    ok = False
     try:
-        return _plan_phases(
+        res = _plan_phases(
             case,
             algorithm,
             max_fes,
@@ -801,8 +851,14 @@ def plan_case(
             timings,
             ablation_runner.start(),
         )
+        res.pending_ablation = ablation_runner
+        if not defer_ablation:
+            res.finish_ablation(progress)
+        ok = True
+        return res
     finally:
-        ablation_runner.close()
+        if not ok:
+            ablation_runner.close()
 
 
 def _plan_phases(
@@ -902,12 +958,7 @@ def _plan_phases(
         toppra_out = _toppra(case, traj, samples)
     timings["toppra"] = time.perf_counter() - t0
 
-    # ---- ablation ---------------------------------------------------------------------------
-    t0 = time.perf_counter()
-    ablation = ablation_runner.collect(progress)
-    ablation["reference_optimum_s"] = float(refs[case.ablation_joint].total_s)
-    timings["ablation_wait"] = time.perf_counter() - t0
-    timings["ablation"] = float(ablation.pop("wall_s", timings["ablation_wait"]))
+    ablation: dict[str, Any] = dict(ablation_runner.meta)  # filled by finish_ablation()
 
     return PlanResult(
         case=case,

@@ -259,7 +259,7 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
 
     # ---- IK / Table 8
     L.append("")
-    L.append("## Waypoints and inverse kinematics (Table 8)")
+    L.append("## Waypoints and inverse kinematics" + (" (Table 8)" if p else ""))
     L.append("")
     W = case.waypoints
     Wp = case.waypoints_paper_convention if case.waypoints_paper_convention is not None else W
@@ -308,7 +308,7 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
 
     # ---- per joint / Table 10
     L.append("")
-    L.append("## Per-joint minimum times (Table 10)")
+    L.append("## Per-joint minimum times" + (" (Table 10)" if p else ""))
     L.append("")
     hdr = ["joint", "t1", "t2", "t3", "total", "reference optimum", "gap"]
     if p is not None:
@@ -467,7 +467,7 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
 
     # ---- ablation
     L.append("")
-    L.append("## Ablation (Table 9, Figure 8)")
+    L.append("## Ablation" + (" (Table 9, Figure 8)" if p else ""))
     L.append("")
     ab = res.ablation
     if ab["runs"] > 0:
@@ -484,10 +484,11 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
         rows = []
         for name in ABLATION_ALGORITHMS:
             st = ab[name]
+            std = st["std"]
             r = [
                 name,
                 _f(st["mean"], 6),
-                _f(st["std"], 6),
+                f"{std:.2e}" if std is not None and std < 1e-4 else _f(std, 6),
                 _f(st["best"], 6),
                 str(st.get("infeasible_runs", 0)),
             ]
@@ -509,28 +510,58 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
                 )
             )
             L.append("")
-        if ab["objective"] == "scaled":
+        speed = [
+            f"{name} {ab[name]['evaluations_to_optimum']:.0f}"
+            for name in ABLATION_ALGORITHMS
+            if ab[name].get("evaluations_to_optimum") is not None
+        ]
+        if speed:
             L.append(
-                "With the scaled objective every variant reaches the reference optimum to "
-                "about 1e-10 s, so this ablation no longer separates them: the difficulty of the "
-                "paper's version of the problem is the penalty, not the landscape. With the "
-                "paper's penalty formulation (`--objective penalty`) the minimum lies on the "
-                "velocity-limit boundary, infeasible neighbours cost > 1000 s, and mutation "
-                "steps of fixed size (0.01-0.15 of the box width) almost never land in the thin "
-                "improving sliver next to the boundary: in 15,000 evaluations (30 runs) TFHO "
-                "ends near 4.18 s (std about 0.02 s), FHO and Tent-FHO likewise; the best TFHO "
-                "options we found (absolute steps, 60,000 evaluations) give 4.1385 s, std "
-                "0.0042 s: still short of the paper's TFHO, all far better than its FHO "
-                "(4.407 s, std 0.3157 s). "
-                "See docs/reproduction.md for those runs."
+                "Median evaluations until a run is within 1e-6 s of the reference optimum: "
+                + ", ".join(speed)
+                + "."
+            )
+            L.append("")
+        ref = ab["reference_optimum_s"]
+        gaps = {
+            name: ab[name]["mean"] - ref
+            for name in ABLATION_ALGORITHMS
+            if ab[name].get("mean") is not None
+        }
+        all_there = bool(gaps) and max(gaps.values()) < 1e-6
+        if all_there:
+            L.append(
+                "Every variant reaches the reference optimum (mean gaps "
+                + ", ".join(f"{k} {v:.1e} s" for k, v in gaps.items())
+                + "), so this ablation does not separate them."
             )
         else:
+            L.append(
+                "Mean gaps to the reference optimum: "
+                + ", ".join(f"{k} {v:.4f} s" for k, v in gaps.items())
+                + "."
+            )
+        if p is not None and ab["objective"] == "scaled":
+            L.append("")
+            L.append(
+                "The difficulty of the paper's version of this problem is the penalty, not the "
+                "landscape. With the paper's penalty formulation (`--objective penalty`) the "
+                "minimum lies on the velocity-limit boundary, infeasible neighbours cost > 1000 "
+                "s, and mutation steps of fixed size (0.01-0.15 of the box width) almost never "
+                "land in the thin improving sliver next to the boundary: in 15,000 evaluations "
+                "(30 runs) TFHO ends near 4.18 s (std about 0.02 s), FHO and Tent-FHO likewise; "
+                "the best TFHO options we found (absolute steps, 60,000 evaluations) give "
+                "4.1385 s, std 0.0042 s: short of the paper's TFHO, far better than its FHO "
+                "(4.407 s, std 0.3157 s). See docs/reproduction.md for those runs."
+            )
+        elif p is not None:
+            L.append("")
             L.append(
                 "Penalty objective (the paper's procedure): the optimum lies on the velocity "
                 "limit and every infeasible neighbour costs > 1000 s, so the run-to-run spread "
                 "comes from how close each run gets to that boundary. The paper's TFHO numbers "
                 "are not reached with this formulation; the `scaled` objective (default) reaches "
-                "the reference optimum with every variant."
+                "the reference optimum with every variant (docs/reproduction.md)."
             )
         if p is not None:
             L.append("")
@@ -623,12 +654,24 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
 # ------------------------------------------------------------------------------------------
 # Writing
 # ------------------------------------------------------------------------------------------
-def _figures(res: PlanResult, folder: Path) -> None:
+def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
+    """The ablation figure (``ablation=True``) or the three others."""
     s = res.samples
     case = res.case
     fig_dir = folder / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     vel = case.limits.velocity
+    if ablation:
+        ab = res.ablation
+        figures.plot_ablation(
+            fig_dir / "ablation.png",
+            ab.get("curves", {}),
+            ab["max_fes"],
+            reference=ab.get("reference_optimum_s"),
+            title=f"Ablation on joint {ab['joint']} ({ab['runs']} runs, objective "
+            f"{ab['objective']})",
+        )
+        return
     figures.plot_joints(
         fig_dir / "joints.png",
         s["t"],
@@ -645,14 +688,6 @@ def _figures(res: PlanResult, folder: Path) -> None:
         s["ee_knots"],
         title=f"{case.name}: end-effector path",
         targets=case.targets,
-    )
-    ab = res.ablation
-    figures.plot_ablation(
-        fig_dir / "ablation.png",
-        ab.get("curves", {}),
-        ab["max_fes"],
-        reference=ab.get("reference_optimum_s"),
-        title=f"Ablation on joint {ab['joint']} ({ab['runs']} runs, objective {ab['objective']})",
     )
     profiles = {"3-5-3 plan": (s["t"], s["qd"])}
     if res.toppra:
@@ -671,37 +706,50 @@ def _figures(res: PlanResult, folder: Path) -> None:
 
 
 def write_outputs(
-    res: PlanResult, out_dir: str | Path, command: str = "", animation: bool = True
+    res: PlanResult,
+    out_dir: str | Path,
+    command: str = "",
+    animation: bool = True,
+    progress: Any = None,
 ) -> dict[str, Any]:
     """Write every output of ``res`` into ``out_dir`` atomically; return report.json's dict.
 
     ``animation``: also write ``animation.html`` through :mod:`planner.viz.animation` (skipped,
-    with a note in the report, when that module is missing).
+    with a note in the report, when that module is missing). A deferred ablation
+    (``plan_case(..., defer_ablation=True)``) is waited for after the other files are made, so
+    that writing overlaps it; ``progress`` is its progress callback.
     """
     t0 = time.perf_counter()
-    with atomic_dir(out_dir) as tmp:
-        tmp = Path(tmp)
-        (tmp / "trajectory.csv").write_text(_trajectory_csv(res), encoding="utf-8")
-        _figures(res, tmp)
-        if animation:
-            try:
-                from planner.viz.animation import write_animation
-            except ImportError as exc:
-                res.case.notes.append(f"animation.html not written: {exc}")
-            else:
-                s = res.samples
-                write_animation(
-                    res.case.robot,
-                    s["t"],
-                    s["q"],
-                    tmp / "animation.html",
-                    waypoints=res.case.waypoints,
-                )
-        res.timings["write"] = time.perf_counter() - t0
-        rd = report_dict(res)
-        (tmp / "report.json").write_text(json.dumps(rd, indent=2) + "\n", encoding="utf-8")
-        (tmp / "report.md").write_text(_report_md(res, rd, command), encoding="utf-8")
-        _make_readable(tmp)
+    try:
+        with atomic_dir(out_dir) as tmp:
+            tmp = Path(tmp)
+            (tmp / "trajectory.csv").write_text(_trajectory_csv(res), encoding="utf-8")
+            _figures(res, tmp, ablation=False)
+            if animation:
+                try:
+                    from planner.viz.animation import write_animation
+                except ImportError as exc:
+                    res.case.notes.append(f"animation.html not written: {exc}")
+                else:
+                    s = res.samples
+                    write_animation(
+                        res.case.robot,
+                        s["t"],
+                        s["q"],
+                        tmp / "animation.html",
+                        waypoints=res.case.waypoints,
+                    )
+            t_wait = time.perf_counter()
+            res.finish_ablation(progress)
+            t_wait = time.perf_counter() - t_wait
+            _figures(res, tmp, ablation=True)
+            res.timings["write"] = time.perf_counter() - t0 - t_wait
+            rd = report_dict(res)
+            (tmp / "report.json").write_text(json.dumps(rd, indent=2) + "\n", encoding="utf-8")
+            (tmp / "report.md").write_text(_report_md(res, rd, command), encoding="utf-8")
+            _make_readable(tmp)
+    finally:
+        res.close()
     return rd
 
 

@@ -85,6 +85,8 @@ class _Progress:
         from tqdm import tqdm
 
         if phase not in self.bars:
+            for bar in self.bars.values():  # one bar at a time: the previous phase is done
+                bar.close()
             self.bars[phase] = tqdm(
                 total=self.totals.get(phase),
                 desc=phase,
@@ -149,7 +151,6 @@ def run(args: argparse.Namespace) -> int:
     """Run the pipeline; bad input raises (the CLI turns it into one line, exit 2)."""
     t_start = time.perf_counter()
     from planner.case.pipeline import case_from_spec, load_paper_case, plan_case
-    from planner.case.report import write_outputs
 
     if args.fes < 1:
         raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
@@ -202,10 +203,23 @@ def run(args: argparse.Namespace) -> int:
             objective=args.objective,
             n_jobs=args.jobs,
             progress=progress,
+            defer_ablation=True,  # it keeps running while the outputs are made
         )
+        try:
+            # imported here: matplotlib and meshcat load while the ablation workers compute
+            from planner.case.report import write_outputs
+
+            rd = write_outputs(
+                res,
+                out,
+                command=_command_line(),
+                animation=not args.no_animation,
+                progress=progress,
+            )
+        finally:
+            res.close()
     finally:
         progress.close()
-    rd = write_outputs(res, out, command=_command_line(), animation=not args.no_animation)
     if not args.quiet:
         print(_summary(rd, out, time.perf_counter() - t_start))
     return 0

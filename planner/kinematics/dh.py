@@ -51,8 +51,9 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 MAX_JOINTS = 64
 #: Largest DH file accepted (bytes); anything bigger is refused before parsing.
 MAX_FILE_BYTES = 1_000_000
-#: Largest |length| accepted (m) for a, d.
-MAX_LENGTH_M = 1.0e3
+#: Largest |length| accepted (m) for a, d: no revolute arm has a 100 m link, and a table in mm
+#: that says ``length_unit = "m"`` (a 445 m column) is caught.
+MAX_LENGTH_M = 1.0e2
 #: Largest |angle| accepted (rad) for alpha and theta_offset.
 MAX_DH_ANGLE_RAD = 2.0 * math.pi + 1e-9
 #: Largest |joint limit| accepted (rad).
@@ -332,8 +333,10 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
             if abs(x) > bound:
                 unit = lu if kind == "length" else au
                 lim = bound * (1000.0 if unit == "mm" else 180.0 / math.pi if unit == "deg" else 1)
+                hint = "length_unit" if kind == "length" else "angle_unit"
                 raise FileFormatError(
-                    f"{where}{label}: {key} = {v!r} is out of range (|{key}| <= {lim:g} {unit})"
+                    f"{where}{label}: {key} = {v!r} is out of range (|{key}| <= {lim:g} {unit}; "
+                    f"is {hint} = {unit!r} right?)"
                 )
             return x
 

@@ -183,10 +183,7 @@ def _check_urdf_text(text: str, where: str) -> None:
 @contextlib.contextmanager
 def _stderr_to(buffer: list[str]) -> Iterator[None]:
     """Redirect the process's file descriptor 2 (C++ parser messages) into ``buffer``."""
-    try:
-        fd = sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):
-        fd = 2
+    fd = 2  # C/C++ code writes to the process's fd 2 whatever sys.stderr is
     try:
         saved = os.dup(fd)
     except OSError:  # no usable stderr: nothing to capture

@@ -21,6 +21,7 @@ from planner.trajectory.timing import (
     ReferenceResult,
     SyncResult,
     manual_baseline,
+    per_joint_optima,
     reference_optimum,
     solve_or_raise,
     synchronize_max,
@@ -43,4 +44,5 @@ __all__ = [
     "reference_optimum",
     "solve_or_raise",
     "manual_baseline",
+    "per_joint_optima",
 ]

@@ -70,7 +70,7 @@ def _as_limit(value, n: int | None, name: str, positive: bool) -> _Arr | None:
     return a.copy()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class JointLimits:
     """Per-joint limits, each optional (``None`` = not limited).
 
@@ -213,15 +213,17 @@ def _cubic_candidates(a: _Arr, b: _Arr, c: _Arr, d: _Arr, newton: bool = True) -
         ia = 1.0 / a
         b3 = b * ia * (1.0 / 3.0)
         cc = c * ia
-        p = cc - 3.0 * b3 * b3
-        q = (2.0 * b3 * b3 - cc) * b3 + d * ia
-        disc = 0.25 * q * q + p * p * p * (1.0 / 27.0)
+        bb = b3 * b3
+        p3 = cc * (1.0 / 3.0) - bb  # p / 3 of the depressed cubic y^3 + p y + q
+        q = (2.0 * bb - cc) * b3 + d * ia
+        disc = 0.25 * q * q + p3 * p3 * p3
         # one real root (disc > 0): y = u - p / (3 u), u = cbrt(-q/2 - sign(q) sqrt(disc))
         u = np.cbrt(-0.5 * q - np.copysign(np.sqrt(np.abs(disc)), q))
-        y1 = u - p / (3.0 * u)
-        # three real roots (disc <= 0, p <= 0): y_k = 2 r cos(phi - 2 pi k / 3)
-        r = np.sqrt(np.abs(p) * (1.0 / 3.0))
-        phi = np.arccos(np.fmin(np.fmax(-0.5 * q / (r * r * r), -1.0), 1.0)) * (1.0 / 3.0)
+        y1 = u - p3 / u
+        # three real roots (disc <= 0, p <= 0): y_k = 2 r cos(phi - 2 pi k / 3), r^2 = -p / 3
+        ap3 = np.abs(p3)
+        r = np.sqrt(ap3)
+        phi = np.arccos(np.fmin(np.fmax(-0.5 * q / (r * ap3), -1.0), 1.0)) * (1.0 / 3.0)
         y3 = (2.0 * r) * np.cos(phi - _OFF3.reshape((3,) + (1,) * np.ndim(phi)))
         y = np.where(disc > 0, y1, y3)
         # fmax / fmin map NaN to the end point 0 and clip to [0, 1]
@@ -301,7 +303,7 @@ def _near_quadratic(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Peaks:
     """Exact extreme values of a batch of 3-5-3 trajectories.
 
@@ -530,18 +532,25 @@ def _quintic_range(
     Roots of the quartic ``p'`` from batched companion matrices, polished by Newton steps;
     ``extra`` candidate points (e.g. roots of ``p''``) are added (harmless, any point of
     ``[0, 1]`` is a valid candidate). With ``pos_bounds = (lower (n,), upper (n,))`` the
-    Bernstein hull (min / max of the Bernstein coefficients, which bounds ``p``) is computed
-    first, and the exact roots only where the hull leaves ``[lower, upper]``; elsewhere the
-    returned values are the hull (a bound that already proves the range check passes).
+    Bernstein hull (min / max of the Bernstein coefficients of the two halves ``[0, 1/2]``,
+    ``[1/2, 1]``, which bounds ``p``) is computed first, and the exact roots only where the
+    hull leaves ``[lower, upper]``; elsewhere the returned values are the hull (a bound that
+    already proves the range check passes).
     """
     shape = np.broadcast_shapes(*(np.shape(v) for v in (b0, b1, b2, b3, b4, b5)))
     bs_full = [np.broadcast_to(v, shape).ravel() for v in (b0, b1, b2, b3, b4, b5)]
-    bmat = np.stack(bs_full, axis=1)  # (K, 6)
-    bern = bmat @ _BERN.T
-    hull_lo = bern.min(axis=1)
-    hull_hi = bern.max(axis=1)
+    bern = _BERN @ np.stack(bs_full)  # (6, K) Bernstein coefficients, contiguous rows
+    # one de Casteljau split at s = 1/2: the two halves' hulls are much tighter
+    rows = list(bern)
+    pts = [rows[0], rows[5]]
+    for _ in range(5):
+        rows = [0.5 * (u + v) for u, v in zip(rows[:-1], rows[1:], strict=True)]
+        pts.extend((rows[0], rows[-1]))
+    halves = np.stack(pts)  # (12, K)
+    hull_lo = halves.min(axis=0)
+    hull_hi = halves.max(axis=0)
     if pos_bounds is None:
-        sel = np.arange(bmat.shape[0])
+        sel = np.arange(bern.shape[1])
     else:
         lo = np.broadcast_to(pos_bounds[0], shape).ravel()
         up = np.broadcast_to(pos_bounds[1], shape).ravel()
@@ -603,7 +612,7 @@ def _quintic_range(
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FeasibilityReport:
     """Result of :func:`check_feasibility` for ``m`` candidates and ``n`` joints.
 

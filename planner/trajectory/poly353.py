@@ -453,7 +453,7 @@ class Trajectory353:
         return PPoly(c, bps)
 
     def peaks(self):  # -> planner.trajectory.limits.Peaks
-        """Exact per-joint peaks over the whole motion (see :func:`limits.trajectory_peaks`).
+        """Exact per-joint peaks over the whole motion (see :func:`limits.compute_peaks`).
 
         Returns a :class:`planner.trajectory.limits.Peaks` with ``(n,)`` arrays ``q_min``,
         ``q_max`` (rad), ``qd`` (rad/s), ``qdd`` (rad/s^2), ``qddd`` (rad/s^3) of absolute values.

@@ -174,16 +174,16 @@ class _TimingProblem:
             raise InputError(
                 f"timing candidates must have shape (m, 3) (t1, t2, t3 in s), got {a.shape}"
             )
-        ok = ((a > 0) & (a < np.inf)).all(axis=1)  # False for NaN too
-        all_ok = bool(ok.all())
-        if not all_ok:
-            a = np.where(ok[:, None], a, self._safe)
-        return a, ok, all_ok
+        good = (a > 0) & (a < np.inf)  # False for NaN too
+        if good.all():
+            return a, good[:, 0], True
+        ok = good.all(axis=1)
+        return np.where(ok[:, None], a, self._safe), ok, False
 
     def _violation(self, t: _Arr) -> _Arr:
         v = self._limit_violation(t)
         lb, ub = self.bounds[:, 0], self.bounds[:, 1]
-        if not ((t >= lb).all() and (t <= ub).all()):
+        if not ((t >= lb) & (t <= ub)).all():
             v = v + ((np.maximum(lb - t, 0.0) + np.maximum(t - ub, 0.0)) / self._width).sum(1)
         return v
 
@@ -289,7 +289,7 @@ class CoupledTimingProblem(_TimingProblem):
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SyncResult:
     """A shared timing checked for every joint.
 
@@ -349,7 +349,7 @@ def manual_baseline(
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReferenceResult:
     """Result of :func:`reference_optimum`.
 
@@ -489,6 +489,8 @@ def reference_optimum(
             least_violating=seeds[k].copy(),
             nfev=nfev,
         )
+    x = _robust(problem, x)
+    fx = float(problem(x[None, :])[0])
     if polish:
         x, fx, extra = _polish(problem, x, fx)
         nfev += extra
@@ -523,7 +525,7 @@ def _polish(problem: _TimingProblem, x: _Arr, fx: float) -> tuple[_Arr, float, i
         return x, fx, nfev
     # back off along the segment x -> xs to the last feasible point (x itself is feasible)
     lam_lo, lam_hi = 0.0, 1.0
-    for _ in range(4):
+    for _ in range(13):  # resolution 16^-13 of the segment
         lams = np.linspace(lam_lo, lam_hi, 17)
         pts = x[None, :] + lams[:, None] * (xs - x)[None, :]
         ok = problem.is_feasible(pts)
@@ -533,12 +535,27 @@ def _polish(problem: _TimingProblem, x: _Arr, fx: float) -> tuple[_Arr, float, i
             break
         last = int(np.nonzero(ok)[0].max()) if ok.any() else 0
         lam_lo, lam_hi = lams[last], lams[min(last + 1, len(lams) - 1)]
-    xb = x + lam_lo * (xs - x)
+    xb = _robust(problem, x + lam_lo * (xs - x))
     fb = float(problem(xb[None, :])[0])
-    nfev += 1
+    nfev += 2
     if problem.is_feasible(xb[None, :])[0] and fb < fx:
         return xb, fb, nfev
     return x, fx, nfev
+
+
+_ROBUST = 1e-11
+
+
+def _robust(problem: _TimingProblem, x: _Arr) -> _Arr:
+    """Stretch ``x`` uniformly by ``1 + 1e-11`` (inside the box) when that stays feasible.
+
+    Scaling all durations by ``alpha`` divides the velocity, acceleration and jerk peaks by
+    ``alpha``, ``alpha^2``, ``alpha^3`` and leaves positions unchanged, so the stretched point
+    keeps a relative margin of ~1e-11 on every active derivative limit: its feasibility no
+    longer depends on last-bit rounding (which differs between batch sizes).
+    """
+    xr = np.minimum(x * (1.0 + _ROBUST), problem.bounds[:, 1])
+    return xr if problem.is_feasible(xr[None, :])[0] else x
 
 
 def solve_or_raise(problem: _TimingProblem, **kw) -> ReferenceResult:

@@ -1,0 +1,235 @@
+"""Every command in the docs runs as written.
+
+Convention for ``README.md`` and ``docs/*.md`` (see docs/index.md, "Writing docs"):
+
+* A fenced block labelled ``python`` is executed: each block in a fresh namespace, in this
+  process, with the repository root as working directory and matplotlib's Agg backend.
+* A fenced block labelled ``bash`` is run with ``bash -e`` in a fresh temporary folder in which
+  the repository's top-level folders (``robots``, ``scripts``, ``docs``, ``tests``, ...) are
+  linked, so that relative paths resolve and outputs (``out/...``) land in the temporary folder.
+* An HTML comment on the line before the fence changes that:
+  ``<!-- skip-test -->`` (not run: a signature, a sketch with placeholders), or
+  ``<!-- covered-by: tests/test_xxx.py -->`` (too long to run here: the named test file, or
+  ``tests/test_xxx.py::test_name``, covers it; the test checks that it exists).
+* Blocks in any other language (``toml``, ``text``, none) are not run, but a block without a
+  language whose lines look like shell commands (``planner ...``, ``python ...``) is an error:
+  label it ``bash`` (and mark it if it must not run) or ``text``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from planner._io import REPO_ROOT
+
+DOC_FILES = sorted((REPO_ROOT / "docs").glob("*.md")) + [REPO_ROOT / "README.md"]
+
+_FENCE = re.compile(r"^(?P<indent>\s*)(?P<ticks>`{3,}|~{3,})\s*(?P<lang>[\w+-]*)[^`]*$")
+_SKIP = re.compile(r"<!--\s*skip-test\s*-->")
+_COVERED = re.compile(r"<!--\s*covered-by:\s*(?P<target>\S+?)\s*-->")
+_COMMAND_WORDS = ("planner ", "python ", "python3 ", "pip ", "pytest", "bash ", "./scripts/")
+#: per block (s); the whole file stays well under 90 s
+_BLOCK_TIMEOUT = 60
+
+
+@dataclass(frozen=True)
+class Block:
+    """One fenced code block of a Markdown file."""
+
+    path: Path
+    line: int  # 1-based line of the opening fence
+    lang: str
+    code: str
+    marker: str | None  # None, "skip" or "covered"
+    target: str | None  # the covered-by target
+
+    @property
+    def id(self) -> str:
+        return f"{self.path.relative_to(REPO_ROOT)}:{self.line}"
+
+
+def parse_blocks(path: Path) -> list[Block]:
+    """All fenced blocks of ``path`` with the marker comment that precedes each (if any)."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    blocks: list[Block] = []
+    i = 0
+    while i < len(lines):
+        m = _FENCE.match(lines[i])
+        if not m:
+            i += 1
+            continue
+        ticks, lang = m.group("ticks"), m.group("lang").lower()
+        start = i
+        body: list[str] = []
+        i += 1
+        while i < len(lines) and not re.match(rf"^\s*{re.escape(ticks)}\s*$", lines[i]):
+            body.append(lines[i])
+            i += 1
+        i += 1  # past the closing fence
+        indent = len(m.group("indent"))
+        code = "\n".join(ln[indent:] if ln[:indent].strip() == "" else ln for ln in body)
+        # the marker: the nearest non-blank line above the fence
+        k = start - 1
+        while k >= 0 and not lines[k].strip():
+            k -= 1
+        above = lines[k] if k >= 0 else ""
+        marker = target = None
+        if _SKIP.search(above):
+            marker = "skip"
+        elif mc := _COVERED.search(above):
+            marker, target = "covered", mc.group("target")
+        blocks.append(Block(path, start + 1, lang, code + "\n", marker, target))
+    return blocks
+
+
+ALL_BLOCKS = [b for f in DOC_FILES if f.exists() for b in parse_blocks(f)]
+PY_BLOCKS = [b for b in ALL_BLOCKS if b.lang in ("python", "py")]
+SH_BLOCKS = [b for b in ALL_BLOCKS if b.lang in ("bash", "sh", "shell")]
+
+
+def _ids(blocks: list[Block]) -> list[str]:
+    return [b.id for b in blocks]
+
+
+def _handle_marker(block: Block) -> None:
+    if block.marker == "skip":
+        pytest.skip("marked <!-- skip-test -->")
+    if block.marker == "covered":
+        _check_covered_target(block)
+        pytest.skip(f"covered by {block.target}")
+
+
+def _check_covered_target(block: Block) -> None:
+    assert block.target, f"{block.id}: covered-by without a target"
+    file_part, _, name = block.target.partition("::")
+    p = REPO_ROOT / file_part
+    assert p.is_file(), f"{block.id}: covered-by target {file_part} does not exist"
+    if name:
+        text = p.read_text(encoding="utf-8")
+        assert re.search(rf"^\s*def {re.escape(name)}\(", text, re.M), (
+            f"{block.id}: {file_part} has no test named {name}"
+        )
+
+
+# ---------------------------------------------------------------------------------- python
+@pytest.mark.parametrize("block", PY_BLOCKS, ids=_ids(PY_BLOCKS))
+def test_python_block_runs(block: Block, monkeypatch):
+    _handle_marker(block)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(REPO_ROOT)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    namespace = {"__name__": "__doc_example__"}
+    code = compile(block.code, block.id, "exec")
+    try:
+        exec(code, namespace)  # noqa: S102 - the documented example is the test
+    finally:
+        plt.close("all")
+
+
+# ---------------------------------------------------------------------------------- bash
+_LINKED = ("robots", "scripts", "docs", "tests", "planner", "pyproject.toml", "README.md")
+
+
+@pytest.fixture
+def sandbox(tmp_path: Path) -> Path:
+    """A temporary working folder that looks like the repository root (links, no copies)."""
+    for name in _LINKED:
+        src = REPO_ROOT / name
+        if src.exists():
+            (tmp_path / name).symlink_to(src, target_is_directory=src.is_dir())
+    return tmp_path
+
+
+@pytest.mark.parametrize("block", SH_BLOCKS, ids=_ids(SH_BLOCKS))
+def test_bash_block_runs(block: Block, sandbox: Path):
+    _handle_marker(block)
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
+    # `python` and `planner` resolve to this interpreter's environment
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    r = subprocess.run(
+        ["bash", "-e", "-o", "pipefail", "-c", block.code],
+        cwd=sandbox,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=_BLOCK_TIMEOUT,
+    )
+    assert r.returncode == 0, (
+        f"{block.id}: exit {r.returncode}\n--- command\n{block.code}--- stdout\n"
+        f"{r.stdout[-2000:]}\n--- stderr\n{r.stderr[-4000:]}"
+    )
+
+
+# ---------------------------------------------------------------------------------- markers
+def test_covered_by_targets_exist():
+    covered = [b for b in ALL_BLOCKS if b.marker == "covered"]
+    for b in covered:
+        _check_covered_target(b)
+
+
+def test_command_blocks_are_labelled():
+    """A block that holds commands must say so (``bash``), so that it is run or marked."""
+    offenders = []
+    for b in ALL_BLOCKS:
+        if b.lang:
+            continue
+        lines = [ln.strip() for ln in b.code.splitlines() if ln.strip()]
+        if lines and any(ln.startswith(_COMMAND_WORDS) for ln in lines):
+            offenders.append(f"{b.id}: {lines[0][:60]}")
+    assert not offenders, (
+        "unlabelled blocks with commands (label them ```bash, and add <!-- skip-test --> or "
+        "<!-- covered-by: tests/... --> if they must not run here, or ```text):\n"
+        + "\n".join(offenders)
+    )
+
+
+def test_markers_only_before_runnable_blocks():
+    """A marker in front of a block that would not run anyway is a mistake (wrong language)."""
+    bad = [b.id for b in ALL_BLOCKS if b.marker and b.lang not in ("python", "py", "bash", "sh")]
+    assert not bad, f"markers before non-runnable blocks: {bad}"
+
+
+def test_parser_on_a_sample(tmp_path: Path):
+    """The block parser itself: languages, markers, indentation, tildes."""
+    md = tmp_path / "sample.md"
+    md.write_text(
+        "text\n\n```python\nx = 1\n```\n\n<!-- skip-test -->\n```bash\nexit 1\n```\n"
+        "<!-- covered-by: tests/test_docs.py::test_parser_on_a_sample -->\n\n```bash\nsleep 99\n"
+        "```\n\n1. item\n\n   ```python\n   y = 2\n   ```\n~~~\nplanner plan\n~~~\n",
+        encoding="utf-8",
+    )
+    bl = parse_blocks(md)
+    assert [(b.lang, b.marker) for b in bl] == [
+        ("python", None),
+        ("bash", "skip"),
+        ("bash", "covered"),
+        ("python", None),
+        ("", None),
+    ]
+    assert bl[2].target == "tests/test_docs.py::test_parser_on_a_sample"
+    assert bl[3].code == "y = 2\n" and bl[0].line == 3
+    _check_covered_target(bl[2])
+
+
+def test_inventory(capsys):
+    """Print which blocks run, which are skipped or covered (shown with ``pytest -s``)."""
+    rows = [
+        f"{b.id:32s} {b.lang or '-':7s} "
+        f"{'run' if b.marker is None else b.marker + (' ' + b.target if b.target else '')}"
+        for b in ALL_BLOCKS
+        if b.lang in ("python", "py", "bash", "sh", "shell")
+    ]
+    with capsys.disabled():
+        print("\ndoc blocks:\n  " + "\n  ".join(rows))
+    assert any(b.marker is None for b in PY_BLOCKS), "no python example runs at all"

@@ -1,0 +1,332 @@
+"""Property-based tests (hypothesis) across the engine.
+
+* Feasibility (:mod:`planner.trajectory.limits`, :mod:`planner.trajectory.timing`): a candidate
+  called feasible never violates a limit on a dense sample of the trajectory, and the exact
+  peaks bound the sampled ones from above without overestimating them.
+* Optimizers (:func:`planner.optimize.minimize`, every algorithm of the registry): the objective
+  is never called outside the bounds or beyond ``max_fes``, whatever it returns (inf, -inf, NaN,
+  everything NaN, constants, huge values); the result is the best finite value seen.
+* IK (:meth:`planner.Robot.ik`): ``success`` is never claimed with a pose error above the
+  tolerance, re-measured with the independent numpy DH product of the same table.
+
+``max_examples`` is kept modest so that the file runs in well under a minute.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+
+# ==================================================================================== feasibility
+trajectory = pytest.importorskip("planner.trajectory")
+
+_POINTS_PER_PIECE = 1501
+
+
+def _dense(traj, order: int) -> np.ndarray:
+    """Values of derivative ``order`` on a dense grid of every joint's pieces: ``(T, n)``.
+
+    The grid holds every knot plus ``_POINTS_PER_PIECE`` points per piece (jerk, which is
+    discontinuous at the knots, is sampled just inside each piece).
+    """
+    kn = np.unique(traj.knots.ravel())
+    grids = []
+    for a, b in zip(kn[:-1], kn[1:], strict=True):
+        if b - a <= 0:
+            continue
+        eps = 1e-12 * max(1.0, b)
+        grids.append(np.linspace(a + eps, b - eps, _POINTS_PER_PIECE))
+    t = np.concatenate(grids + [kn])
+    return traj.evaluate(t, order)
+
+
+# waypoints drawn from a coarse set so that repeated values (zero-motion segments) occur
+_value = st.one_of(
+    st.sampled_from([0.0, 0.5, -1.0, 2.0]),
+    st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False),
+)
+_duration = st.floats(0.1, 4.0, allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def _case(draw):
+    n = draw(st.integers(1, 3), label="n")
+    w = np.array([[draw(_value) for _ in range(n)] for _ in range(4)], dtype=float)
+    per_joint = draw(st.booleans(), label="per_joint")
+    if per_joint:
+        d = np.array([[draw(_duration) for _ in range(3)] for _ in range(n)])
+    else:
+        d = np.array([draw(_duration) for _ in range(3)])
+    # each limit set near the sampled peak: the check must decide close calls right
+    factors = [draw(st.floats(0.95, 1.05), label=f"factor_{k}") for k in range(4)]
+    margin = draw(st.floats(-0.02, 0.02), label="position margin")
+    return w, d, factors, margin
+
+
+@settings(max_examples=150, **SETTINGS)
+@given(case=_case())
+def test_feasible_means_dense_samples_within_limits(case):
+    from planner.trajectory import JointLimits, Trajectory353, check_feasibility
+
+    w, d, factors, margin = case
+    traj = Trajectory353(w, d)
+    n = w.shape[1]
+    sampled = [np.abs(_dense(traj, k)).max(axis=0) for k in (1, 2, 3)]
+    q = _dense(traj, 0)
+    qmin, qmax = q.min(axis=0), q.max(axis=0)
+    vel, acc, jerk = (np.maximum(s * f, 1e-9) for s, f in zip(sampled, factors, strict=False))
+    lower, upper = qmin - margin, qmax + margin
+    limits = JointLimits(lower=lower, upper=upper, velocity=vel, acceleration=acc, jerk=jerk)
+    dur = d[None] if d.ndim == 2 else d[None, :]
+    rep = check_feasibility(w, dur, limits)
+
+    # exact peaks bound every sample from above (a hair of float slack) ...
+    pk = rep.peaks
+    for exact, s in ((pk.qd, sampled[0]), (pk.qdd, sampled[1]), (pk.qddd, sampled[2])):
+        assert np.all(exact[0] >= s * (1 - 1e-9) - 1e-12)
+        # ... and are not wildly above them (the dense grid misses little near a smooth peak)
+        assert np.all(exact[0] <= s * (1 + 1e-3) + 1e-9)
+    assert np.all(pk.q_min[0] <= qmin + 1e-12) and np.all(pk.q_max[0] >= qmax - 1e-12)
+
+    if rep.feasible[0]:
+        tol = 1e-9
+        assert np.all(sampled[0] <= vel * (1 + tol) + 1e-12)
+        assert np.all(sampled[1] <= acc * (1 + tol) + 1e-12)
+        assert np.all(sampled[2] <= jerk * (1 + tol) + 1e-12)
+        assert np.all(qmin >= lower - 1e-12) and np.all(qmax <= upper + 1e-12)
+    # any limit set clearly below a sampled peak must be reported as violated
+    clearly_below = (
+        np.any(sampled[0] > vel * (1 + 1e-6) + 1e-12)
+        or np.any(sampled[1] > acc * (1 + 1e-6) + 1e-12)
+        or np.any(sampled[2] > jerk * (1 + 1e-6) + 1e-12)
+        or np.any(qmin < lower - 1e-9)
+        or np.any(qmax > upper + 1e-9)
+    )
+    if clearly_below:
+        assert not rep.feasible[0]
+        assert rep.violation[0] > 0
+    assert n == rep.excess_velocity.shape[1]
+
+
+@settings(max_examples=80, **SETTINGS)
+@given(
+    w=st.lists(_value, min_size=4, max_size=4),
+    t=st.lists(_duration, min_size=3, max_size=3),
+    vfac=st.floats(0.9, 1.1),
+    afac=st.floats(0.9, 1.1),
+)
+def test_timing_problem_feasible_means_dense_samples_within_limits(w, t, vfac, afac):
+    """The objective the optimizers see: ``is_feasible`` and a total-only value agree with
+    dense sampling."""
+    from planner.trajectory import JointLimits, JointTimingProblem, Trajectory353
+
+    wj = np.array(w)
+    assume(np.ptp(wj) > 1e-6)
+    d = np.array(t)
+    traj = Trajectory353(wj[:, None], d)
+    v_s = np.abs(_dense(traj, 1)).max()
+    a_s = np.abs(_dense(traj, 2)).max()
+    limits = JointLimits(velocity=[v_s * vfac], acceleration=[a_s * afac])
+    prob = JointTimingProblem(wj, limits)
+    feasible = bool(prob.is_feasible(d[None])[0])
+    value = float(prob(d[None])[0])
+    if feasible:
+        assert v_s <= v_s * vfac * (1 + 1e-9) and a_s <= a_s * afac * (1 + 1e-9)
+        assert math.isclose(value, d.sum(), rel_tol=1e-12)
+    if vfac < 1 - 1e-6 or afac < 1 - 1e-6:
+        assert not feasible and value > 1e3
+
+
+# ==================================================================================== optimizers
+optimize = pytest.importorskip("planner.optimize")
+
+
+class _Recorder:
+    """A vectorised objective of a chosen kind that records every point it is given."""
+
+    def __init__(self, kind: str, shift: np.ndarray) -> None:
+        self.kind, self.shift = kind, shift
+        self.points: list[np.ndarray] = []
+        self.values: list[np.ndarray] = []
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        X = np.array(X, dtype=float, copy=True)
+        assert X.ndim == 2
+        self.points.append(X)
+        s = ((X - self.shift) ** 2).sum(axis=1)
+        k = self.kind
+        if k == "sphere":
+            f = s
+        elif k == "nan_half":  # NaN on half of the box
+            f = np.where(X[:, 0] > self.shift[0], np.nan, s)
+        elif k == "inf_some":
+            f = np.where(np.sin(7.0 * X.sum(axis=1)) > 0.3, np.inf, s)
+        elif k == "neg_inf_some":  # -inf must count as the WORST, not the best
+            f = np.where(np.cos(5.0 * X[:, 0]) > 0.5, -np.inf, s)
+        elif k == "all_nan":
+            f = np.full(X.shape[0], np.nan)
+        elif k == "constant":
+            f = np.full(X.shape[0], 3.0)
+        elif k == "huge":
+            with np.errstate(over="ignore"):  # overflows to inf for some points
+                f = 1e308 * (1.0 + np.tanh(s))
+        elif k == "list":  # a plain Python list of ints
+            return [int(v) for v in np.floor(s)]
+        else:  # pragma: no cover
+            raise AssertionError(k)
+        self.values.append(np.asarray(f, dtype=float))
+        return f
+
+
+_KINDS = ["sphere", "nan_half", "inf_some", "neg_inf_some", "all_nan", "constant", "huge", "list"]
+
+
+@st.composite
+def _opt_case(draw):
+    dim = draw(st.integers(1, 4), label="dim")
+    lo = np.array([draw(st.floats(-100, 99, allow_nan=False)) for _ in range(dim)])
+    width = np.array([draw(st.floats(1e-3, 200, allow_nan=False)) for _ in range(dim)])
+    hi = lo + width
+    shift = lo + width * np.array([draw(st.floats(0, 1)) for _ in range(dim)])
+    kind = draw(st.sampled_from(_KINDS), label="kind")
+    pop = draw(st.integers(3, 12), label="pop")
+    max_fes = draw(st.one_of(st.none(), st.integers(1, 400)), label="max_fes")
+    max_iter = draw(st.integers(0, 8), label="max_iter") if max_fes is None else None
+    seed = draw(st.integers(0, 2**31), label="seed")
+    return np.stack([lo, hi], axis=1), shift, kind, pop, max_fes, max_iter, seed
+
+
+def _algorithms() -> list[str]:
+    return sorted(optimize.ALGORITHMS)
+
+
+@pytest.mark.parametrize("algorithm", _algorithms())
+@settings(max_examples=40, **SETTINGS)
+@given(case=_opt_case())
+def test_optimizer_stays_in_bounds_and_budget(algorithm, case):
+    bounds, shift, kind, pop, max_fes, max_iter, seed = case
+    obj = _Recorder(kind, shift)
+    res = optimize.minimize(
+        obj,
+        bounds,
+        algorithm=algorithm,
+        pop_size=pop,
+        max_fes=max_fes,
+        max_iter=max_iter,
+        seed=seed,
+    )
+    lb, ub = bounds[:, 0], bounds[:, 1]
+    n_points = sum(p.shape[0] for p in obj.points)
+    assert res.nfev == n_points
+    if max_fes is not None:
+        assert n_points <= max_fes
+    for P in obj.points:
+        assert P.shape[1] == bounds.shape[0]
+        assert np.all(np.isfinite(P))
+        assert np.all(P >= lb) and np.all(P <= ub), (P.min(axis=0), P.max(axis=0), lb, ub)
+    assert res.x.shape == (bounds.shape[0],)
+    assert np.all(res.x >= lb) and np.all(res.x <= ub)
+    assert not math.isnan(res.fun)
+    # the result is the best FINITE value seen (NaN, +-inf count as the worst)
+    if kind == "list":
+        seen = np.concatenate([np.floor(((p - shift) ** 2).sum(axis=1)) for p in obj.points])
+    else:
+        seen = np.concatenate(obj.values) if obj.values else np.array([])
+    finite = seen[np.isfinite(seen)]
+    if finite.size:
+        assert res.fun == finite.min()
+        assert res.success
+    else:
+        assert res.fun == math.inf and not res.success
+    hist = res.history
+    assert np.all(hist.best[1:] <= hist.best[:-1]) and np.all(np.diff(hist.nfev) >= 0)
+    assert hist.nfev[-1] == res.nfev
+
+
+# ==================================================================================== IK
+@pytest.fixture(scope="module")
+def paper_robot():
+    from planner import Robot
+    from planner.kinematics.dh import load_dh
+
+    robot = Robot.load("irb2600-paper")
+    return robot, load_dh(robot.dh_path)
+
+
+def _pose_errors(T: np.ndarray, target: np.ndarray) -> tuple[float, float]:
+    pe = float(np.linalg.norm(T[:3, 3] - target[:3, 3]))
+    c = (np.trace(T[:3, :3].T @ target[:3, :3]) - 1.0) / 2.0
+    oe = float(math.acos(min(1.0, max(-1.0, c))))
+    if oe < 1e-6:  # acos is ill-conditioned near 0: use the skew part instead
+        S = T[:3, :3].T @ target[:3, :3]
+        oe = float(np.linalg.norm([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / 2)
+    return pe, oe
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(
+    u=st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6),
+    du=st.lists(st.floats(-0.3, 0.3), min_size=6, max_size=6),
+    offset=st.lists(st.floats(-0.05, 0.05), min_size=3, max_size=3),
+    perturb=st.booleans(),
+    pos_tol=st.sampled_from([1e-9, 1e-6, 1e-4, 1e-2]),
+    rot_tol=st.sampled_from([1e-9, 1e-6, 1e-3]),
+    position_only=st.booleans(),
+    use_q0=st.booleans(),
+)
+def test_ik_success_implies_pose_within_tolerance(
+    paper_robot, u, du, offset, perturb, pos_tol, rot_tol, position_only, use_q0
+):
+    robot, table = paper_robot
+    lo = np.maximum(robot.lower, -math.pi)
+    hi = np.minimum(robot.upper, math.pi)
+    q_true = lo + (hi - lo) * np.array(u)
+    target = table.fk(q_true)  # DH product, independent of Pinocchio
+    if perturb:  # maybe unreachable
+        target = target.copy()
+        target[:3, 3] += np.array(offset)
+    q0 = np.clip(q_true + np.array(du), robot.lower, robot.upper) if use_q0 else None
+    res = robot.ik(
+        target,
+        q0=q0,
+        position_only=position_only,
+        pos_tol=pos_tol,
+        rot_tol=rot_tol,
+        restarts=6,
+        max_iter=60,
+    )
+    assert res.q.shape == (robot.nq,) and np.all(np.isfinite(res.q))
+    if res.success:
+        assert np.all(res.q >= robot.lower - 1e-12) and np.all(res.q <= robot.upper + 1e-12)
+        pe, oe = _pose_errors(table.fk(res.q), target)
+        assert pe <= pos_tol * (1 + 1e-6) + 1e-12, (pe, pos_tol)
+        if not position_only:
+            assert oe <= rot_tol * (1 + 1e-6) + 1e-9, (oe, rot_tol)
+        assert "converged" in res.message
+    else:
+        assert "IK failed" in res.message
+    # the reported errors are the true ones
+    pe, oe = _pose_errors(robot.fk(res.q), target)
+    assert math.isclose(res.position_error, pe, rel_tol=1e-6, abs_tol=1e-12)
+    if not position_only:
+        assert math.isclose(res.orientation_error, oe, rel_tol=1e-4, abs_tol=1e-8)
+
+
+@settings(max_examples=10, **SETTINGS)
+@given(
+    direction=st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+    distance=st.floats(2.3, 1e3),
+)
+def test_ik_never_succeeds_beyond_reach(paper_robot, direction, distance):
+    robot, _ = paper_robot
+    v = np.array(direction)
+    assume(np.linalg.norm(v) > 1e-3)
+    p = v / np.linalg.norm(v) * distance
+    res = robot.ik(p)
+    assert not res.success and res.position_error > 0.1
