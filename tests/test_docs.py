@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -37,6 +38,11 @@ _COVERED = re.compile(r"<!--\s*covered-by:\s*(?P<target>\S+?)\s*-->")
 _COMMAND_WORDS = ("planner ", "python ", "python3 ", "pip ", "pytest", "bash ", "./scripts/")
 #: per block (s); the whole file stays well under 90 s
 _BLOCK_TIMEOUT = 60
+#: commands never run from the docs, even unmarked: they change the environment or re-enter the
+#: test suite. A block holding one must carry a skip-test or covered-by marker.
+_NEVER_RUN = re.compile(
+    r"\bpip3?\s+install\b|\bpython3?\s+-m\s+pip\b|\bpytest\b|\bsudo\b|\bapt(-get)?\b"
+)
 
 
 @dataclass(frozen=True)
@@ -154,17 +160,33 @@ def sandbox(tmp_path: Path) -> Path:
 @pytest.mark.parametrize("block", SH_BLOCKS, ids=_ids(SH_BLOCKS))
 def test_bash_block_runs(block: Block, sandbox: Path):
     _handle_marker(block)
+    if m := _NEVER_RUN.search(block.code):
+        pytest.fail(
+            f"{block.id}: {m.group(0)!r} is never run from the docs; put "
+            "<!-- covered-by: tests/test_xxx.py --> or <!-- skip-test --> before the block"
+        )
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
     # `python` and `planner` resolve to this interpreter's environment
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
-    r = subprocess.run(
+    proc = subprocess.Popen(
         ["bash", "-e", "-o", "pipefail", "-c", block.code],
         cwd=sandbox,
         env=env,
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        timeout=_BLOCK_TIMEOUT,
+        start_new_session=True,  # its own process group: a timeout ends every child too
     )
+    try:
+        out, err = proc.communicate(timeout=_BLOCK_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail(
+            f"{block.id}: still running after {_BLOCK_TIMEOUT} s; too long for the docs test: "
+            "mark it <!-- covered-by: tests/test_xxx.py -->"
+        )
+    r = subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
     assert r.returncode == 0, (
         f"{block.id}: exit {r.returncode}\n--- command\n{block.code}--- stdout\n"
         f"{r.stdout[-2000:]}\n--- stderr\n{r.stderr[-4000:]}"

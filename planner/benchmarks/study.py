@@ -498,8 +498,8 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
                         L.append(f"\n**TFHO is {what} {lab}** on {kind} (Z = {g_['Z']:.3f}, "
                                  f"p = {_fmt(g_['p'])}, W+ = {g_['W+']:.0f}, "
                                  f"W- = {g_['W-']:.0f}: "
-                                 f"TFHO has the {'lower' if g_['a_lower'] else 'higher'} AUC "
-                                 "in most pairs).")
+                                 "the larger rank sum is on the side where TFHO's AUC is "
+                                 f"{'lower' if g_['a_lower'] else 'higher'}).")
         if shifted:
             L.append(f"\n### Shifted functions ({budget}): mean final error (optimum moved off "
                      "the origin)\n")
