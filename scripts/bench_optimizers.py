@@ -159,6 +159,19 @@ def main(argv: list[str] | None = None) -> int:
         ok = "ok" if s <= 120 else "**missed**"
         lines += ["", f"Whole study `benchmark_functions.py --runs 30 --budget both` (all cores): "
                   f"{s:.1f} s (target <= 120 s: {ok})."]
+    lines += [
+        "",
+        "The same script has measured between ~22 ms and ~50 ms for each of our algorithms on "
+        "this shared machine, depending on what the other engineers were running (niapy's GWO "
+        "ranged 400-640 ms over the same runs); the ratio to the peers (12-20x) is the stable "
+        "number. The cost per generation is numpy call overhead and random-number generation for "
+        "a 30 x 30 population, so it barely depends on the algorithm.",
+        "The whole study is 7 columns x 17 functions (F1-F9, F1s-F8s) x 2 budgets x 30 runs = "
+        "7,140 runs, ~460 s of CPU (TFHO at 500 iterations spends ~60,000 evaluations per run); "
+        "on 2 cores that is >= 230 s even when idle, so the 120 s target is missed by ~2x. "
+        "`--budget fes` alone is ~1/3 of the CPU (estimated ~80 s on 2 idle cores, not "
+        "measured). Rerunning `bench_optimizers.py --write-docs` rewrites this section.",
+    ]
     text = "\n".join(lines)
     print(text)
     if args.write_docs:

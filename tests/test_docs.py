@@ -18,6 +18,7 @@ Convention for ``README.md`` and ``docs/*.md`` (see docs/index.md, "Writing docs
 
 from __future__ import annotations
 
+import linecache
 import os
 import re
 import signal
@@ -136,6 +137,8 @@ def test_python_block_runs(block: Block, monkeypatch):
     monkeypatch.chdir(REPO_ROOT)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     namespace = {"__name__": "__doc_example__"}
+    # register the block's text so that a failing example's traceback shows its lines
+    linecache.cache[block.id] = (len(block.code), None, block.code.splitlines(True), block.id)
     code = compile(block.code, block.id, "exec")
     try:
         exec(code, namespace)  # noqa: S102 - the documented example is the test
@@ -220,6 +223,64 @@ def test_markers_only_before_runnable_blocks():
     """A marker in front of a block that would not run anyway is a mistake (wrong language)."""
     bad = [b.id for b in ALL_BLOCKS if b.marker and b.lang not in ("python", "py", "bash", "sh")]
     assert not bad, f"markers before non-runnable blocks: {bad}"
+
+
+_LINK = re.compile(r"\[[^\]]*\]\((?P<target>[^)\s]+)\)")
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading."""
+    h = re.sub(r"[`*_]", lambda m: "_" if m.group(0) == "_" else "", heading.strip().lower())
+    h = re.sub(r"[^\w\- ]", "", h)
+    return h.replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.S)
+    return {_slug(m.group(1)) for m in re.finditer(r"^#+\s+(.*)$", text, re.M)}
+
+
+def test_relative_links_resolve():
+    """Every relative link of the docs points to a file that exists (and to a heading)."""
+    broken = []
+    for f in DOC_FILES:
+        if not f.exists():
+            continue
+        text = re.sub(r"```.*?```", "", f.read_text(encoding="utf-8"), flags=re.S)
+        for m in _LINK.finditer(text):
+            target = m.group("target")
+            if re.match(r"^[a-z]+:", target):  # http:, https:, mailto:
+                continue
+            file_part, _, anchor = target.partition("#")
+            dest = (f.parent / file_part).resolve() if file_part else f
+            if not dest.exists():
+                broken.append(f"{f.relative_to(REPO_ROOT)}: {target} (no such file)")
+            elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+                broken.append(f"{f.relative_to(REPO_ROOT)}: {target} (no such heading)")
+    assert not broken, "broken links:\n" + "\n".join(broken)
+
+
+def test_index_links_every_page_and_readme_links_the_docs():
+    index = REPO_ROOT / "docs" / "index.md"
+    text = index.read_text(encoding="utf-8")
+    pages = sorted(p.name for p in (REPO_ROOT / "docs").glob("*.md") if p.name != "index.md")
+    missing = [p for p in pages if f"]({p})" not in text]
+    assert not missing, f"docs/index.md does not link {missing}"
+    for required in (
+        "kinematics",
+        "method",
+        "optimizers",
+        "visualization",
+        "reproduction",
+        "api",
+        "performance",
+        "limitations",
+        "architecture",
+    ):
+        assert (REPO_ROOT / "docs" / f"{required}.md").exists(), f"docs/{required}.md is missing"
+    assert "](pipeline.png)" in text and (REPO_ROOT / "docs" / "pipeline.png").exists()
+    readme = (REPO_ROOT / "README.md").read_text(encoding="utf-8")
+    assert "docs/index.md" in readme, "README.md must link the docs (docs/index.md)"
 
 
 def test_parser_on_a_sample(tmp_path: Path):

@@ -66,7 +66,12 @@ def _case(draw):
     # each limit set near the sampled peak: the check must decide close calls right
     factors = [draw(st.floats(0.95, 1.05), label=f"factor_{k}") for k in range(4)]
     margin = draw(st.floats(-0.02, 0.02), label="position margin")
-    return w, d, factors, margin
+    # which limits are set (None = unlimited); a position range may be open on one side
+    use = draw(st.lists(st.booleans(), min_size=4, max_size=4), label="use q, v, a, j")
+    if not any(use):
+        use[1] = True
+    open_side = draw(st.sampled_from(["none", "lower", "upper"]), label="open side")
+    return w, d, factors, margin, use, open_side
 
 
 @settings(max_examples=150, **SETTINGS)
@@ -74,25 +79,46 @@ def _case(draw):
 def test_feasible_means_dense_samples_within_limits(case):
     from planner.trajectory import JointLimits, Trajectory353, check_feasibility
 
-    w, d, factors, margin = case
+    w, d, factors, margin, use, open_side = case
     traj = Trajectory353(w, d)
     n = w.shape[1]
     sampled = [np.abs(_dense(traj, k)).max(axis=0) for k in (1, 2, 3)]
     q = _dense(traj, 0)
     qmin, qmax = q.min(axis=0), q.max(axis=0)
-    vel, acc, jerk = (np.maximum(s * f, 1e-9) for s, f in zip(sampled, factors, strict=False))
+    inf = np.full(n, np.inf)
+    vel, acc, jerk = (
+        np.maximum(s * f, 1e-9) if on else inf
+        for s, f, on in zip(sampled, factors, use[1:], strict=False)
+    )
     lower, upper = qmin - margin, qmax + margin
-    limits = JointLimits(lower=lower, upper=upper, velocity=vel, acceleration=acc, jerk=jerk)
+    upper = np.maximum(upper, lower)  # a negative margin on a joint that does not move
+    if open_side == "lower":
+        lower = -inf
+    elif open_side == "upper":
+        upper = inf
+    limits = JointLimits(
+        lower=lower if use[0] else None,
+        upper=upper if use[0] else None,
+        velocity=vel if use[1] else None,
+        acceleration=acc if use[2] else None,
+        jerk=jerk if use[3] else None,
+        n=n,
+    )
+    if not use[0]:
+        lower, upper = -inf, inf
     dur = d[None] if d.ndim == 2 else d[None, :]
     rep = check_feasibility(w, dur, limits)
 
     # exact peaks bound every sample from above (a hair of float slack) ...
     pk = rep.peaks
     for exact, s in ((pk.qd, sampled[0]), (pk.qdd, sampled[1]), (pk.qddd, sampled[2])):
+        if exact is None:  # not requested: that limit is not set
+            continue
         assert np.all(exact[0] >= s * (1 - 1e-9) - 1e-12)
         # ... and are not wildly above them (the dense grid misses little near a smooth peak)
         assert np.all(exact[0] <= s * (1 + 1e-3) + 1e-9)
-    assert np.all(pk.q_min[0] <= qmin + 1e-12) and np.all(pk.q_max[0] >= qmax - 1e-12)
+    if pk.q_min is not None:
+        assert np.all(pk.q_min[0] <= qmin + 1e-12) and np.all(pk.q_max[0] >= qmax - 1e-12)
 
     if rep.feasible[0]:
         tol = 1e-9
@@ -197,7 +223,10 @@ def _opt_case(draw):
     kind = draw(st.sampled_from(_KINDS), label="kind")
     pop = draw(st.integers(3, 12), label="pop")
     max_fes = draw(st.one_of(st.none(), st.integers(1, 400)), label="max_fes")
-    max_iter = draw(st.integers(0, 8), label="max_iter") if max_fes is None else None
+    if max_fes is None:
+        max_iter = draw(st.integers(0, 8), label="max_iter")
+    else:  # both budgets sometimes: whichever ends first
+        max_iter = draw(st.one_of(st.none(), st.integers(0, 8)), label="max_iter")
     seed = draw(st.integers(0, 2**31), label="seed")
     return np.stack([lo, hi], axis=1), shift, kind, pop, max_fes, max_iter, seed
 
@@ -250,12 +279,13 @@ def test_optimizer_stays_in_bounds_and_budget(algorithm, case):
 
 
 # ==================================================================================== IK
-@pytest.fixture(scope="module")
-def paper_robot():
+@pytest.fixture(scope="module", params=["irb2600-paper", "irb2600"])
+def paper_robot(request):
+    """Both IRB 2600 models, each with its DH table (the independent FK oracle)."""
     from planner import Robot
     from planner.kinematics.dh import load_dh
 
-    robot = Robot.load("irb2600-paper")
+    robot = Robot.load(request.param)
     return robot, load_dh(robot.dh_path)
 
 

@@ -65,7 +65,10 @@ def _one_error_line(err: str) -> str:
 def _cli(argv: list[str], capfd) -> tuple[int, str]:
     """Run the CLI in this process; return (exit code, the single stderr line)."""
     capfd.readouterr()
-    code = main(argv)
+    try:
+        code = main(argv)
+    except Exception as exc:  # the dispatcher let it through: a traceback for the user
+        pytest.fail(f"{type(exc).__name__} escaped the CLI: {str(exc)[:200]}", pytrace=False)
     err = capfd.readouterr().err
     return code, (_one_error_line(err) if code else err)
 
@@ -79,6 +82,21 @@ def _cli_subprocess(argv: list[str], cwd: Path) -> tuple[int, str]:
         timeout=120,
     )
     return r.returncode, r.stderr
+
+
+def _expect(exc_type: type, pattern: str, fn, *args, **kwargs) -> None:
+    """``pytest.raises`` that reports an escaping exception in one line.
+
+    (A RecursionError's thousand-frame traceback takes pytest many seconds to format.)
+    """
+    try:
+        with pytest.raises(exc_type, match=pattern):
+            fn(*args, **kwargs)
+    except (RecursionError, UnicodeDecodeError, MemoryError) as exc:
+        pytest.fail(
+            f"{type(exc).__name__} escaped instead of {exc_type.__name__}: {str(exc)[:200]}",
+            pytrace=False,
+        )
 
 
 class _ParseSpy:
@@ -112,6 +130,8 @@ def _dh_variants() -> list[tuple[str, str | bytes, str]]:
         ("utf-16", DH_TEXT.encode("utf-16"), r"not UTF-8"),
         ("NUL byte", DH_TEXT.replace("d = 445.0", "d = 4\x0045.0"), r"not valid TOML"),
         ("not TOML", "<robot/>", r"not valid TOML"),
+        ("5000-digit int", DH_TEXT.replace("d = 445.0", "d = " + "9" * 5000), r"not valid TOML"),
+        ("deep nesting", "x = " + "{a = " * 5000 + "1" + "}" * 5000, r"nested too deeply"),
         ("NaN", DH_TEXT.replace("d = 445.0", "d = nan"), r"d = nan is not finite"),
         ("inf", DH_TEXT.replace("d = 445.0", "d = -inf"), r"d = -inf is not finite"),
         ("string number", DH_TEXT.replace("d = 445.0", 'd = "445"'), r"d must be a number"),
@@ -167,8 +187,7 @@ def _dh_variants() -> list[tuple[str, str | bytes, str]]:
 @pytest.mark.parametrize("label,content,pattern", _dh_variants(), ids=lambda v: str(v)[:20])
 def test_dh_file_variants_raise_file_format_error(tmp_path, label, content, pattern):
     p = _write(tmp_path, "robot.dh.toml", content)
-    with pytest.raises(FileFormatError, match=pattern):
-        load_dh(p)
+    _expect(FileFormatError, pattern, load_dh, p)
 
 
 def test_dh_valid_file_still_loads():
@@ -406,6 +425,12 @@ def _urdf_variants() -> list[tuple[str, str | bytes, str]]:
         ),
         ("2-vector origin", u.replace(first_origin, 'xyz="0 0"', 1), r"expected 3 finite"),
         ("1e400 origin", u.replace(first_origin, 'xyz="0 0 1e400"', 1), r"expected 3 finite"),
+        ("1e300 origin", u.replace(first_origin, 'xyz="0 0 1e300"', 1), r"beyond 1000 m"),
+        (
+            "mm origin",
+            u.replace(first_origin, 'xyz="0 0 2225.0"', 1),
+            r"URDF lengths are in metres",
+        ),
         (
             "lower > upper",
             u.replace(first_limit, 'velocity="1.3962634015954636" lower="9.0"', 1),
@@ -434,7 +459,7 @@ def _urdf_variants() -> list[tuple[str, str | bytes, str]]:
         (
             "negative radius",
             u.replace('<cylinder radius="', '<cylinder radius="-', 1),
-            r"<cylinder radius> = '-.*expected >= 0",
+            r"<cylinder radius> = '-.*expected 0 to 1000 m",
         ),
         (
             "missing parent link",
@@ -518,14 +543,19 @@ def _wp_variants() -> list[tuple[str, str | bytes, str]]:
         ("inf speed", w.replace("velocity_deg_s = 90.0", "velocity_deg_s = inf"), r"finite"),
         ("bad box", w.replace("lower_s = 0.1", "lower_s = 5.0"), r"0 < lower < upper"),
         ("no limits", w[: w.index("[limits]")], r"\[limits\]"),
+        (
+            "5000-digit int",
+            w.replace("velocity_deg_s = 90.0", "velocity_deg_s = " + "9" * 5000),
+            r"not valid TOML|exceeds|digits",
+        ),
+        ("deep nesting", "name = " + "{a = " * 5000 + "1" + "}" * 5000, r"not valid TOML|nest"),
     ]
 
 
 @pytest.mark.parametrize("label,content,pattern", _wp_variants(), ids=lambda v: str(v)[:20])
 def test_waypoint_file_variants_raise_file_format_error(tmp_path, label, content, pattern):
     p = _write(tmp_path, "case.toml", content)
-    with pytest.raises(FileFormatError, match=pattern):
-        waypoints_mod.load_waypoints(p)
+    _expect(FileFormatError, pattern, waypoints_mod.load_waypoints, p)
 
 
 def test_waypoint_valid_example_loads():
@@ -622,8 +652,7 @@ def _csv_variants() -> list[tuple[str, str | bytes, type, str]]:
 @pytest.mark.parametrize("label,content,exc,pattern", _csv_variants(), ids=lambda v: str(v)[:20])
 def test_csv_variants_raise_planner_errors(tmp_path, label, content, exc, pattern):
     p = _write(tmp_path, "trajectory.csv", content)
-    with pytest.raises(exc, match=pattern):
-        animation_mod.read_trajectory_csv(p, nq=6)
+    _expect(exc, pattern, animation_mod.read_trajectory_csv, p, nq=6)
 
 
 def test_csv_valid_round_trip(tmp_path):
@@ -712,6 +741,28 @@ def test_cli_animate_bad_csv_exit_2(tmp_path, capfd, label, content):
     assert not out.exists()
 
 
+def test_cli_animate_bad_waypoint_file_exit_2(tmp_path, capfd):
+    csv_path = _write(tmp_path, "ok.csv", CSV_OK)
+    out = tmp_path / "a.html"
+    for name, content in (
+        ("empty.toml", ""),
+        ("typo.toml", WAYPOINT_TEXT.replace("limits", "limit")),
+    ):
+        wp = _write(tmp_path, name, content)
+        argv = [
+            "animate",
+            "--robot",
+            "irb2600-paper",
+            "--trajectory",
+            str(csv_path),
+            "-o",
+            str(out),
+        ]
+        code, line = _cli([*argv, "--waypoints", str(wp)], capfd)
+        assert code == 2 and name in line, line
+    assert not out.exists()
+
+
 def test_cli_animate_subprocess_huge_field_no_traceback(tmp_path):
     """BUG: csv.Error is not caught by the dispatcher: a traceback and exit 1."""
     p = _write(tmp_path, "bad.csv", "t,q1,q2,q3,q4,q5,q6\n0," + "1" * 200_000 + ",0,0,0,0,0\n")
@@ -724,7 +775,11 @@ def test_cli_animate_subprocess_huge_field_no_traceback(tmp_path):
 
 @pytest.mark.parametrize(
     "label,content",
-    [(v[0], v[1]) for v in _wp_variants() if v[0] in ("empty", "NaN joint", "unknown key")]
+    [
+        (v[0], v[1])
+        for v in _wp_variants()
+        if v[0] in ("empty", "NaN joint", "unknown key", "deep nesting")
+    ]
     + [("non-utf8", b"name = '\xe9'\n")],
     ids=lambda v: str(v)[:20],
 )

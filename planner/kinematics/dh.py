@@ -260,6 +260,10 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FileFormatError(f"{where}not valid TOML: {exc}") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise FileFormatError(f"{where}not valid TOML: {str(exc).split(';')[0]}") from None
+    except RecursionError:  # thousands of nested inline tables
+        raise FileFormatError(f"{where}not valid TOML: nested too deeply") from None
 
     unknown = sorted(set(doc) - set(_TOP_REQUIRED) - set(_TOP_OPTIONAL) - {"joints"})
     if unknown:

@@ -84,6 +84,9 @@ class IKResult:
 
 #: Largest number of ``<joint>`` elements accepted in a URDF.
 MAX_URDF_JOINTS = 1000
+#: Largest |coordinate| (m) of an origin and largest primitive size accepted in a URDF (the
+#: example-robot-data arms stay below 2 m; a URDF in mm instead of m is caught).
+MAX_URDF_LENGTH_M = 1.0e3
 
 _URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
@@ -135,7 +138,12 @@ def _check_urdf_text(text: str, where: str) -> None:
         )
     for elem in root.iter("origin"):
         for attr in ("xyz", "rpy"):
-            _floats(elem.get(attr), 3, f"<origin {attr}>", where)
+            vals = _floats(elem.get(attr), 3, f"<origin {attr}>", where)
+            if attr == "xyz" and vals is not None and max(map(abs, vals)) > MAX_URDF_LENGTH_M:
+                raise FileFormatError(
+                    f"{where}: <origin xyz> = {elem.get(attr)!r} is beyond "
+                    f"{MAX_URDF_LENGTH_M:g} m (URDF lengths are in metres)"
+                )
     for js in joints:
         jname = js.get("name")
         label = f"joint {jname!r}"
@@ -174,9 +182,12 @@ def _check_urdf_text(text: str, where: str) -> None:
         for elem in root.iter(tag):
             for attr, n in attrs.items():
                 vals = _floats(elem.get(attr), n, f"<{tag} {attr}>", where)
-                if vals is not None and tag != "mesh" and min(vals) < 0:
+                if vals is None or tag == "mesh":
+                    continue
+                if min(vals) < 0 or max(vals) > MAX_URDF_LENGTH_M:
                     raise FileFormatError(
-                        f"{where}: <{tag} {attr}> = {elem.get(attr)!r}; expected >= 0"
+                        f"{where}: <{tag} {attr}> = {elem.get(attr)!r}; expected 0 to "
+                        f"{MAX_URDF_LENGTH_M:g} m"
                     )
 
 

@@ -17,7 +17,10 @@ from planner.optimize.base import Problem, initial_population, register
 
 
 def _update_leaders(X: np.ndarray, f: np.ndarray, L: np.ndarray, s: list[float]) -> None:
-    for i, fi in enumerate(f.tolist()):
+    # The scores stay ordered (s0 <= s1 <= s2) and only decrease, so a wolf can change a leader
+    # only if f < s2 before the loop: visit just those, in wolf order.
+    for i in np.nonzero(f < s[2])[0].tolist():
+        fi = float(f[i])
         if fi < s[0]:
             s[0] = fi
             L[0] = X[i]
@@ -45,7 +48,8 @@ def run_gwo(problem: Problem, rng: np.random.Generator, init: str = "random") ->
         C = 2.0 * r[1]
         Lb = L[:, None, :]
         D = np.abs(C * Lb - X)
-        X = problem.clip((Lb - A * D).mean(axis=0))
+        Y = Lb - A * D
+        X = problem.clip((Y[0] + Y[1] + Y[2]) * (1.0 / 3.0))
         f = problem.evaluate(X)
         _update_leaders(X, f, L, scores)
         problem.end_iteration()

@@ -41,11 +41,14 @@ def run_woa(
         C = (2.0 * r[1])[:, None]
         ll = ((a2 - 1.0) * r[2] + 1.0)[:, None]
         p = r[3][:, None]
-        Xr = X[rng.integers(0, n, size=(n, d)), cols]
-        search = Xr - A * np.abs(C * Xr - X)
-        encircle = leader - A * np.abs(C * leader - X)
         spiral = np.abs(leader - X) * np.exp(b * ll) * np.cos(2.0 * np.pi * ll) + leader
-        X = np.where(p < 0.5, np.where(np.abs(A) >= 1.0, search, encircle), spiral)
+        encircle = leader - A * np.abs(C * leader - X)
+        new = np.where(p < 0.5, encircle, spiral)
+        rows = np.nonzero((p[:, 0] < 0.5) & (np.abs(A[:, 0]) >= 1.0))[0]
+        if rows.size:  # search for prey: a random whale per dimension
+            Xr = X[rng.integers(0, n, size=(rows.size, d)), cols]
+            new[rows] = Xr - A[rows] * np.abs(C[rows] * Xr - X[rows])
+        X = new
         X = problem.clip(X)
         f = problem.evaluate(X)
         i = int(np.argmin(f))
