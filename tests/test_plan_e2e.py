@@ -266,3 +266,20 @@ def test_datasheet_case_maps_the_waypoints_into_the_abb_ranges():
     np.testing.assert_allclose(case.limits.velocity, np.radians([175, 175, 175, 360, 360, 500]))
     assert case.limits.acceleration is not None
     assert any("ASSUMPTIONS" in n for n in case.notes)
+
+
+def test_ablation_tfho_reaches_the_papers_table9_row():
+    """Table 9 with the full budget: TFHO (the Table 1 reading) over 30 runs of 15,000
+    evaluations, population 30, the paper's penalty objective: mean <= 4.1331 s and std <=
+    0.0023 s (the paper: 4.133064 s, 0.0023 s)."""
+    from planner.case.pipeline import ABLATION_ALGORITHMS, _AblationRunner, load_paper_case
+
+    case = load_paper_case("paper")
+    runner = _AblationRunner(case, "penalty", 30, 30, 15000, 0, 2)
+    runner.jobs = [job for job in runner.jobs if job[0] == "TFHO"]
+    assert ABLATION_ALGORITHMS["TFHO"][1]["keep_parents"] is True
+    out = runner.start().collect()
+    assert out["TFHO"]["infeasible_runs"] == 0
+    assert out["TFHO"]["mean"] <= 4.1331
+    assert out["TFHO"]["std"] <= 0.0023
+    assert out["TFHO"]["best"] >= 4.12952 - 1e-6  # never below the reference optimum

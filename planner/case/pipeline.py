@@ -12,7 +12,9 @@ Stages (each timed, see :attr:`PlanResult.timings`):
    and the coupled problem (one shared timing under all limits), optimised with the chosen
    optimizer and checked against the reference optimum; the coupled one is the plan.
 4. **manual** -- the hand-picked (4, 4, 4) s baseline.
-5. **ablation** -- FHO, Tent-FHO, TFHO on one joint, ``runs`` runs each (Table 9, Figure 8).
+5. **ablation** -- FHO, Tent-FHO, TFHO on one joint, ``runs`` runs each (Table 9, Figure 8),
+   with the paper's penalty objective by default, plus two labelled extra rows (TFHO with the
+   resolved defaults, PSO); see :data:`ABLATION_ALGORITHMS`.
 6. **toppra** -- TOPP-RA retiming of the plan's own path and of a cubic spline.
 7. **sample** -- the plan sampled at <= 10 ms with the knots, the tool path by FK.
 
@@ -23,8 +25,9 @@ violated. ``"scaled"`` (:class:`ScaledObjective`) evaluates the same candidate a
 onto the limits: the 3-5-3 peaks of velocity, acceleration and jerk scale as ``k^-1, k^-2,
 k^-3`` when all durations are multiplied by ``k`` (positions do not change), so the smallest
 feasible multiple of a candidate is known in closed form. Both have the same minimiser; with the
-penalty form none of the FHO variants reaches the paper's Table 9 precision in 15,000
-evaluations (see ``docs/reproduction.md``), with the scaled form all of them do.
+scaled form every optimizer reaches the reference optimum, so the plan uses it by default. The
+ablation (Table 9) keeps the paper's penalty form by default (``ablation_objective=``), where the
+optimizers really differ; see ``docs/reproduction.md``.
 """
 
 from __future__ import annotations
@@ -67,8 +70,26 @@ __all__ = [
     "plan_case",
 ]
 
-#: The three algorithms of the ablation (Table 9) and their registry names.
-ABLATION_ALGORITHMS = {"FHO": "fho", "Tent-FHO": "tent-fho", "TFHO": "tfho"}
+#: TFHO options of the Table 9 reading: absolute mutation steps (s), the literal late-phase
+#: progress ``p = FEs / theta`` of Eqs. 24/26 (the scale passes through zero at 60 % of the
+#: budget: a fine local search), and the mutants *added* to the population (Table 1: "Add N ...
+#: particles"), so the current individuals stay in the selection pool.
+TFHO_TABLE9_OPTIONS: dict[str, Any] = {
+    "steps": "absolute",
+    "late_progress": "literal",
+    "keep_parents": True,
+}
+#: The ablation's rows (Table 9 and labelled extras): name -> (registry name, options).
+ABLATION_ALGORITHMS: dict[str, tuple[str, dict[str, Any]]] = {
+    "FHO": ("fho", {}),
+    "Tent-FHO": ("tent-fho", {}),
+    "TFHO": ("tfho", TFHO_TABLE9_OPTIONS),
+    "TFHO (parents replaced)": ("tfho", {"steps": "absolute", "late_progress": "literal"}),
+    "TFHO (resolved defaults)": ("tfho", {}),
+    "PSO": ("pso", {}),
+}
+#: The three rows of the paper's Table 9.
+TABLE9_ROWS = ("FHO", "Tent-FHO", "TFHO")
 #: Objective formulations (see the module docstring).
 OBJECTIVES = ("scaled", "penalty")
 #: Sample step of the written trajectory (s); the knots are added.
@@ -621,10 +642,12 @@ def _ablation_run(
     pop_size: int,
     max_fes: int,
     seed: int,
+    options: dict[str, Any] | None = None,
 ) -> tuple[float, bool, np.ndarray, np.ndarray]:
     """One ablation run: ``(total of the timing found, feasible, history nfev, history best)``."""
     d, total, res = _optimize(
-        kind, waypoints, limits, lower, upper, algorithm, pop_size, max_fes, seed
+        kind, waypoints, limits, lower, upper, algorithm, pop_size, max_fes, seed,
+        **(options or {}),
     )
     feas = _feasible(waypoints, limits, d, lower, upper)
     return total, feas, np.asarray(res.history.nfev), np.asarray(res.history.best)
@@ -682,13 +705,20 @@ class _AblationRunner:
             "pop_size": int(pop_size),
             "joint": int(j + 1),
             "objective": kind,
+            "algorithms": {
+                name: {"algorithm": alg, "options": dict(opts)}
+                for name, (alg, opts) in ABLATION_ALGORITHMS.items()
+            },
         }
         self.jobs: list[tuple[str, tuple]] = []
-        for a_idx, (name, alg) in enumerate(ABLATION_ALGORITHMS.items()):
+        for a_idx, (name, (alg, opts)) in enumerate(ABLATION_ALGORITHMS.items()):
             for r in range(max(0, runs)):
                 s = int(np.random.SeedSequence([seed, 1000 + a_idx, r]).generate_state(1)[0])
                 self.jobs.append(
-                    (name, (kind, w, lim, case.lower, case.upper, alg, pop_size, max_fes, s))
+                    (
+                        name,
+                        (kind, w, lim, case.lower, case.upper, alg, pop_size, max_fes, s, opts),
+                    )
                 )
         self.n_jobs = max(1, min(int(n_jobs), len(self.jobs) or 1))
         self._pool = None
@@ -805,6 +835,7 @@ def plan_case(
     progress: Progress | None = None,
     toppra: bool = True,
     defer_ablation: bool = False,
+    ablation_objective: str = "penalty",
 ) -> PlanResult:
     """Run stages 2-7 of the pipeline on ``case`` (see the module docstring).
 
@@ -819,6 +850,8 @@ def plan_case(
     n_jobs: processes for the ablation (joblib); 1 runs it in this process.
     progress: ``callback(phase, steps_done)`` for progress bars.
     toppra: run the TOPP-RA comparison.
+    ablation_objective: objective of the ablation, ``"penalty"`` (default: the paper's Table 9
+        setting) or ``"scaled"``.
     defer_ablation: return while the ablation still runs in its worker processes (it started
         first and overlaps everything else); :meth:`PlanResult.finish_ablation` waits for it
         (:func:`planner.case.report.write_outputs` does). Call :meth:`PlanResult.close` if the
@@ -832,11 +865,14 @@ def plan_case(
 
     if algorithm not in ALGORITHMS:
         raise InputError(f"unknown algorithm {algorithm!r}; valid: {', '.join(ALGORITHMS)}")
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    for label, value in (("objective", objective), ("ablation_objective", ablation_objective)):
+        if value not in OBJECTIVES:
+            raise InputError(f"{label} must be one of {OBJECTIVES}, got {value!r}")
     timings = dict(case.timings)
     # the ablation depends on nothing else: start it first, it overlaps the other phases
-    ablation_runner = _AblationRunner(case, objective, runs, pop_size, max_fes, seed, n_jobs)
+    ablation_runner = _AblationRunner(
+        case, ablation_objective, runs, pop_size, max_fes, seed, n_jobs
+    )
     ok = False
     try:
         res = _plan_phases(

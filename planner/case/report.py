@@ -495,9 +495,34 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
             if p is not None and name in p.table9:
                 pt = p.table9[name]
                 r += [f"{pt['mean']:.6f}", f"{pt['std']:.4f}", f"{pt['best']:.6f}"]
+            elif p is not None:
+                r += ["n/a"] * 3
             rows.append(r)
         L.append(_md_table(hdr, rows))
         L.append("")
+        algs = ab.get("algorithms", {})
+        if algs:
+            L.append(
+                "Rows: "
+                + "; ".join(
+                    f"{name} = `{v['algorithm']}`"
+                    + (
+                        " with " + ", ".join(f"{k}={o!r}" for k, o in v["options"].items())
+                        if v["options"]
+                        else " (defaults)"
+                    )
+                    for name, v in algs.items()
+                )
+                + ". TFHO's options are the paper's literal reading: absolute mutation steps in "
+                "seconds, Eqs. 24/26 as printed (their scale passes through zero at 60 % of the "
+                "budget) and, as Table 1 says, the mutants *added* to the population (the current "
+                "individuals stay in the selection pool). 'TFHO (parents replaced)' drops that "
+                "last point (the children pool alone is kept, as in FHO); 'TFHO (resolved "
+                "defaults)' uses the defaults of docs/optimizers.md (relative steps, late-phase "
+                "progress shifted to give 0.10 -> 0.05). PSO is not in the paper's Table 9: it is "
+                "a labelled extra baseline."
+            )
+            L.append("")
         tf = ab["TFHO"]
         if p is not None and tf["mean"] is not None:
             ok = tf["mean"] <= 4.1331 and tf["std"] <= 0.0023
@@ -541,27 +566,47 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
                 + ", ".join(f"{k} {v:.4f} s" for k, v in gaps.items())
                 + "."
             )
-        if p is not None and ab["objective"] == "scaled":
+        better = [
+            name
+            for name in gaps
+            if name not in ("FHO", "Tent-FHO", "TFHO")
+            and tf["mean"] is not None
+            and gaps[name] < tf["mean"] - ref - 1e-9
+        ]
+        if better:
             L.append("")
             L.append(
-                "The difficulty of the paper's version of this problem is the penalty, not the "
-                "landscape. With the paper's penalty formulation (`--objective penalty`) the "
-                "minimum lies on the velocity-limit boundary, infeasible neighbours cost > 1000 "
-                "s, and mutation steps of fixed size (0.01-0.15 of the box width) almost never "
-                "land in the thin improving sliver next to the boundary: in 15,000 evaluations "
-                "(30 runs) TFHO ends near 4.18 s (std about 0.02 s), FHO and Tent-FHO likewise; "
-                "the best TFHO options we found (absolute steps, 60,000 evaluations) give "
-                "4.1385 s, std 0.0042 s: short of the paper's TFHO, far better than its FHO "
-                "(4.407 s, std 0.3157 s). See docs/reproduction.md for those runs."
+                "Not every claim holds: "
+                + ", ".join(
+                    f"{n} (mean {ab[n]['mean']:.6f} s, std {ab[n]['std']:.2e} s)" for n in better
+                )
+                + f" beats TFHO (mean {tf['mean']:.6f} s) on this problem."
             )
-        elif p is not None:
+        fho_m, tent_m = ab["FHO"]["mean"], ab["Tent-FHO"]["mean"]
+        if fho_m is not None and tent_m is not None and tent_m > fho_m + 1e-9:
+            L.append("")
+            L.append(
+                f"The Tent start alone does not help here: Tent-FHO mean {tent_m:.6f} s against "
+                f"FHO {fho_m:.6f} s (the paper reports an improvement from 4.407 s to 4.306 s)."
+            )
+        if p is not None and ab["FHO"]["mean"] is not None:
+            L.append("")
+            L.append(
+                f"Our FHO (mean {ab['FHO']['mean']:.6f} s, std {ab['FHO']['std']:.4f} s) is far "
+                f"closer to the optimum than the paper's FHO row ({p.table9['FHO']['mean']:.6f} "
+                f"s, std {p.table9['FHO']['std']:.4f} s); the paper's FHO code and settings for "
+                "this problem are not published, so that row cannot be traced."
+            )
+        if ab["objective"] == "penalty":
             L.append("")
             L.append(
                 "Penalty objective (the paper's procedure): the optimum lies on the velocity "
-                "limit and every infeasible neighbour costs > 1000 s, so the run-to-run spread "
-                "comes from how close each run gets to that boundary. The paper's TFHO numbers "
-                "are not reached with this formulation; the `scaled` objective (default) reaches "
-                "the reference optimum with every variant (docs/reproduction.md)."
+                "limit and every infeasible neighbour costs > 1000 s, so a run's result is how "
+                "close it gets to that boundary. Steps of a fixed fraction of the box (the "
+                "resolved TFHO defaults: 0.05-0.15 x 3.9 s) are too coarse to settle there; the "
+                "literal schedule with absolute steps shrinks them to zero late in the run. "
+                "With `--ablation-objective scaled` every variant reaches the reference "
+                "optimum (docs/reproduction.md)."
             )
         if p is not None:
             L.append("")

@@ -62,7 +62,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--objective",
         choices=("scaled", "penalty"),
         default="scaled",
-        help="timing objective: scaled (default) or the paper's penalty form",
+        help="timing objective of the plan: scaled (default) or the paper's penalty form",
+    )
+    parser.add_argument(
+        "--ablation-objective",
+        choices=("penalty", "scaled"),
+        default="penalty",
+        help="objective of the ablation: the paper's penalty form (default) or scaled",
     )
     parser.add_argument(
         "--jobs", type=int, default=2, help="processes for the ablation (default 2)"
@@ -129,8 +135,8 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
     if ab["runs"]:
         stats = ", ".join(
             f"{n} {ab[n]['mean']:.6f}+-{ab[n]['std']:.1e}"
-            for n in ("FHO", "Tent-FHO", "TFHO")
-            if ab[n]["mean"] is not None
+            for n in ("FHO", "Tent-FHO", "TFHO", "PSO")
+            if n in ab and ab[n]["mean"] is not None
         )
         lines.append(f"ablation (joint {ab['joint']}, {ab['runs']} runs): {stats}")
     lines.append(f"wrote {out} in {wall:.1f} s")
@@ -150,7 +156,12 @@ def _command_line() -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline; bad input raises (the CLI turns it into one line, exit 2)."""
     t_start = time.perf_counter()
-    from planner.case.pipeline import case_from_spec, load_paper_case, plan_case
+    from planner.case.pipeline import (
+        ABLATION_ALGORITHMS,
+        case_from_spec,
+        load_paper_case,
+        plan_case,
+    )
 
     if args.fes < 1:
         raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
@@ -189,7 +200,11 @@ def run(args: argparse.Namespace) -> int:
         case = case_from_spec(robot, spec, robot_name=args.robot)
         out = args.out or Path("out") / args.robot
     progress = _Progress(
-        {"reference": case.n, "per_joint": case.n, "ablation": 3 * args.runs},
+        {
+            "reference": case.n,
+            "per_joint": case.n,
+            "ablation": len(ABLATION_ALGORITHMS) * args.runs,
+        },
         enabled=not args.quiet,
     )
     try:
@@ -201,6 +216,7 @@ def run(args: argparse.Namespace) -> int:
             runs=args.runs,
             seed=args.seed,
             objective=args.objective,
+            ablation_objective=args.ablation_objective,
             n_jobs=args.jobs,
             progress=progress,
             defer_ablation=True,  # it keeps running while the outputs are made

@@ -14,7 +14,10 @@ Per generation, with ``frac = FEs / MaxFEs`` (the budget fraction spent, see
 - ``N`` Gaussian mutants of the whole population, ``x + s_G N(0, 1) S`` (Eq. 23);
 - ``N`` Cauchy mutants of the whole population, ``x + s_C C(0, 1) S`` (Eq. 25);
   ``s_G = s_C = 0.05`` early and ``0.10 (1 - 0.5 p)`` late (Eqs. 24, 26);
-- everything clipped, evaluated, merged, and the best ``N`` kept.
+- everything clipped, evaluated, merged, and the best ``N`` kept. By default the pool is the
+  children and mutants only (parents discarded, as in FHO); ``keep_parents=True`` adds the
+  current population to the pool (the pseudocode's "Add N ... particles" read as adding them to
+  the population): an elitist selection.
 
 ``S`` is the search range ``ub - lb`` (``steps="relative"``, default) or 1 (``"absolute"``).
 Late-phase ``p``: ``(frac - 0.3) / 0.7`` (``late_progress="shifted"``, default; gives exactly the
@@ -82,6 +85,7 @@ _DEFAULTS = {
     "levy": True,
     "gaussian": True,
     "cauchy": True,
+    "keep_parents": False,
 }
 
 
@@ -100,6 +104,7 @@ def run_tfho(
     levy: bool = True,
     gaussian: bool = True,
     cauchy: bool = True,
+    keep_parents: bool = False,
 ) -> None:
     """TFHO main loop (see the module docstring for the options)."""
     check_choice("variant", variant, VARIANTS)
@@ -136,5 +141,7 @@ def run_tfho(
         C = np.concatenate(parts) if len(parts) > 1 else parts[0]
         problem.clip(C)
         fc = problem.evaluate(C)
+        if keep_parents:  # "Add ... particles": the current population stays in the pool
+            C, fc = np.concatenate([X, C]), np.concatenate([f, fc])
         X, f = select_best(C, fc, n)
         problem.end_iteration()
