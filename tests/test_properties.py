@@ -169,6 +169,49 @@ def test_timing_problem_feasible_means_dense_samples_within_limits(w, t, vfac, a
         assert not feasible and value > 1e3
 
 
+@settings(max_examples=60, **SETTINGS)
+@given(
+    w=st.lists(_value, min_size=8, max_size=8),
+    t=st.lists(_duration, min_size=3, max_size=3),
+    rates=st.lists(st.floats(0.2, 20.0), min_size=3, max_size=3),
+    use=st.lists(st.booleans(), min_size=3, max_size=3),
+)
+def test_scaled_objective_values_are_feasible_timings(w, t, rates, use):
+    """The case's ``scaled`` objective (planner.case.pipeline.ScaledObjective): a value below
+    the penalty is the total of a timing ``k t`` that dense sampling shows feasible, and a
+    slightly faster timing on the same ray violates a limit (unless the box bound binds)."""
+    pipeline = pytest.importorskip("planner.case.pipeline")
+    from planner.trajectory import JointLimits, Trajectory353
+
+    W = np.array(w).reshape(4, 2)
+    assume(np.ptp(W, axis=0).max() > 1e-3)
+    if not any(use):
+        use = [True, False, False]
+    v, a, j = (np.full(2, r) if on else None for r, on in zip(rates, use, strict=True))
+    limits = JointLimits(velocity=v, acceleration=a, jerk=j, n=2)
+    obj = pipeline.ScaledObjective(W, limits, 0.1, 4.0)
+    x = np.array(t)[None]
+    value = float(obj(x)[0])
+    kt = obj.scaled(x)[0]
+    if value >= pipeline.SCALED_PENALTY:
+        assert kt.max() > 4.0 * (1 - 1e-12)  # only the box makes it infeasible here
+        return
+    assert math.isclose(value, kt.sum(), rel_tol=1e-12)
+    assert np.all(kt >= 0.1 * (1 - 1e-12)) and np.all(kt <= 4.0 * (1 + 1e-12))
+    traj = Trajectory353(W, kt)
+    for on, lim, order in zip(use, (v, a, j), (1, 2, 3), strict=True):
+        if on:
+            assert np.all(np.abs(_dense(traj, order)).max(axis=0) <= lim * (1 + 1e-9))
+    if kt.min() > 0.1 * (1 + 1e-6):  # a rate limit binds: 0.1 % faster must violate it
+        fast = Trajectory353(W, kt * (1 - 1e-3))
+        over = any(
+            np.any(np.abs(_dense(fast, order)).max(axis=0) > lim)
+            for on, lim, order in zip(use, (v, a, j), (1, 2, 3), strict=True)
+            if on
+        )
+        assert over
+
+
 # ==================================================================================== optimizers
 optimize = pytest.importorskip("planner.optimize")
 

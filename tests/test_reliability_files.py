@@ -564,6 +564,25 @@ def test_waypoint_valid_example_loads():
     assert math.isclose(spec.joints[1, 0], math.radians(30.0))
 
 
+def test_waypoint_wrong_units_are_caught_against_the_robot(tmp_path):
+    """mm labelled m, degrees labelled rad: the parser cannot tell, the case builder can."""
+    from planner.case.pipeline import case_from_spec
+    from planner.errors import IKError
+
+    ur5 = Robot.load("ur5")
+    cart = (robots_dir() / "examples" / "ur5_cartesian.toml").read_text(encoding="utf-8")
+    spec = waypoints_mod.load_waypoints(
+        _write(tmp_path, "m.toml", cart.replace("positions_mm", "positions_m"))
+    )
+    with pytest.raises(IKError, match=r"waypoint 1 is unreachable.*farther than the reach"):
+        case_from_spec(ur5, spec)
+    spec = waypoints_mod.load_waypoints(
+        _write(tmp_path, "rad.toml", WAYPOINT_TEXT.replace("joints_deg", "joints_rad"))
+    )
+    with pytest.raises(InputError, match=r"joint 2 = -90 rad is outside the robot's range"):
+        case_from_spec(ur5, spec)
+
+
 def test_waypoint_non_utf8_is_a_file_format_error(tmp_path):
     """BUG (planner/case/waypoints.py): ``read_text`` raises UnicodeDecodeError, not ours."""
     p = _write(

@@ -149,6 +149,15 @@ class WaypointSpec:
         return out
 
 
+#: Largest waypoint file read (bytes): a 4 x 64 table is a few kB.
+MAX_FILE_BYTES = 1_000_000
+#: Most joints per waypoint (the DH format allows 64 too).
+MAX_JOINTS = 64
+#: Largest |joint value| accepted (rad) and |position| (m): anything larger is a unit error.
+MAX_ABS_JOINT_RAD = 1.0e3
+MAX_ABS_POSITION_M = 1.0e4
+
+
 def _fail(src: str, field_name: str, msg: str) -> FileFormatError:
     return FileFormatError(f"{src}: {field_name}: {msg}")
 
@@ -221,9 +230,24 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
     spec_kw: dict = {"source": src, "name": data.get("name", ""), "robot": data.get("robot")}
     if joint_keys:
         key = joint_keys[0]
-        arr = _array(src, f"[waypoints] {key}", wp[key], (N_WAYPOINTS, None))
+        rows = wp[key]
+        if isinstance(rows, list) and any(
+            isinstance(r, list) and len(r) > MAX_JOINTS for r in rows
+        ):
+            longest = max(len(r) for r in rows if isinstance(r, list))
+            raise _fail(
+                src, f"[waypoints] {key}", f"{longest} joints given; expected 1..{MAX_JOINTS}"
+            )
+        arr = _array(src, f"[waypoints] {key}", rows, (N_WAYPOINTS, None))
         spec_kw["kind"] = "joint"
         spec_kw["joints"] = np.deg2rad(arr) if key.endswith("deg") else arr
+        if np.abs(spec_kw["joints"]).max() > MAX_ABS_JOINT_RAD:
+            raise _fail(
+                src,
+                f"[waypoints] {key}",
+                f"joints up to {np.abs(arr).max():.3g} {key[7:]}; expected |q| <= "
+                f"{MAX_ABS_JOINT_RAD:g} rad (a unit error?)",
+            )
         for k in ("rotations", "rpy_rad", "rpy_deg", "seed_rad", "seed_deg"):
             if k in wp:
                 raise _fail(src, f"[waypoints] {k}", "only allowed with Cartesian positions")
@@ -232,6 +256,13 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
         arr = _array(src, f"[waypoints] {key}", wp[key], (N_WAYPOINTS, 3))
         spec_kw["kind"] = "cartesian"
         spec_kw["positions"] = arr * 1e-3 if key.endswith("mm") else arr
+        if np.abs(spec_kw["positions"]).max() > MAX_ABS_POSITION_M:
+            raise _fail(
+                src,
+                f"[waypoints] {key}",
+                f"positions up to {np.abs(arr).max():.3g} {key[10:]}; expected |p| <= "
+                f"{MAX_ABS_POSITION_M:g} m (a unit error?)",
+            )
         rot_keys = [k for k in ("rotations", "rpy_rad", "rpy_deg") if k in wp]
         if len(rot_keys) > 1:
             raise _fail(src, "[waypoints]", f"give at most one orientation key, got {rot_keys}")
@@ -300,14 +331,27 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
 
 
 def load_waypoints(path: str | Path) -> WaypointSpec:
-    """Read and validate a waypoint TOML file (see the module docstring for the format)."""
+    """Read and validate a waypoint TOML file (see the module docstring for the format).
+
+    Files over :data:`MAX_FILE_BYTES` are refused before they are read.
+    """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        size = p.stat().st_size
     except FileNotFoundError as exc:
         raise FileFormatError(f"{p}: waypoint file not found") from exc
+    if size > MAX_FILE_BYTES:
+        raise FileFormatError(
+            f"{p}: waypoint file is {size} bytes, larger than {MAX_FILE_BYTES} bytes"
+        )
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    except IsADirectoryError as exc:
+        raise FileFormatError(f"{p}: is a folder, expected a waypoint TOML file") from exc
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise FileFormatError(f"{p}: not valid TOML: {exc}") from exc
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
+        raise FileFormatError(f"{p}: not valid TOML: {str(exc)[:200]}") from exc
     return parse_waypoints(data, source=str(p))

@@ -56,6 +56,10 @@ PATH_COLOR: tuple[float, float, float] = (0.0, 0.6, 0.25)
 
 #: Meshcat path of everything this module draws.
 SCENE_ROOT = "/meshcat/planner"
+#: Longest motion animated (s): one hour of frames at 30 fps is ~108,000 keyframes.
+MAX_DURATION_S = 3600.0
+#: Largest trajectory CSV read (bytes).
+MAX_CSV_BYTES = 256 * 1024 * 1024
 #: Vertical field of view of Meshcat's default camera (degrees).
 CAMERA_FOV_DEG = 75.0
 #: The viewer JavaScript shipped with the meshcat package (inlined into every page).
@@ -247,6 +251,12 @@ def validate_trajectory(
             f"{what}: times must be strictly increasing, but t[{i}] = {t[i]:g} s "
             f"<= t[{i - 1}] = {t[i - 1]:g} s"
         )
+    span = float(t[-1] - t[0])
+    if span > MAX_DURATION_S:
+        raise InputError(
+            f"{what}: the motion lasts {span:g} s; expected at most {MAX_DURATION_S:g} s "
+            "(times in s? a unit error?)"
+        )
     return t, qa
 
 
@@ -269,8 +279,23 @@ def read_trajectory_csv(path: str | Path, nq: int | None = None) -> tuple[np.nda
         InputError: wrong number of joints, NaN/inf, times not strictly increasing.
     """
     p = Path(path)
-    with p.open(newline="", encoding="utf-8-sig") as fh:
-        rows = [(i + 1, r) for i, r in enumerate(csv.reader(fh)) if r and any(c.strip() for c in r)]
+    try:
+        size = p.stat().st_size
+    except FileNotFoundError as exc:
+        raise FileFormatError(f"{p}: trajectory file not found") from exc
+    if size > MAX_CSV_BYTES:
+        raise FileFormatError(f"{p}: {size} bytes, larger than {MAX_CSV_BYTES} bytes")
+    try:
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            rows = [
+                (i + 1, r) for i, r in enumerate(csv.reader(fh)) if r and any(c.strip() for c in r)
+            ]
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    except csv.Error as exc:
+        raise FileFormatError(f"{p}: not a valid CSV file: {exc}") from exc
+    except IsADirectoryError as exc:
+        raise FileFormatError(f"{p}: is a folder, expected a trajectory CSV file") from exc
     if not rows:
         raise FileFormatError(f"{p}: empty file; expected a header 't,q1,...,qn' and data rows")
     header_line, header = rows[0]
