@@ -126,7 +126,7 @@ def chromium_or_skip() -> str:
 
 def screenshots(html: Path, runs: list[tuple[int, bool]]) -> list[np.ndarray]:
     """Render ``html`` in headless Chromium, one fresh browser per ``(budget_ms, webgl)`` run,
-    all launched at once; return the screenshots as RGB (768, 1024, 3) integer arrays."""
+    one after the other; return the screenshots as RGB (768, 1024, 3) integer arrays."""
     exe = chromium_or_skip()
     with tempfile.TemporaryDirectory(prefix="chromium-") as tmp:
         procs, pngs = [], []
@@ -150,19 +150,18 @@ def screenshots(html: Path, runs: list[tuple[int, bool]]) -> list[np.ndarray]:
             ]
             if not webgl:
                 args += ["--disable-webgl", "--disable-3d-apis"]
-            procs.append(
-                subprocess.Popen(
-                    [*args, html.resolve().as_uri()],
-                    stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL,
-                )
+            # One browser at a time: several SwiftShader renderers at once on a 2-core machine
+            # under load have been seen to take over a minute.
+            proc = subprocess.Popen(
+                [*args, html.resolve().as_uri()],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
             )
+            procs.append(proc)
             pngs.append(png)
-        try:
-            for proc in procs:
-                proc.wait(timeout=60)
-        finally:
-            for proc in procs:
+            try:
+                proc.wait(timeout=120)
+            finally:
                 if proc.poll() is None:
                     proc.kill()
                     proc.wait()
