@@ -161,16 +161,24 @@ def main(argv: list[str] | None = None) -> int:
                   f"{s:.1f} s (target <= 120 s: {ok})."]
     lines += [
         "",
-        "The same script has measured between ~22 ms and ~50 ms for each of our algorithms on "
-        "this shared machine, depending on what the other engineers were running (niapy's GWO "
-        "ranged 400-640 ms over the same runs); the ratio to the peers (12-20x) is the stable "
-        "number. The cost per generation is numpy call overhead and random-number generation for "
-        "a 30 x 30 population, so it barely depends on the algorithm.",
+        "This machine's speed varies by up to ~1.5x from minute to minute (shared host): the "
+        "same code measured 13-27 ms for FHO/TFHO and 22-40 ms for GWO/WOA in consecutive "
+        "runs; interleaved A/B runs against the previous code show FHO and TFHO ~2x faster per "
+        "generation and PSO/GWO/WOA 10-40% faster. Before this work (same script): fho-paper "
+        "49 ms, tent-fho 30, tfho 28.5, pso 33, gwo 40, woa 43, fho-matlab 28. The cost per "
+        "generation is numpy call overhead and random-number generation for a 30 x 30 "
+        "population: FHO ~50 us per generation of ~57 children, TFHO ~110 us (~120 "
+        "candidates), PSO ~30 us, GWO/WOA ~45 us (GWO draws 5,400 uniforms per generation).",
         "The whole study is 7 columns x 17 functions (F1-F9, F1s-F8s) x 2 budgets x 30 runs = "
-        "7,140 runs, ~460 s of CPU (TFHO at 500 iterations spends ~60,000 evaluations per run); "
-        "on 2 cores that is >= 230 s even when idle, so the 120 s target is missed by ~2x. "
-        "`--budget fes` alone is ~1/3 of the CPU (estimated ~80 s on 2 idle cores, not "
-        "measured). Rerunning `bench_optimizers.py --write-docs` rewrites this section.",
+        "7,140 runs. Before: 311 s wall, 434 s user CPU (1.4 cores busy; joblib's automatic "
+        "batching left one core idle at the end). Now: one cell (30 runs) per task, longest "
+        "first, and ~40% less CPU (FHO territories and children with fewer numpy calls, TFHO "
+        "mutants written into one preallocated pool, Cauchy steps by inversion, "
+        "|v|^(2/3) by cbrt, sin^2/cos through numpy's vectorised tan in F5-F8, F9 without the "
+        "3-D broadcast): measured 130-170 s wall, 250-280 s user CPU over several runs "
+        "(1.9 cores busy; ~6 s of it is the figures and report in the main process). The "
+        "120 s target is still missed (by ~10-40%). Rerunning "
+        "`bench_optimizers.py --write-docs` rewrites this section.",
     ]
     text = "\n".join(lines)
     print(text)

@@ -212,6 +212,19 @@ def test_scaled_objective_values_are_feasible_timings(w, t, rates, use):
         assert over
 
 
+def test_sample_refuses_an_absurd_step():
+    """BUG (planner/trajectory/poly353.py): ``sample(dt)`` accepts any dt > 0; dt = 1e-300
+    asks numpy for ~1e300 samples (a bare ValueError), and dt = 1e-8 on the 12 s manual plan
+    would allocate ~1e9 samples per joint. Expected: InputError naming dt and the sample count.
+    """
+    from planner.errors import InputError
+    from planner.trajectory import Trajectory353
+
+    traj = Trajectory353(np.array([[0.0], [0.5], [1.0], [2.0]]), [4.0, 4.0, 4.0])
+    with pytest.raises(InputError, match="dt"):
+        traj.sample(1e-300)
+
+
 # ==================================================================================== optimizers
 optimize = pytest.importorskip("planner.optimize")
 
@@ -319,6 +332,36 @@ def test_optimizer_stays_in_bounds_and_budget(algorithm, case):
     hist = res.history
     assert np.all(hist.best[1:] <= hist.best[:-1]) and np.all(np.diff(hist.nfev) >= 0)
     assert hist.nfev[-1] == res.nfev
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(
+    pop=st.one_of(st.none(), st.integers(-3, 40), st.floats(allow_nan=True), st.text(max_size=3)),
+    seed=st.one_of(st.none(), st.integers(0, 2**40), st.floats(), st.text(max_size=3)),
+    algorithm=st.sampled_from(sorted(optimize.ALGORITHMS) + ["nope", ""]),
+)
+def test_minimize_settings_only_raise_optimizer_error(pop, seed, algorithm):
+    """Any pop_size / seed / algorithm: a result within budget, or OptimizerError.
+
+    BUG (planner/optimize/base.py): pop_size=None fails an ``assert`` (AssertionError),
+    pop_size=1e300 passes validation and numpy raises "Maximum allowed dimension exceeded",
+    and a float or negative seed reaches numpy's SeedSequence (TypeError/ValueError).
+    """
+    from planner.errors import OptimizerError
+
+    try:
+        res = optimize.minimize(
+            lambda X: (X**2).sum(axis=1),
+            [[-1.0, 1.0]],
+            algorithm=algorithm,
+            pop_size=pop,
+            max_fes=40,
+            seed=seed,
+        )
+    except OptimizerError as exc:
+        assert str(exc)
+    else:
+        assert res.nfev <= 40 and -1.0 <= res.x[0] <= 1.0
 
 
 # ==================================================================================== IK

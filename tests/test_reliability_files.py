@@ -260,6 +260,15 @@ def test_dh_million_joints_refused_before_parsing(tmp_path, monkeypatch):
     assert spy.calls == 0
 
 
+@pytest.mark.skipif(not Path("/dev/zero").exists(), reason="needs /dev/zero")
+def test_endless_device_is_read_only_up_to_the_cap():
+    """/dev/zero reports size 0 but never ends: the readers stop at their cap."""
+    with pytest.raises(FileFormatError, match=r"larger than"):
+        load_dh("/dev/zero")
+    with pytest.raises(FileFormatError, match=r"larger than"):
+        Robot.from_urdf("/dev/zero")
+
+
 def test_dh_too_many_joints_refused_before_per_joint_checks():
     """90,000 empty joint tables (under the size cap): the count is refused first.
 
@@ -584,7 +593,7 @@ def test_waypoint_wrong_units_are_caught_against_the_robot(tmp_path):
 
 
 def test_waypoint_non_utf8_is_a_file_format_error(tmp_path):
-    """BUG (planner/case/waypoints.py): ``read_text`` raises UnicodeDecodeError, not ours."""
+    """Non-UTF-8 text is a FileFormatError (was a bare UnicodeDecodeError, now fixed)."""
     p = _write(
         tmp_path,
         "latin1.toml",
@@ -595,7 +604,7 @@ def test_waypoint_non_utf8_is_a_file_format_error(tmp_path):
 
 
 def test_waypoint_1e300_values_refused(tmp_path):
-    """BUG: absurd magnitudes pass the parser (1e300 m positions, 1e300 rad joints)."""
+    """Absurd magnitudes are refused by the parser (1e300 m positions, 1e300 rad joints)."""
     cart = (robots_dir() / "examples" / "ur5_cartesian.toml").read_text(encoding="utf-8")
     p = _write(tmp_path, "far.toml", cart.replace("[486.9, 109.2, 431.9]", "[1e300, 0.0, 0.0]"))
     with pytest.raises(FileFormatError, match=r"positions"):
@@ -607,9 +616,10 @@ def test_waypoint_1e300_values_refused(tmp_path):
 
 
 def test_waypoint_million_joints_refused_before_parsing(tmp_path, monkeypatch):
-    """BUG: no size cap: 4 rows of 10^6 joints (8 MB) are handed to the TOML parser.
+    """4 rows of 10^6 joints (8 MB) are refused on the file size, before TOML parsing.
 
-    (Parsing them takes ~13 s on this machine; the spy turns that into an immediate failure.)
+    (Parsing them would take ~13 s on this machine; the spy turns that into an immediate
+    failure if the size check ever goes.)
     """
     spy = _ParseSpy(waypoints_mod.tomllib.loads, 1_000_000)
     monkeypatch.setattr(waypoints_mod.tomllib, "loads", spy)
@@ -624,7 +634,7 @@ def test_waypoint_million_joints_refused_before_parsing(tmp_path, monkeypatch):
 
 
 def test_waypoint_too_many_joints_refused():
-    """BUG: no joint-count cap: 10,000 joints per waypoint parse fine (DH allows 64)."""
+    """A joint-count cap like the DH table's: 10,000 joints per waypoint are refused."""
     row = [0.0] * 10_000
     data = {"waypoints": {"joints_rad": [row] * 4}, "limits": {"velocity_rad_s": 1.0}}
     with pytest.raises(FileFormatError, match=r"joints"):
@@ -680,24 +690,25 @@ def test_csv_valid_round_trip(tmp_path):
 
 
 def test_csv_non_utf8_is_a_file_format_error(tmp_path):
-    """BUG (planner/viz/animation.py): UnicodeDecodeError escapes read_trajectory_csv."""
+    """Non-UTF-8 CSV text is a FileFormatError (was a bare UnicodeDecodeError)."""
     p = _write(tmp_path, "latin1.csv", b"t,q1\n0,0\n1,\xe9\n")
     with pytest.raises(FileFormatError):
         animation_mod.read_trajectory_csv(p)
 
 
 def test_csv_huge_field_is_a_file_format_error(tmp_path):
-    """BUG: a field over 131072 characters raises ``csv.Error`` (not even a ValueError)."""
+    """A field over 131072 characters is a FileFormatError (was ``csv.Error``, not even a
+    ValueError)."""
     p = _write(tmp_path, "bigfield.csv", "t,q1\n0," + "1" * 200_000 + "\n1,2\n")
     with pytest.raises(FileFormatError):
         animation_mod.read_trajectory_csv(p)
 
 
 def test_animation_absurd_duration_refused(tmp_path):
-    """BUG: t spanning 1e12 s (e.g. a unit slip) makes ``_frame_times`` allocate 3e13 frames.
+    """t spanning 1e12 s (e.g. a unit slip) is refused with an InputError naming the duration.
 
-    The result is a numpy MemoryError (a traceback from ``planner animate``) instead of an
-    InputError naming the duration; a span of ~1e6 s would instead run for a very long time.
+    (It used to make ``_frame_times`` ask numpy for 3e13 frames: a MemoryError and a traceback
+    from ``planner animate``; a span of ~1e6 s would have run for a very long time.)
     """
     t = np.array([0.0, 1e12])
     q = np.zeros((2, 6))
@@ -783,7 +794,7 @@ def test_cli_animate_bad_waypoint_file_exit_2(tmp_path, capfd):
 
 
 def test_cli_animate_subprocess_huge_field_no_traceback(tmp_path):
-    """BUG: csv.Error is not caught by the dispatcher: a traceback and exit 1."""
+    """csv.Error used to pass the dispatcher (a traceback and exit 1); now one line, exit 2."""
     p = _write(tmp_path, "bad.csv", "t,q1,q2,q3,q4,q5,q6\n0," + "1" * 200_000 + ",0,0,0,0,0\n")
     code, err = _cli_subprocess(
         ["animate", "--robot", "irb2600-paper", "--trajectory", str(p), "-o", "a.html"], tmp_path

@@ -37,6 +37,29 @@ def _x(X: np.ndarray) -> np.ndarray:
     return X[None, :] if X.ndim == 1 else X
 
 
+def _sin2(theta: np.ndarray) -> np.ndarray:
+    """``sin(theta)^2`` as ``t^2 / (1 + t^2)`` with ``t = tan(theta)`` (in place on
+    ``theta``): the same values to within an ulp or two, several times faster than ``sin``
+    (numpy's float64 ``tan`` is vectorised, its ``sin`` and ``cos`` are not)."""
+    t = np.tan(theta, out=theta)
+    t *= t
+    d = t + 1.0
+    t /= d
+    return t
+
+
+def _cos(theta: np.ndarray) -> np.ndarray:
+    """``cos(theta)`` as ``(1 - t^2) / (1 + t^2)`` with ``t = tan(theta / 2)`` (in place on
+    ``theta``; see :func:`_sin2`)."""
+    theta *= 0.5
+    t = np.tan(theta, out=theta)
+    t *= t
+    d = t + 1.0
+    np.subtract(1.0, t, out=t)
+    t /= d
+    return t
+
+
 def sphere(X: np.ndarray) -> np.ndarray:
     """F1: ``sum x_i^2``."""
     X = _x(X)
@@ -76,8 +99,7 @@ def penalized_1(X: np.ndarray) -> np.ndarray:
     X = _x(X)
     n = X.shape[1]
     y = 1.0 + (X + 1.0) / 4.0
-    sy = np.sin(np.pi * y)
-    sy *= sy
+    sy = _sin2(np.pi * y)
     ym = y - 1.0
     ym *= ym
     s = 10.0 * sy[:, 0] + np.einsum("ij,ij->i", ym[:, :-1], 1.0 + 10.0 * sy[:, 1:]) + ym[:, -1]
@@ -88,25 +110,28 @@ def griewank(X: np.ndarray) -> np.ndarray:
     """F6: ``sum x_i^2 / 4000 - prod cos(x_i / sqrt(i)) + 1``."""
     X = _x(X)
     i = np.sqrt(np.arange(1, X.shape[1] + 1))
-    return np.einsum("ij,ij->i", X, X) / 4000.0 - np.cos(X / i).prod(axis=1) + 1.0
+    return np.einsum("ij,ij->i", X, X) / 4000.0 - _cos(X / i).prod(axis=1) + 1.0
 
 
 def rastrigin(X: np.ndarray) -> np.ndarray:
     """F7: ``sum x_i^2 - 10 cos(2 pi x_i) + 10``."""
     X = _x(X)
-    return (X * X - 10.0 * np.cos(2.0 * np.pi * X) + 10.0).sum(axis=1)
+    c = _cos((2.0 * np.pi) * X)
+    c *= -10.0
+    c += X * X
+    c += 10.0
+    return c.sum(axis=1)
 
 
 def penalized_2(X: np.ndarray) -> np.ndarray:
     """F8: ``0.1 [sin^2(3 pi x_1) + sum (x_i - 1)^2 (1 + sin^2(3 pi x_{i+1}))
     + (x_n - 1)^2 (1 + sin^2(2 pi x_n))] + sum u(x_i, 5, 100, 4)``."""
     X = _x(X)
-    s3 = np.sin(3.0 * np.pi * X)
-    s3 *= s3
+    s3 = _sin2((3.0 * np.pi) * X)
     xm = X - 1.0
     xm *= xm
     s = s3[:, 0] + np.einsum("ij,ij->i", xm[:, :-1], 1.0 + s3[:, 1:])
-    s = s + xm[:, -1] * (1.0 + np.sin(2.0 * np.pi * X[:, -1]) ** 2)
+    s = s + xm[:, -1] * (1.0 + _sin2((2.0 * np.pi) * X[:, -1]))
     return 0.1 * s + _u(X, 5.0, 100.0, 4.0)
 
 
@@ -119,10 +144,23 @@ _J = np.arange(1.0, 26.0)
 def foxholes(X: np.ndarray) -> np.ndarray:
     """F9: ``(1/500 + sum_j 1 / (j + sum_i (x_i - a_ij)^6))^-1`` (2-D)."""
     X = _x(X)
-    diff = X[:, :, None] - FOXHOLES[None, :, :]  # (m, 2, 25)
-    d2 = diff * diff
-    s = (d2 * d2 * d2).sum(axis=1) + _J
-    return 1.0 / (1.0 / 500.0 + (1.0 / s).sum(axis=1))
+    if X.shape[1] != 2:
+        diff = X[:, :, None] - FOXHOLES[None, :, :]  # (m, d, 25)
+        d2 = diff * diff
+        s = (d2 * d2 * d2).sum(axis=1) + _J
+        return 1.0 / (1.0 / 500.0 + (1.0 / s).sum(axis=1))
+    dx = X[:, :1] - FOXHOLES[0]  # (m, 25)
+    dy = X[:, 1:2] - FOXHOLES[1]
+    dx *= dx
+    dy *= dy
+    s = dx * dx
+    s *= dx
+    dx = dy * dy
+    dx *= dy
+    s += dx
+    s += _J
+    np.reciprocal(s, out=s)
+    return 1.0 / (1.0 / 500.0 + s.sum(axis=1))
 
 
 @dataclass(frozen=True)

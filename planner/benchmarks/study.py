@@ -162,6 +162,28 @@ def _cell(cfg: StudyConfig, bi: int, ai: int, fname: str) -> dict[str, Any]:
     }
 
 
+#: Relative cost of one generation (population 30, 30-D): FHO ~2x and TFHO ~3.5x PSO/GWO/WOA.
+_GEN_COST = {"tfho": 3.5, "fho": 1.6, "tent-fho": 1.6}
+#: Relative cost of one evaluation batch of the trigonometric functions.
+_FUNC_COST = {"F5": 1.5, "F8": 1.5, "F6": 1.3, "F7": 1.3}
+
+
+def _cell_cost(cfg: StudyConfig, bi: int, ai: int, fname: str) -> float:
+    """Rough relative cost of a cell, to schedule the long ones first."""
+    alg = cfg.entries[ai].algorithm
+    g = _GEN_COST.get(alg, 1.0)
+    if cfg.budgets[bi] == "iterations":
+        gens = float(cfg.max_iter)
+    else:  # children per generation: FHO ~2N, TFHO ~4N, the others N
+        gens = cfg.max_fes / (cfg.pop_size * {"tfho": 4.1, "fho": 1.9, "tent-fho": 1.9}.get(
+            alg, 1.0))
+    return cfg.runs * gens * g * _FUNC_COST.get(fname.rstrip("s"), 1.0)
+
+
+def _indexed_cell(i: int, cfg: StudyConfig, bi: int, ai: int, fname: str):
+    return i, _cell(cfg, bi, ai, fname)
+
+
 def cv_experiment(repeats: int = 30, n: int = 150, d: int = 3, seed: int = 2026) -> dict:
     """Figure 4: CV of pairwise distances (Eq. 16) of random and tent populations in [0, 1]^d."""
     rng = np.random.default_rng(seed)
@@ -212,12 +234,17 @@ def run_study(
         ctx = parallel_config(backend="dask")
     try:
         with ctx:
-            gen = Parallel(n_jobs=n_jobs, return_as="generator")(
-                delayed(_cell)(cfg, bi, ai, f) for bi, ai, f in cells
+            # Longest cells first, one cell per task: both cores stay busy to the end.
+            order = sorted(range(len(cells)), key=lambda i: -_cell_cost(cfg, *cells[i]))
+            ret = "generator" if client is not None else "generator_unordered"
+            gen = Parallel(n_jobs=n_jobs, return_as=ret, batch_size=1, pre_dispatch="all")(
+                delayed(_indexed_cell)(i, cfg, *cells[i]) for i in order
             )
-            cell_results = list(
-                tqdm(gen, total=len(cells), disable=not progress, desc="benchmark cells")
-            )
+            done: dict[int, dict[str, Any]] = {}
+            for i, res in tqdm(gen, total=len(cells), disable=not progress,
+                               desc="benchmark cells"):
+                done[i] = res
+            cell_results = [done[i] for i in range(len(cells))]
     finally:
         if client is not None:
             client.close()

@@ -242,8 +242,12 @@ def load_dh(path: str | os.PathLike[str]) -> DHTable:
     size = p.stat().st_size
     if size > MAX_FILE_BYTES:
         raise FileFormatError(f"{p}: DH file is {size} bytes, larger than {MAX_FILE_BYTES}")
+    with p.open("rb") as fh:  # capped read: a device or a growing file cannot exhaust memory
+        raw = fh.read(MAX_FILE_BYTES + 1)
+    if len(raw) > MAX_FILE_BYTES:
+        raise FileFormatError(f"{p}: DH file is larger than {MAX_FILE_BYTES} bytes")
     try:
-        text = p.read_bytes().decode("utf-8")
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise FileFormatError(
             f"{p}: DH file is not UTF-8 text (byte {exc.start}: {exc.reason}); expected TOML"

@@ -364,8 +364,12 @@ class Robot:
         size = p.stat().st_size
         if size > MAX_URDF_CHARS:
             raise FileFormatError(f"{p}: URDF file is {size} bytes, more than {MAX_URDF_CHARS}")
+        with p.open("rb") as fh:  # capped read: a device or a growing file cannot exhaust memory
+            raw = fh.read(MAX_URDF_CHARS + 1)
+        if len(raw) > MAX_URDF_CHARS:
+            raise FileFormatError(f"{p}: URDF file is larger than {MAX_URDF_CHARS} bytes")
         try:
-            text = p.read_bytes().decode("utf-8")
+            text = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise FileFormatError(
                 f"{p}: URDF is not UTF-8 text (byte {exc.start}: {exc.reason}); expected XML"

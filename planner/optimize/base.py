@@ -35,6 +35,9 @@ Objective = Callable[[np.ndarray], np.ndarray]
 #: Budget used when neither ``max_fes`` nor ``max_iter`` is given.
 DEFAULT_MAX_FES = 15000
 
+#: Largest accepted population size.
+MAX_POP_SIZE = 1_000_000
+
 
 @dataclass(frozen=True)
 class History:
@@ -189,10 +192,9 @@ class Problem:
         NaN/inf values count as the worst possible (``+inf``). Updates the best-so-far.
         """
         m = X.shape[0]
-        k = min(m, self.remaining())
-        f = np.full(m, np.inf)
+        k = m if self.max_fes is None else min(m, self.max_fes - self.nfev)
         if k <= 0:
-            return f
+            return np.full(m, np.inf)
         Xe = X if k == m else X[:k]
         try:
             val = np.asarray(self._objective(Xe), dtype=float)
@@ -204,13 +206,21 @@ class Problem:
                 raise OptimizerError(
                     f"objective returned shape {np.shape(val)} for {k} points; expected ({k},)"
                 )
-        val = np.where(np.isfinite(val), val, np.inf)
-        f[:k] = val
+        i = int(val.argmin())
+        vi = float(val[i])
+        if not math.isfinite(vi) or not math.isfinite(float(val.sum())):
+            # NaN / -inf / +inf somewhere (or an overflowing sum): NaN and inf become +inf.
+            val = np.where(np.isfinite(val), val, np.inf)
+            i = int(val.argmin())
+            vi = float(val[i])
         self.nfev += k
-        i = int(np.argmin(val))
-        if val[i] < self.best_f:
-            self.best_f = float(val[i])
+        if vi < self.best_f:
+            self.best_f = vi
             self.best_x = Xe[i].copy()
+        if k == m:
+            return val
+        f = np.full(m, np.inf)
+        f[:k] = val
         return f
 
     def end_iteration(self, initial: bool = False) -> None:
@@ -297,7 +307,10 @@ def minimize(
     algo = ALGORITHMS[algorithm]
     lb, ub = _validate_bounds(bounds)
     pop = _validate_int("pop_size", pop_size, 2)
-    assert pop is not None
+    if pop is None or pop > MAX_POP_SIZE:
+        raise OptimizerError(
+            f"pop_size must be an integer in [2, {MAX_POP_SIZE}], got {pop_size!r}"
+        )
     max_fes = _validate_int("max_fes", max_fes, 1)
     max_iter = _validate_int("max_iter", max_iter, 0)
     if max_fes is None and max_iter is None:
@@ -309,7 +322,15 @@ def minimize(
             f"valid options: {sorted(algo.defaults)}"
         )
     opts = {**algo.defaults, **options}
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    if isinstance(seed, np.random.Generator):
+        rng = seed
+    else:
+        try:
+            rng = np.random.default_rng(seed)
+        except (TypeError, ValueError) as exc:
+            raise OptimizerError(
+                f"seed must be None, a non-negative integer or a numpy Generator, got {seed!r}"
+            ) from exc
     problem = Problem(objective, lb, ub, pop, max_fes, max_iter)
     algo.run(problem, rng, **opts)
     if not problem._hist_nfev:

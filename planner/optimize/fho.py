@@ -37,86 +37,117 @@ VARIANTS = ("paper", "matlab")
 
 
 def _territories(
-    hawks: np.ndarray, prey: np.ndarray, rng: np.random.Generator, variant: str
+    dist: np.ndarray, u: np.ndarray, hn: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Territories: ``(order, sizes)``, prey indices grouped by territory (hawk order) and the
-    group sizes (one per hawk that got a territory)."""
-    hn = hawks.shape[0]
-    m = prey.shape[0]
-    if variant == "matlab":
-        dist = np.abs(prey[:, 0][None, :] - hawks[:, 0][:, None])  # (hn, m)
-    else:
-        dist = (prey * prey).sum(1)[None, :] - 2.0 * hawks @ prey.T  # + |h|^2 (constant)
-    u = rng.random(hn)
-    remaining = np.arange(m)
-    parts: list[np.ndarray] = []
+    """Territories from the ``(hn, m)`` hawk-to-prey distances (only the order of each row
+    matters) and ``hn`` uniform numbers: ``(owner, sizes)``, the territory of each prey
+    (``(m,)`` int, hawk order) and the sizes (one per hawk that got a territory)."""
+    m = dist.shape[1]
+    owner = np.full(m, hn, dtype=np.intp)  # hn: not taken yet
+    order = np.argsort(dist, axis=1, kind="stable")
     sizes: list[int] = []
+    n_rem = m
     for i in range(hn):
-        n_rem = remaining.size
         if n_rem < hn or n_rem == 0:
             break
-        order = np.argsort(dist[i, remaining], kind="stable")
-        alfa = 1 + int(u[i] * n_rem)  # U{1, ..., n_rem}
-        parts.append(remaining[order[:alfa]])
-        sizes.append(alfa)
-        remaining = remaining[order[alfa:]]
-    if remaining.size:
-        parts.append(remaining)
+        oi = order[i]
         if sizes:
-            sizes[-1] += remaining.size
+            oi = oi[owner[oi] == hn]
+        alfa = 1 + int(u[i] * n_rem)  # U{1, ..., n_rem}: the alfa nearest remaining prey
+        owner[oi[:alfa]] = i
+        sizes.append(alfa)
+        n_rem -= alfa
+    if n_rem:  # leftovers join the last territory
+        if sizes:
+            np.minimum(owner, len(sizes) - 1, out=owner)
+            sizes[-1] += n_rem
         else:
-            sizes.append(remaining.size)
-    return np.concatenate(parts), np.asarray(sizes)
+            owner[:] = 0
+            sizes.append(n_rem)
+    return owner, np.asarray(sizes, dtype=float)
 
 
 def fho_children(
-    X: np.ndarray, problem: Problem, rng: np.random.Generator, variant: str
+    X: np.ndarray,
+    problem: Problem,
+    rng: np.random.Generator,
+    variant: str,
+    extra: int = 0,
+    clip: bool = True,
 ) -> np.ndarray:
     """One FHO generation of children from the population ``X`` (``(N, dim)``, best first).
 
-    Returns the clipped ``(M, dim)`` children (hawk moves first, then inside/outside prey moves).
+    Returns the clipped ``(M, dim)`` children (hawk moves first, then inside/outside prey
+    moves). With ``extra > 0`` the returned array has ``extra`` more rows at the end,
+    uninitialised, for the caller to fill (TFHO's mutants) without a concatenation.
+    ``clip=False`` leaves the clipping to the caller.
     """
-    n = X.shape[0]
-    hn = min(1 + int(rng.random() * math.ceil(n / 5)), n - 1)  # U{1, ..., ceil(N/5)}
+    n, d = X.shape
+    u = rng.random(7 * n + 1)  # one draw for all the scalars of this generation
+    hn = min(1 + int(u[0] * math.ceil(n / 5)), n - 1)  # U{1, ..., ceil(N/5)}
+    m = n - hn
     hawks = X[:hn]
     prey = X[hn:]
-    idx, sizes = _territories(hawks, prey, rng, variant)
+    # Squared distances minus the (per-row constant) |h|^2, from every hawk to all of X.
+    if variant == "matlab":
+        dist = np.abs(prey[:, 0] - hawks[:, :1])  # (hn, m), first coordinate only
+    else:
+        dall = hawks @ X.T  # (hn, n): |x|^2 - 2 h.x
+        dall *= -2.0
+        dall += np.einsum("ij,ij->i", X, X)
+        dist = dall[:, hn:]
+    owner, sizes = _territories(dist, u[1 : hn + 1], hn)
     nt = sizes.size
-    m = idx.size
-    u = rng.random((m + hn, 6))  # one draw for all the scalars of this generation
+    r = u[hn + 1 : hn + 1 + 6 * (m + hn)].reshape(m + hn, 6)
+    nh = nt if variant == "matlab" else hn  # MATLAB: hawks without a territory do not move
+    C = np.empty((nh + 2 * m + extra, d))
+    H, Ins, Out = C[:nh], C[nh : nh + m], C[nh + m : nh + 2 * m]
 
     # Hawk moves (Eq. 11).
     if variant == "matlab":
         gb = problem.best_f if math.isfinite(problem.best_f) else 0.0
-        near = (u[:nt, 2] * hn).astype(np.intp)  # a random hawk, possibly itself
-        new_hawks = hawks[:nt] + u[:nt, :1] * gb - u[:nt, 1:2] * hawks[near]
+        near = (r[:nt, 2] * hn).astype(np.intp)  # a random hawk, possibly itself
+        np.multiply(r[:nt, 1:2], hawks.take(near, axis=0), out=H)
+        np.subtract(hawks[:nt], H, out=H)
+        H += r[:nt, :1] * gb
     else:
         if hn > 1:
-            d = ((hawks[:, None, :] - hawks[None, :, :]) ** 2).sum(-1)
-            np.fill_diagonal(d, np.inf)
-            near = np.argmin(d, axis=1)
+            dall.reshape(-1)[: hn * (n + 1) : n + 1] = np.inf  # a hawk is not its own nearest
+            near = dall[:, :hn].argmin(axis=1)
         else:
             near = np.zeros(1, dtype=np.intp)
-        new_hawks = hawks + u[:hn, :1] * problem.best_x - u[:hn, 1:2] * hawks[near]
+        np.multiply(r[:hn, 1:2], hawks.take(near, axis=0), out=H)
+        np.subtract(hawks, H, out=H)
+        H += r[:hn, :1] * problem.best_x
 
-    # Prey moves (Eqs. 12-15); the territories are contiguous blocks of P.
-    P = prey[idx]
-    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
-    sp_l = np.add.reduceat(P, starts, axis=0) / sizes[:, None]
-    owner = np.repeat(np.arange(nt), sizes)
-    sp = X.mean(axis=0) if variant == "matlab" else prey.mean(axis=0)
-    r = u[hn:]
-    alter = (r[:, 4] * hn).astype(np.intp)
-    inside = P + r[:, :1] * hawks[owner] - r[:, 1:2] * sp_l[owner]
-    outside = P + r[:, 2:3] * hawks[alter] - r[:, 3:4] * sp
-    children = np.concatenate([new_hawks, inside, outside])
-    return problem.clip(children)
+    # Prey moves (Eqs. 12-15).
+    if nt == 1:
+        sp_own = (np.add.reduce(prey, axis=0) * (1.0 / m))[None, :]
+        h_own = hawks[:1]
+    else:
+        onehot = (owner == np.arange(nt)[:, None]).astype(float)  # (nt, m)
+        sp_l = (onehot @ prey) / sizes[:, None]
+        h_own = hawks.take(owner, axis=0)
+        sp_own = sp_l.take(owner, axis=0)
+    sp = np.add.reduce(X if variant == "matlab" else prey, axis=0)
+    sp *= 1.0 / (n if variant == "matlab" else m)
+    rp = r[hn:]
+    alter = (rp[:, 4] * hn).astype(np.intp)
+    np.multiply(rp[:, :1], h_own, out=Ins)
+    Ins -= rp[:, 1:2] * sp_own
+    Ins += prey
+    np.multiply(rp[:, 2:3], hawks.take(alter, axis=0), out=Out)
+    Out -= rp[:, 3:4] * sp
+    Out += prey
+    if clip:
+        problem.clip(C[: nh + 2 * m])
+    return C
 
 
 def select_best(C: np.ndarray, fc: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """The best ``n`` rows of ``C`` by ``fc`` (stable), sorted best first."""
     order = np.argsort(fc, kind="stable")[:n]
-    return C[order], fc[order]
+    return C.take(order, axis=0), fc.take(order)
 
 
 def run_fho(

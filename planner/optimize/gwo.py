@@ -41,15 +41,22 @@ def run_gwo(problem: Problem, rng: np.random.Generator, init: str = "random") ->
     L = np.zeros((3, problem.dim))
     scores = [math.inf, math.inf, math.inf]
     _update_leaders(X, f, L, scores)
+    n, d = X.shape
     while problem.running():
         a = 2.0 - 2.0 * problem.progress()
-        r = rng.random((2, 3) + X.shape)
-        A = 2.0 * a * r[0] - a
-        C = 2.0 * r[1]
-        Lb = L[:, None, :]
-        D = np.abs(C * Lb - X)
-        Y = Lb - A * D
-        X = problem.clip((Y[0] + Y[1] + Y[2]) * (1.0 / 3.0))
+        r = rng.random((6, n, d))
+        A = r[:3]  # A = 2 a r1 - a, per leader, wolf and dimension
+        A *= 2.0 * a
+        A -= a
+        D = r[3:]  # D = |C X_k - X| with C = 2 r2
+        np.multiply(D, 2.0 * L[:, None, :], out=D)
+        D -= X
+        np.abs(D, out=D)
+        # mean over the leaders of X_k - A D
+        S = np.einsum("kij,kij->ij", A, D)
+        np.subtract(L.sum(axis=0), S, out=S)
+        S *= 1.0 / 3.0
+        X = problem.clip(S)
         f = problem.evaluate(X)
         _update_leaders(X, f, L, scores)
         problem.end_iteration()

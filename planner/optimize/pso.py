@@ -36,15 +36,26 @@ def run_pso(
     problem.end_iteration(initial=True)
     V = np.zeros_like(X)
     P, pf = X.copy(), f.copy()
+    lo, hi = -vmax, vmax
     while problem.running():
         w = w_max - (w_max - w_min) * problem.progress()
-        g = P[np.argmin(pf)]
+        g = P[int(pf.argmin())]
         r = rng.random((2,) + X.shape)
-        V = w * V + c1 * r[0] * (P - X) + c2 * r[1] * (g - X)
-        np.clip(V, -vmax, vmax, out=V)
+        V *= w
+        a = r[0]
+        a *= c1
+        d = P - X
+        a *= d
+        V += a
+        b = r[1]
+        b *= c2
+        np.subtract(g, X, out=d)
+        b *= d
+        V += b
+        np.maximum(V, lo, out=V)
+        np.minimum(V, hi, out=V)
         X = problem.clip(X + V)
         f = problem.evaluate(X)
-        better = f < pf
-        P[better] = X[better]
-        pf[better] = f[better]
+        np.copyto(P, X, where=(f < pf)[:, None])  # greedy personal bests
+        np.minimum(pf, f, out=pf)
         problem.end_iteration()

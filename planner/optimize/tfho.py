@@ -125,21 +125,54 @@ def run_tfho(
     f = problem.evaluate(X)
     problem.end_iteration(initial=True)
     X, f = select_best(X, f, n)
+    d = problem.dim
+    sigma = mantegna_sigma(beta)
+    inv_beta = 1.0 / beta
+    nd = n * d
     while problem.running():
         n_levy, levy_scale, s_g, s_c = schedule(
             problem.progress(), n, theta, late_progress, rounding
         )
-        parts = [fho_children(X, problem, rng, variant)]
-        if levy and n_levy > 0:
-            k = min(n_levy, n)
-            step = levy_steps((k, problem.dim), beta, rng)
-            parts.append(X[:k] + levy_alpha * levy_scale * step * scale)
-        if gaussian:
-            parts.append(X + s_g * rng.standard_normal(X.shape) * scale)
-        if cauchy:
-            parts.append(X + s_c * rng.standard_cauchy(X.shape) * scale)
-        C = np.concatenate(parts) if len(parts) > 1 else parts[0]
-        problem.clip(C)
+        k = min(n_levy, n) if levy and n_levy > 0 else 0
+        nm = k + (n if gaussian else 0) + (n if cauchy else 0)
+        C = fho_children(X, problem, rng, variant, extra=nm, clip=False)
+        if nm:
+            M = C[C.shape[0] - nm :]
+            # One draw of standard normals for the Levy (u, v) and Gaussian steps.
+            nz = 2 * k * d + (nd if gaussian else 0)
+            z = rng.standard_normal(nz) if nz else None
+            j = 0
+            if k:
+                zu = z[: k * d].reshape(k, d)
+                zv = z[k * d : 2 * k * d].reshape(k, d)
+                step = M[:k]
+                if beta == 1.5:  # |v|^(2/3) = cbrt(v^2), several times cheaper than power
+                    np.multiply(zv, zv, out=zv)
+                    np.cbrt(zv, out=zv)
+                else:
+                    np.abs(zv, out=zv)
+                    np.power(zv, inv_beta, out=zv)
+                np.divide(zu, zv, out=step)  # Mantegna step / sigma
+                step *= (levy_alpha * levy_scale * sigma) * scale
+                step += X[:k]
+                j = k
+            if gaussian:
+                G = M[j : j + n]
+                zg = z[2 * k * d :].reshape(n, d)
+                np.multiply(zg, s_g * scale, out=G)
+                G += X
+                j += n
+            if cauchy:
+                # Standard Cauchy by inversion, tan(pi (U - 1/2)): cheaper than a ratio of
+                # normals.
+                Cc = M[j : j + n]
+                w = rng.random((n, d))
+                w -= 0.5
+                w *= math.pi
+                np.tan(w, out=w)
+                np.multiply(w, s_c * scale, out=Cc)
+                Cc += X
+        problem.clip(C)  # children and mutants at once
         fc = problem.evaluate(C)
         if keep_parents:  # "Add ... particles": the current population stays in the pool
             C, fc = np.concatenate([X, C]), np.concatenate([f, fc])

@@ -36,22 +36,32 @@ def run_woa(
         t = problem.progress()
         a = 2.0 - 2.0 * t
         a2 = -1.0 - t
-        r = rng.random((5, n))
-        A = (2.0 * a * r[0] - a)[:, None]
+        u = rng.random(5 * n + n * d)  # one draw: 4 scalars per whale + random whale indices
+        r = u[: 5 * n].reshape(5, n)
+        A1 = 2.0 * a * r[0] - a
+        A = A1[:, None]
         C = (2.0 * r[1])[:, None]
-        ll = ((a2 - 1.0) * r[2] + 1.0)[:, None]
-        p = r[3][:, None]
-        spiral = np.abs(leader - X) * np.exp(b * ll) * np.cos(2.0 * np.pi * ll) + leader
-        encircle = leader - A * np.abs(C * leader - X)
-        new = np.where(p < 0.5, encircle, spiral)
-        rows = np.nonzero((p[:, 0] < 0.5) & (np.abs(A[:, 0]) >= 1.0))[0]
-        if rows.size:  # search for prey: a random whale per dimension
-            Xr = X[rng.integers(0, n, size=(rows.size, d)), cols]
-            new[rows] = Xr - A[rows] * np.abs(C[rows] * Xr - X[rows])
-        X = new
-        X = problem.clip(X)
+        ll = (a2 - 1.0) * r[2] + 1.0
+        p = r[3]
+        low = p < 0.5
+        new = np.abs(leader - X)  # spiral for every whale, then the p < 0.5 rows replaced
+        new *= (np.exp(b * ll) * np.cos(2.0 * np.pi * ll))[:, None]
+        new += leader
+        enc = np.nonzero(low)[0]
+        if enc.size:
+            search = np.abs(A1[enc]) >= 1.0
+            rows = enc[search]  # search for prey: a random whale per dimension
+            er = enc[~search]  # encircling
+            if er.size:
+                Ae = A[er]
+                new[er] = leader - Ae * np.abs(C[er] * leader - X[er])
+            if rows.size:
+                pick = (u[5 * n : 5 * n + rows.size * d] * n).astype(np.intp)
+                Xr = X[pick.reshape(rows.size, d), cols]
+                new[rows] = Xr - A[rows] * np.abs(C[rows] * Xr - X[rows])
+        X = problem.clip(new)
         f = problem.evaluate(X)
-        i = int(np.argmin(f))
+        i = int(f.argmin())
         if f[i] < lscore:
             leader, lscore = X[i].copy(), float(f[i])
         problem.end_iteration()
