@@ -60,6 +60,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (OSError, ValueError) as exc:
         print(f"planner {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except (RecursionError, MemoryError) as exc:  # last resort: absurd input, still one line
+        print(
+            f"planner {args.command}: error: input too large or too deeply nested "
+            f"({type(exc).__name__})",
+            file=sys.stderr,
+        )
+        return 2
     except KeyboardInterrupt:
         print(f"planner {args.command}: interrupted", file=sys.stderr)
         return 130

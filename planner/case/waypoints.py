@@ -345,7 +345,11 @@ def load_waypoints(path: str | Path) -> WaypointSpec:
             f"{p}: waypoint file is {size} bytes, larger than {MAX_FILE_BYTES} bytes"
         )
     try:
-        text = p.read_bytes().decode("utf-8")
+        with p.open("rb") as fh:  # never more than the cap, even from a device or a pipe
+            raw = fh.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise FileFormatError(f"{p}: waypoint file is larger than {MAX_FILE_BYTES} bytes")
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise FileFormatError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
     except IsADirectoryError as exc:

@@ -37,6 +37,8 @@ DEFAULT_MAX_FES = 15000
 
 #: Largest accepted population size.
 MAX_POP_SIZE = 1_000_000
+#: Largest evaluation / generation budget accepted (a typo like 1e300 would run forever).
+MAX_BUDGET = 10_000_000_000
 
 
 @dataclass(frozen=True)
@@ -313,6 +315,9 @@ def minimize(
         )
     max_fes = _validate_int("max_fes", max_fes, 1)
     max_iter = _validate_int("max_iter", max_iter, 0)
+    for name, value in (("max_fes", max_fes), ("max_iter", max_iter)):
+        if value is not None and value > MAX_BUDGET:
+            raise OptimizerError(f"{name} must be at most {MAX_BUDGET:,}, got {value!r}")
     if max_fes is None and max_iter is None:
         max_fes = DEFAULT_MAX_FES
     unknown = sorted(set(options) - set(algo.defaults))
