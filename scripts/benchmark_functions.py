@@ -38,6 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--functions", default=None,
                    help="comma-separated subset, e.g. F1,F5,F1s (default: F1-F9 and shifted)")
     p.add_argument("--no-shifted", action="store_true", help="skip the shifted functions")
+    p.add_argument("--extras", action="store_true",
+                   help="add the columns FHO-paper and TFHO-lit (about a third more CPU)")
     p.add_argument("--seed", type=int, default=2026)
     p.add_argument("--dask-scheduler", default=None, help="Dask scheduler address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -48,7 +50,13 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--runs must be >= 2, got {args.runs}")
     if args.jobs == 0:
         p.error("--jobs must be a positive number or -1, got 0")
-    from planner.benchmarks.study import StudyConfig, run_study, write_outputs
+    from planner.benchmarks.study import (
+        DEFAULT_ENTRIES,
+        EXTRA_ENTRIES,
+        StudyConfig,
+        run_study,
+        write_outputs,
+    )
 
     budgets = ("iterations", "fes") if args.budget == "both" else (args.budget,)
     if args.functions:
@@ -69,7 +77,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rewrote {out}/report.md and figures from {args.from_results}")
         return 0
     try:
-        cfg = StudyConfig(runs=args.runs, budgets=budgets, functions=funcs, seed=args.seed)
+        entries = DEFAULT_ENTRIES + (EXTRA_ENTRIES if args.extras else ())
+        cfg = StudyConfig(runs=args.runs, budgets=budgets, functions=funcs, seed=args.seed,
+                          entries=entries)
         cfg.validate()
         results = run_study(cfg, n_jobs=args.jobs, progress=not args.quiet,
                             dask_scheduler=args.dask_scheduler)

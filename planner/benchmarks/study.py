@@ -76,16 +76,21 @@ class Entry:
 #: one whose numbers match the paper's FHO row) plus the paper-variant FHO that TFHO builds on
 #: and "TFHO-lit", the literal reading on the authors' code (MATLAB core, absolute steps,
 #: Eqs. 24/26 as printed), which reproduces the paper's Table 9 on the IRB 2600 joint 1.
-DEFAULT_ENTRIES: tuple[Entry, ...] = (
+PAPER_ENTRIES: tuple[Entry, ...] = (
     Entry("TFHO", "tfho"),
     Entry("FHO", "fho", {"variant": "matlab"}),
     Entry("PSO", "pso"),
     Entry("GWO", "gwo"),
     Entry("WOA", "woa"),
+)
+#: Extra columns (``--extras``): the paper-variant FHO and TFHO's literal reading.
+EXTRA_ENTRIES: tuple[Entry, ...] = (
     Entry("FHO-paper", "fho", {"variant": "paper"}),
     Entry("TFHO-lit", "tfho", {"variant": "matlab", "steps": "absolute",
                                "late_progress": "literal"}),
 )
+#: The default study: the paper's five columns (the extras cost a third more CPU).
+DEFAULT_ENTRIES: tuple[Entry, ...] = PAPER_ENTRIES
 PAPER_COLUMNS = ("TFHO", "FHO", "PSO", "GWO", "WOA")
 
 
@@ -445,10 +450,15 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
     L.append("TFHO uses the package defaults (paper-variant FHO core, Tent start with random "
              "seeds, relative steps, shifted late-phase progress; see docs/optimizers.md). The "
              "column FHO is the authors' MATLAB variant, the one whose numbers match the paper's "
-             "FHO row; FHO-paper is the variant TFHO is built on; TFHO-lit is the literal "
-             "reading on the authors' code (MATLAB FHO core, absolute mutation steps, Eqs. 24/26 "
-             "with p = FEs/theta as printed), the reading that reproduces the paper's Table 9 "
-             "(IRB 2600 joint 1: mean 4.1329, std 0.0014 vs the paper's 4.1331, 0.0023).\n")
+             "FHO row.\n")
+    if "TFHO-lit" in labels or "FHO-paper" in labels:
+        L.append("Extra columns (`--extras`): FHO-paper is the variant TFHO is built on; "
+                 "TFHO-lit is the literal reading on the authors' code (MATLAB FHO core, "
+                 "absolute mutation steps, Eqs. 24/26 with p = FEs/theta as printed), close to "
+                 "the reading that reproduces the paper's Table 9 in the IRB 2600 ablation.\n")
+    else:
+        L.append("Run with `--extras` to add FHO-paper (the FHO variant TFHO is built on) and "
+                 "TFHO-lit (TFHO's literal reading: absolute steps, Eqs. 24/26 as printed).\n")
     L.append("Budgets: " + "; ".join(f"**{b}** = {cfg['budget_labels'][b]}"
                                      for b in cfg["budgets"]) + ".\n")
     unshifted = [f for f in cfg["functions"] if f in FUNCTIONS]
@@ -649,6 +659,8 @@ __all__ = [
     "BUDGETS",
     "BUDGET_LABELS",
     "DEFAULT_ENTRIES",
+    "EXTRA_ENTRIES",
+    "PAPER_ENTRIES",
     "Entry",
     "StudyConfig",
     "analyse",
