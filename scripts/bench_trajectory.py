@@ -8,6 +8,11 @@ Measures, on the paper's IRB 2600 case (Table 8 waypoints, 80 deg/s):
 * closed-form cubic roots vs ``numpy.linalg.eigvals`` on a batch of 3 x 3 companion matrices;
 * closed-form coefficients vs the 14 x 14 linear system; the reference solver per problem.
 
+Peers measured in the same run: the exact velocity check beside a naive dense-sampling check of
+the same 4,096 candidates (1,000 samples per piece, vectorised numpy; its rate and how many
+candidates it misclassifies), and the per-joint objective beside the same objective built from
+a ``scipy.interpolate.PPoly`` per candidate (a Python loop; values cross-checked).
+
 Both wall-clock and process CPU time are reported: the machine is shared, so wall-clock figures
 are pessimistic when others are busy (the load average is printed). The figures are written to
 the section "Trajectory engine" of docs/performance.md (other sections are kept).
@@ -19,14 +24,22 @@ from __future__ import annotations
 
 import argparse
 import os
+import platform
 import time
+from importlib.metadata import version as _version
 
 import numpy as np
+from scipy.interpolate import PPoly
 
 from planner._io import REPO_ROOT, robots_dir, write_text_atomic
 from planner.trajectory.limits import JointLimits, _cubic_candidates, check_feasibility
 from planner.trajectory.poly353 import coefficients, solve_353_linear
-from planner.trajectory.timing import CoupledTimingProblem, JointTimingProblem, reference_optimum
+from planner.trajectory.timing import (
+    _VIOLATION_CAP,
+    CoupledTimingProblem,
+    JointTimingProblem,
+    reference_optimum,
+)
 
 try:
     import tomllib
@@ -56,30 +69,100 @@ def _case():
     return w, JointLimits.uniform(6, velocity=np.deg2rad(data["limits"]["velocity_deg_s"]))
 
 
-def run(repeat: int) -> list[tuple[str, str, str, str]]:
-    """Run all measurements; rows of (what, wall, cpu, target)."""
+def sampled_velocity_peak(w1, t, samples: int = 1000, chunk: int = 512) -> np.ndarray:
+    """Naive peer: ``(m,)`` largest |velocity| (rad/s) over ``samples`` evenly spaced instants
+    of each piece (ends included) of one joint's 3-5-3 for ``(m, 3)`` durations (s); the check
+    is ``peak <= vmax``."""
+    c = coefficients(w1, t)  # (m, 3, 6)
+    dc = c[..., 1:] * np.arange(1, 6)  # velocity coefficients (m, 3, 5)
+    s = np.linspace(0.0, 1.0, samples)
+    peak = np.empty(t.shape[0])
+    for a in range(0, t.shape[0], chunk):
+        tau = t[a : a + chunk, :, None] * s  # (k, 3, samples)
+        v = dc[a : a + chunk, :, 4, None]
+        for k in (3, 2, 1, 0):
+            v = v * tau + dc[a : a + chunk, :, k, None]
+        peak[a : a + chunk] = np.abs(v).max(axis=(1, 2))
+    return peak
+
+
+def ppoly_objective(problem: JointTimingProblem, t: np.ndarray) -> np.ndarray:
+    """Peer objective: the per-joint penalised total (velocity limit, box) of ``(m, 3)``
+    durations, each candidate built as a scipy ``PPoly`` and its peak speed taken at the
+    roots of the acceleration and the breakpoints (a Python loop over candidates)."""
+    w1 = problem.waypoints[:, 0]
+    vmax = float(problem.limits.velocity[0])
+    lb, ub = problem.bounds[:, 0], problem.bounds[:, 1]
+    width = ub - lb
+    out = np.empty(t.shape[0])
+    for i, ti in enumerate(t):
+        c = coefficients(w1, ti)[:, ::-1].T  # (6, 3), descending powers
+        pp = PPoly(c, np.concatenate([[0.0], np.cumsum(ti)]))
+        vel = pp.derivative()
+        at = np.concatenate([vel.derivative().roots(extrapolate=False), pp.x])
+        peak = float(np.abs(vel(at)).max())
+        v = max(peak - vmax, 0.0) / vmax
+        v += float(((np.maximum(lb - ti, 0.0) + np.maximum(ti - ub, 0.0)) / width).sum())
+        total = float(ti.sum())
+        if v > 0.0:
+            total += problem.penalty_base + problem.penalty_scale * min(v, _VIOLATION_CAP)
+        out[i] = total
+    return out
+
+
+def run(repeat: int, facts: dict | None = None) -> list[tuple[str, str, str, str]]:
+    """Run all measurements; rows of (what, wall, cpu, target). ``facts`` (if given) receives
+    the peer comparisons: CPU-time ratios and the sampled check's misclassifications."""
+    facts = {} if facts is None else facts
     w, lim = _case()
     rng = np.random.default_rng(0)
     t4096 = rng.uniform(0.1, 4.0, (4096, 3))
     t100 = rng.uniform(0.1, 4.0, (100, 3))
     rows = []
 
-    def rate(fn, count, label, target=""):
-        wall, cpu = _timeit(fn, repeat)
+    def rate(fn, count, label, target="", rep=None):
+        wall, cpu = _timeit(fn, rep or repeat)
         rows.append(
             (label, f"{count / wall / 1e6:.2f} M/s", f"{count / cpu / 1e6:.2f} M/s", target)
         )
+        return cpu
 
     def per_call(fn, label, target="", rep=None):
         wall, cpu = _timeit(fn, rep or repeat)
         rows.append((label, f"{wall * 1e6:.0f} us", f"{cpu * 1e6:.0f} us", target))
+        return cpu
 
     w1, l1 = w[:, 0], lim.subset(0)
-    rate(
+    exact_cpu = rate(
         lambda: check_feasibility(w1, t4096, l1, validate=False),
         4096,
         "checks/s per joint, 4096 triples, velocity limit",
         ">= 1 M/s",
+    )
+    vmax = float(l1.velocity[0])
+    sampled_cpu = rate(
+        lambda: sampled_velocity_peak(w1, t4096) <= vmax,
+        4096,
+        "peer: dense sampling, same 4096 triples (1000/piece)",
+        rep=max(1, repeat // 100),
+    )
+    facts["sampled_ratio"] = sampled_cpu / max(exact_cpu, 1e-12)
+    rep_exact = check_feasibility(w1, t4096, l1)
+    exact = rep_exact.feasible
+    peak_s = sampled_velocity_peak(w1, t4096)
+    sampled = peak_s <= vmax
+    peak_x = rep_exact.peaks.qd[:, 0]
+    facts["peak_gap"] = float(((peak_x - peak_s) / peak_x).max())
+    wrong = int((exact != sampled).sum())
+    facts["misclassified"] = wrong
+    facts["false_feasible"] = int((sampled & ~exact).sum())
+    rows.append(
+        (
+            "peer: sampled vs exact verdicts, 4096 triples",
+            f"{wrong} misclassified",
+            f"{int((sampled & ~exact).sum())} false feasible",
+            f"{int(exact.sum())} exactly feasible",
+        )
     )
     full = JointLimits(
         lower=[-np.pi], upper=[np.pi], velocity=[1.4], acceleration=[5.0], jerk=[50.0]
@@ -97,7 +180,15 @@ def run(repeat: int) -> list[tuple[str, str, str, str]]:
         ">= 1 M/s",
     )
     p1 = JointTimingProblem(w1, l1)
-    per_call(lambda: p1(t100), "objective call, per-joint problem, pop 100", "<= 100 us")
+    obj_cpu = per_call(lambda: p1(t100), "objective call, per-joint problem, pop 100", "<= 100 us")
+    facts["ppoly_ratio"] = per_call(
+        lambda: ppoly_objective(p1, t100),
+        "peer: scipy PPoly per candidate, same pop 100",
+        rep=max(1, repeat // 20),
+    ) / max(obj_cpu, 1e-12)
+    dev = float(np.abs(ppoly_objective(p1, t100) - p1(t100)).max())
+    facts["ppoly_dev"] = dev
+    rows.append(("peer: max abs difference PPoly vs ours, pop 100", f"{dev:.1e}", "", ""))
     pc = CoupledTimingProblem(w, lim)
     per_call(lambda: pc(t100), "objective call, coupled 6 joints, pop 100")
     # cubic roots: closed form vs batched companion eigenvalues (4096 cubics)
@@ -121,6 +212,34 @@ def run(repeat: int) -> list[tuple[str, str, str, str]]:
     per_call(lambda: reference_optimum(p1), "reference optimum, joint 1", "< 1 s", rep=1)
     per_call(lambda: reference_optimum(pc), "reference optimum, coupled 6 joints", "< 1 s", rep=1)
     return rows
+
+
+def _nproc() -> int:
+    """CPUs this process may use (what `nproc` prints)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def _cpu_model() -> str:
+    """CPU model name from /proc/cpuinfo (Linux), else platform.processor()."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def machine() -> str:
+    """One line describing the machine and the library versions."""
+    return (
+        f"{_nproc()} CPUs (`nproc`), {_cpu_model()} ({platform.machine()}), "
+        f"Python {platform.python_version()}, numpy {np.__version__}, scipy {_version('scipy')}"
+    )
 
 
 def _table(rows) -> str:
@@ -151,18 +270,34 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-write", action="store_true", help="do not update docs/performance.md")
     args = ap.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    rows = run(args.repeat)
+    facts: dict = {}
+    rows = run(args.repeat, facts)
     table = _table(rows)
     print(table)
-    print(f"load average (1 min) during the run: {load:.2f} on {os.cpu_count()} cores")
+    print(f"load average (1 min) during the run: {load:.2f} on {_nproc()} CPUs")
+    print(f"machine: {machine()}")
     if not args.no_write:
         text = (
             f"{SECTION}\n\n"
-            "Measured by `python scripts/bench_trajectory.py` on the shared 2-core machine "
-            f"(load average {load:.1f} at the start: other engineers' jobs were running, so "
-            "wall-clock figures are pessimistic; CPU time is this process's own). One thread, "
-            "numpy vectorised, paper case (Table 8 waypoints, 80 deg/s). A check is one duration "
-            "triple of one joint, with exact peaks (no sampling).\n\n" + table + "\n"
+            "Measured by `python scripts/bench_trajectory.py` on the shared machine: "
+            f"{machine()}. Load average {load:.1f} at the start (other engineers' jobs and a "
+            "CI check were running, so wall-clock figures are pessimistic; CPU time is this "
+            "process's own). One thread, numpy vectorised, paper case (Table 8 waypoints, "
+            "80 deg/s). A check is one duration triple of one joint, with exact peaks (no "
+            "sampling). Rows marked *peer* are the comparison measured in the same run.\n\n"
+            + table
+            + "\n"
+            "Peers. The naive check samples each piece's velocity at 1,000 instants (ends "
+            "included; vectorised numpy, Horner, chunks of 512 candidates): on the same 4,096 "
+            f"triples it costs {facts['sampled_ratio']:.0f}x the exact check's CPU time and "
+            f"gives {facts['misclassified']} verdict(s) different from the exact one "
+            f"({facts['false_feasible']} called feasible that are not; sampling can only miss "
+            "a peak between samples, so it errs towards feasible; its peaks fall short of the "
+            f"exact ones by up to {facts['peak_gap']:.1e} relative here). The PPoly peer "
+            "builds one `scipy.interpolate.PPoly` per candidate and takes the peak speed at "
+            "the roots of its acceleration and at the breakpoints (a Python loop): the same "
+            f"objective values (max difference {facts['ppoly_dev']:.1e}) at "
+            f"{facts['ppoly_ratio']:.0f}x the CPU time of the batched call.\n\n"
             "The paper's case (velocity limit only) and the coupled 6-joint check meet the "
             "1 M/s target. With all four limits on random triples the rate is lower: the "
             "position check is exact, so every candidate whose quintic may leave the range "
