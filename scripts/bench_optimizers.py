@@ -169,15 +169,17 @@ def main(argv: list[str] | None = None) -> int:
         "generation is numpy call overhead and random-number generation for a 30 x 30 "
         "population: FHO ~50 us per generation of ~57 children, TFHO ~110 us (~120 "
         "candidates), PSO ~30 us, GWO/WOA ~45 us (GWO draws 5,400 uniforms per generation).",
-        "The whole study is 7 columns x 17 functions (F1-F9, F1s-F8s) x 2 budgets x 30 runs = "
-        "7,140 runs. Before: 311 s wall, 434 s user CPU (1.4 cores busy; joblib's automatic "
+        "The default study is the paper's 5 columns x 17 functions (F1-F9, F1s-F8s) x 2 "
+        "budgets x 30 runs = 5,100 runs; `--extras` adds FHO-paper and TFHO-lit (7,140 runs). "
+        "With 7 columns, before: 311 s wall, 434 s user CPU (1.4 cores busy; joblib's automatic "
         "batching left one core idle at the end). Now: one cell (30 runs) per task, longest "
         "first, and ~40% less CPU (FHO territories and children with fewer numpy calls, TFHO "
         "mutants written into one preallocated pool, Cauchy steps by inversion, "
         "|v|^(2/3) by cbrt, sin^2/cos through numpy's vectorised tan in F5-F8, F9 without the "
         "3-D broadcast): measured 130-170 s wall, 250-280 s user CPU over several runs "
         "(1.9 cores busy; ~6 s of it is the figures and report in the main process). The "
-        "120 s target is still missed (by ~10-40%). Rerunning "
+        "default 5-column study takes 110.5 s wall (210 s user) and meets the 120 s target; "
+        "the 7-column one does not. Rerunning "
         "`bench_optimizers.py --write-docs` rewrites this section.",
     ]
     text = "\n".join(lines)
