@@ -583,11 +583,17 @@ def _report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
                 + f" beats TFHO (mean {tf['mean']:.6f} s) on this problem."
             )
         fho_m, tent_m = ab["FHO"]["mean"], ab["Tent-FHO"]["mean"]
-        if fho_m is not None and tent_m is not None and tent_m > fho_m + 1e-9:
+        if fho_m is not None and tent_m is not None:
             L.append("")
+            verdict = (
+                "does not help here"
+                if tent_m > fho_m + 1e-9
+                else f"improves the mean by {fho_m - tent_m:.4f} s here"
+            )
             L.append(
-                f"The Tent start alone does not help here: Tent-FHO mean {tent_m:.6f} s against "
-                f"FHO {fho_m:.6f} s (the paper reports an improvement from 4.407 s to 4.306 s)."
+                f"The Tent start alone {verdict}: Tent-FHO mean {tent_m:.6f} s against FHO "
+                f"{fho_m:.6f} s (the paper: 4.407 s -> 4.306 s, 0.101 s); the spread over runs "
+                "is of the same size, so other seeds can reverse the order."
             )
         if p is not None and ab["FHO"]["mean"] is not None:
             L.append("")
