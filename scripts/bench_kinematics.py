@@ -26,27 +26,8 @@ import yourdfpy
 from scipy.optimize import least_squares
 
 from planner import Robot
+from planner._machine import cpu_model, nproc
 from planner.kinematics.opw import irb2600_ik_paper
-
-
-def _nproc() -> int:
-    """CPUs this process may use (what `nproc` prints)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
-
-
-def _cpu_model() -> str:
-    """CPU model name from /proc/cpuinfo (Linux), else platform.processor()."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def _median_us(fn, reps: int, inner: int) -> float:
@@ -201,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:<46} {us:>9.2f} us {target:>7.0f} us  {status:<6}  {note}")
     load = os.getloadavg()[0]
     print(
-        f"machine: {_nproc()} CPUs (nproc), {_cpu_model()}, Python {platform.python_version()}, "
+        f"machine: {nproc()} CPUs (nproc), {cpu_model()}, Python {platform.python_version()}, "
         f"numpy {np.__version__}, pinocchio {pin.__version__}, yourdfpy {_version('yourdfpy')}, "
         f"scipy {_version('scipy')}; load average (1 min) at the end {load:.2f}"
     )

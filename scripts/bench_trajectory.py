@@ -32,6 +32,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from planner._io import REPO_ROOT, robots_dir, write_text_atomic
+from planner._machine import cpu_model, nproc
 from planner.trajectory.limits import JointLimits, _cubic_candidates, check_feasibility
 from planner.trajectory.poly353 import coefficients, solve_353_linear
 from planner.trajectory.timing import (
@@ -214,30 +215,10 @@ def run(repeat: int, facts: dict | None = None) -> list[tuple[str, str, str, str
     return rows
 
 
-def _nproc() -> int:
-    """CPUs this process may use (what `nproc` prints)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        return os.cpu_count() or 1
-
-
-def _cpu_model() -> str:
-    """CPU model name from /proc/cpuinfo (Linux), else platform.processor()."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
 def machine() -> str:
     """One line describing the machine and the library versions."""
     return (
-        f"{_nproc()} CPUs (`nproc`), {_cpu_model()} ({platform.machine()}), "
+        f"{nproc()} CPUs (`nproc`), {cpu_model()} ({platform.machine()}), "
         f"Python {platform.python_version()}, numpy {np.__version__}, scipy {_version('scipy')}"
     )
 
@@ -274,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = run(args.repeat, facts)
     table = _table(rows)
     print(table)
-    print(f"load average (1 min) during the run: {load:.2f} on {_nproc()} CPUs")
+    print(f"load average (1 min) during the run: {load:.2f} on {nproc()} CPUs")
     print(f"machine: {machine()}")
     if not args.no_write:
         text = (
