@@ -4,16 +4,19 @@
 Usage::
 
     python scripts/bench_optimizers.py [--repeats 5] [--fes 15000] [--no-peers]
-        [--study] [--write-docs]
+        [--study] [--study-subset] [--write-docs]
 
 Prints, side by side in the same run, the median wall time over ``--repeats`` runs of each of
 our algorithms and of peer libraries' algorithms at the same budget (niapy GWO and PSO, from
 the optional ``compare`` extra; "not installed" when niapy is missing). Target: each of ours
 <= 30 ms per 15,000 evaluations. ``--study`` also times the whole
 ``scripts/benchmark_functions.py --runs 30 --budget both`` (target <= 120 s) into a temporary
-folder. ``--write-docs`` writes the numbers into the "Optimizers" section of
-``docs/performance.md`` (other sections are left untouched). Machine load from other processes
-makes the numbers pessimistic; the load average is printed with them.
+folder; ``--study-subset`` (also run by ``--study``) times, in the same run, a subset of the
+study (F1, F5, F9 at 15,000 evaluations, population 30, 3 runs each) with our GWO and PSO and
+with niapy's GWO and PSO on the same functions and budget. ``--write-docs`` writes the numbers
+into the "Optimizers" section of ``docs/performance.md`` (other sections are left untouched).
+Machine load from other processes makes the numbers pessimistic; the load average is printed
+with them.
 """
 
 from __future__ import annotations
@@ -102,6 +105,64 @@ def bench_peers(fes: int, repeats: int) -> list[tuple[str, float | None, float |
     return rows
 
 
+STUDY_SUBSET = ("F1", "F5", "F9")
+
+
+def bench_study_subset(
+    fes: int, runs: int, functions: tuple[str, ...] = STUDY_SUBSET
+) -> list[tuple[str, str, float | None, float | None, str]]:
+    """Our GWO/PSO and niapy's GWO/PSO on a subset of the study's functions, same budget.
+
+    Every run gets ``fes`` evaluations of the same :mod:`planner.benchmarks` function (niapy
+    evaluates it one vector per call, as it evaluates its own problems), population 30.
+    Returns ``(algorithm, function, wall s per run, mean final value, note)`` rows;
+    niapy rows have ``None`` times when niapy is not installed.
+    """
+    from planner.benchmarks import FUNCTIONS
+    from planner.optimize import minimize
+
+    rows: list[tuple[str, str, float | None, float | None, str]] = []
+    for alg in ("gwo", "pso"):
+        for name in functions:
+            fn = FUNCTIONS[name]
+            minimize(fn, fn.bounds, alg, pop_size=30, max_fes=2000, seed=0)  # warm-up
+            t = time.perf_counter()
+            finals = [minimize(fn, fn.bounds, alg, pop_size=30, max_fes=fes, seed=r + 1).fun
+                      for r in range(runs)]
+            rows.append((f"{alg} (ours)", name, (time.perf_counter() - t) / runs,
+                         float(np.mean(finals)), ""))
+    try:
+        import niapy
+        from niapy.algorithms.basic import GreyWolfOptimizer, ParticleSwarmAlgorithm
+        from niapy.problems import Problem
+        from niapy.task import Task
+    except ImportError:
+        for label in ("GWO", "PSO"):
+            rows.append((f"niapy {label}", ", ".join(functions), None, None,
+                         "not installed (pip install '.[compare]')"))
+        return rows
+
+    class _Wrapped(Problem):
+        def __init__(self, fn):
+            super().__init__(dimension=fn.dim, lower=fn.lower, upper=fn.upper)
+            self._fn = fn
+
+        def _evaluate(self, x):
+            return float(self._fn(np.asarray(x, dtype=float)[None, :])[0])
+
+    for label, cls in (("GWO", GreyWolfOptimizer), ("PSO", ParticleSwarmAlgorithm)):
+        for name in functions:
+            fn = FUNCTIONS[name]
+            t = time.perf_counter()
+            finals = []
+            for r in range(runs):
+                task = Task(problem=_Wrapped(fn), max_evals=fes)
+                finals.append(float(cls(population_size=30, seed=r + 1).run(task)[1]))
+            rows.append((f"niapy {niapy.__version__} {label}", name,
+                         (time.perf_counter() - t) / runs, float(np.mean(finals)), ""))
+    return rows
+
+
 def time_study() -> float:
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
@@ -123,12 +184,56 @@ def write_docs(text: str) -> None:
     write_text_atomic(path, new.rstrip("\n") + "\n")
 
 
+def _subset_lines(fes: int, runs: int = 3) -> list[str]:
+    la = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    rows = bench_study_subset(fes, runs)
+    lb = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    ours = {(a.split()[0].upper(), f): t for a, f, t, _, _ in rows if a.endswith("(ours)")}
+    out = [
+        "",
+        f"Study subset beside its peer, same run (one process, load average {la:.1f} -> "
+        f"{lb:.1f}): {', '.join(STUDY_SUBSET)} at {fes:,} evaluations, population 30, {runs} "
+        "runs each, the same `planner.benchmarks` functions (niapy calls them one vector at a "
+        "time, as it evaluates its own problems).",
+        "",
+        "| algorithm | function | wall per run (ms) | vs ours | mean final value |",
+        "|---|---|---|---|---|",
+    ]
+    for alg, name, t, v, note in rows:
+        if t is None:
+            out.append(f"| {alg} | {name} | {note} | - | - |")
+            continue
+        key = (alg.split()[-1].upper() if not alg.endswith("(ours)") else alg.split()[0].upper(),
+               name)
+        if alg.endswith("(ours)"):
+            vs = "-"
+        else:
+            vs = f"{t / ours[key]:.1f}x" if ours.get(key, 0) > 0 else "-"
+        out.append(f"| {alg} | {name} | {t * 1e3:.1f} | {vs} | {v:.4g} |")
+    per = {}
+    for alg, _, t, _, _ in rows:
+        if t is not None:
+            per.setdefault(alg, []).append(t)
+    if per:
+        # default study: 5 columns x 17 functions x 2 budgets x 30 runs = 5,100 runs
+        out += ["", "Mean cost per run over the subset, extrapolated to one study column "
+                "(17 functions x 2 budgets x 30 runs = 1,020 runs, one core) and to 5,100 runs "
+                "on 2 cores (the size of the default study, every run at this cost): "
+                + "; ".join(
+                    f"{alg} {np.mean(ts) * 1e3:.0f} ms/run (column ~{np.mean(ts) * 1020:.0f} s, "
+                    f"study ~{np.mean(ts) * 5100 / 2:.0f} s)"
+                    for alg, ts in per.items()) + "."]
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = _Parser(prog="bench_optimizers.py", description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--fes", type=int, default=15000)
     p.add_argument("--no-peers", action="store_true")
     p.add_argument("--study", action="store_true", help="also time the whole benchmark study")
+    p.add_argument("--study-subset", action="store_true",
+                   help="time our GWO/PSO and niapy's on F1, F5, F9 (3 runs each)")
     p.add_argument("--write-docs", action="store_true")
     args = p.parse_args(argv)
     if args.repeats < 1 or args.fes < 100:
@@ -159,6 +264,8 @@ def main(argv: list[str] | None = None) -> int:
         ok = "ok" if s <= 120 else "**missed**"
         lines += ["", f"Whole study `benchmark_functions.py --runs 30 --budget both` (all cores): "
                   f"{s:.1f} s (target <= 120 s: {ok})."]
+    if args.study or args.study_subset:
+        lines += _subset_lines(args.fes)
     lines += [
         "",
         "This machine's speed varies by up to ~1.5x from minute to minute (shared host): the "

@@ -290,3 +290,20 @@ def test_tfho_with_only_max_iter_runs_the_late_phase():
     assert p.progress() == pytest.approx(0.3)
     assert p.total_fes() == pytest.approx(12345 / 0.3)
     assert schedule(p.progress(), 30)[0] == 2
+
+
+def test_nearest_neighbour_cv_reproduces_the_papers_random_cv():
+    """The paper's Eq. 16 numbers fit the CV of nearest-neighbour distances (MATLAB std,
+    ddof = 1), not of all pairwise distances: random points, n = 150, d = 3 give the paper's
+    0.4039 +- 0.0321 in mean AND spread (all pairs: 0.376 +- 0.004)."""
+    from planner.optimize import random_init, tent_init
+    from planner.optimize.init import nearest_neighbour_cv, pairwise_cv
+
+    rng = np.random.default_rng(7)
+    lb, ub = np.zeros(3), np.ones(3)
+    nn_r = [nearest_neighbour_cv(random_init(150, lb, ub, rng)) for _ in range(300)]
+    nn_t = [nearest_neighbour_cv(tent_init(150, lb, ub, rng)) for _ in range(300)]
+    allp = [pairwise_cv(random_init(150, lb, ub, rng)) for _ in range(30)]
+    assert 0.39 < np.mean(nn_r) < 0.41 and 0.025 < np.std(nn_r, ddof=1) < 0.040
+    assert 0.37 < np.mean(nn_t) < 0.42  # the paper: 0.3846 +- 0.0322
+    assert 0.37 < np.mean(allp) < 0.385 and np.std(allp, ddof=1) < 0.01

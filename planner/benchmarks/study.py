@@ -40,7 +40,7 @@ from planner.benchmarks.functions import FUNCTIONS, SHIFTED, get
 from planner.benchmarks.statistics import auc_log, auc_raw, summarize, wilcoxon
 from planner.errors import InputError
 from planner.optimize import minimize
-from planner.optimize.init import pairwise_cv, random_init, tent_init
+from planner.optimize.init import nearest_neighbour_cv, pairwise_cv, random_init, tent_init
 
 try:  # Python >= 3.11
     import tomllib
@@ -193,10 +193,15 @@ def cv_experiment(repeats: int = 30, n: int = 150, d: int = 3, seed: int = 2026)
     """Figure 4: CV of pairwise distances (Eq. 16) of random and tent populations in [0, 1]^d."""
     rng = np.random.default_rng(seed)
     lb, ub = np.zeros(d), np.ones(d)
-    out = {"n": n, "d": d, "repeats": repeats, "random": [], "tent": []}
+    out = {"n": n, "d": d, "repeats": repeats, "random": [], "tent": [],
+           "random_nearest": [], "tent_nearest": []}
     for _ in range(repeats):
-        out["random"].append(pairwise_cv(random_init(n, lb, ub, rng)))
-        out["tent"].append(pairwise_cv(tent_init(n, lb, ub, rng)))
+        xr, xt = random_init(n, lb, ub, rng), tent_init(n, lb, ub, rng)
+        out["random"].append(pairwise_cv(xr))
+        out["tent"].append(pairwise_cv(xt))
+        # the reading that reproduces the paper's numbers (nearest-neighbour distances)
+        out["random_nearest"].append(nearest_neighbour_cv(xr))
+        out["tent_nearest"].append(nearest_neighbour_cv(xt))
     return out
 
 
@@ -563,6 +568,18 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
     L.append("| init | ours mean | ours std | paper mean | paper std |\n|---|---|---|---|---|")
     L.append(f"| random | {r_m:.4f} | {r_s:.4f} | {pr[0]} | {pr[1]} |")
     L.append(f"| tent | {t_m:.4f} | {t_s:.4f} | {pt[0]} | {pt[1]} |")
+    if cv.get("random_nearest"):
+        rn, tn = np.asarray(cv["random_nearest"]), np.asarray(cv["tent_nearest"])
+        L.append(f"| random, nearest-neighbour reading | {rn.mean():.4f} | {rn.std(ddof=1):.4f} "
+                 f"| {pr[0]} | {pr[1]} |")
+        L.append(f"| tent, nearest-neighbour reading | {tn.mean():.4f} | {tn.std(ddof=1):.4f} "
+                 f"| {pt[0]} | {pt[1]} |")
+        L.append("\nThe paper's numbers fit the CV of nearest-neighbour distances (each point's "
+                 "distance to its closest other point, MATLAB `std` with ddof = 1), not of all "
+                 "pairwise distances as Eq. 16 says: that reading gives the paper's random mean "
+                 "AND its run-to-run spread (~0.03; all pairs vary by ~0.005). Under it, tent vs "
+                 "random over 30 repeats is close to a coin flip (tent lower in ~56 % of "
+                 "independent 30-repeat batches; a gap as large as the paper's 0.019 in ~5 %).")
     verdict = "lower" if t_m < r_m else "**not lower**"
     L.append(f"\nThe tent CV is {verdict} than the random CV here. The tent map with mu = 0.7 "
              "has the uniform density as its invariant measure, so with a random seed per "

@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.spatial.distance import pdist
+from scipy.spatial.distance import pdist, squareform
 
 Initialiser = Callable[[int, np.ndarray, np.ndarray, np.random.Generator], np.ndarray]
 
@@ -94,8 +94,28 @@ def pairwise_cv(X: np.ndarray) -> float:
     return float(d.std() / mean) if mean > 0 else float("nan")
 
 
+def nearest_neighbour_cv(X: np.ndarray, ddof: int = 1) -> float:
+    """Coefficient of variation of nearest-neighbour distances: ``std(ddof) / mean`` of each
+    point's distance to its closest other point.
+
+    Not what Eq. 16 says ("pairwise"), but the reading that reproduces the paper's numbers for
+    random points (0.4039 +- 0.0321 at n = 150, d = 3: both the mean and the run-to-run spread;
+    MATLAB's ``std`` is ``ddof = 1``). All pairwise distances give 0.376 +- 0.004 there.
+
+    Args:
+        X: ``(n, dim)`` points, ``n >= 2``.
+        ddof: delta degrees of freedom of the standard deviation.
+    """
+    D = squareform(pdist(np.asarray(X, dtype=float)))
+    np.fill_diagonal(D, np.inf)
+    d = D.min(axis=1)
+    mean = d.mean()
+    return float(d.std(ddof=ddof) / mean) if mean > 0 else float("nan")
+
+
 __all__ = [
     "INITIALISERS",
+    "nearest_neighbour_cv",
     "pairwise_cv",
     "random_init",
     "tent_init",
