@@ -448,6 +448,9 @@ def load_paper_case(limits: str = "paper") -> Case:
     box = doc.get("search", {})
     lower, upper = float(box.get("lower_s", 0.1)), float(box.get("upper_s", 4.0))
     manual = np.asarray(box.get("manual_durations_s", [4.0, 4.0, 4.0]), dtype=float)
+    # shared by both presets; ``ik`` and ``notes`` are filled further below for the datasheet
+    common = {"lower": lower, "upper": upper, "manual": manual, "ik": ik, "paper": ref,
+              "notes": notes}
     if limits == "paper":
         v = math.radians(float(doc["limits"]["velocity_deg_s"]))
         lim = JointLimits.uniform(6, velocity=v)
@@ -458,13 +461,8 @@ def load_paper_case(limits: str = "paper") -> Case:
             limits_preset="paper",
             waypoints=q_ik,
             limits=lim,
-            lower=lower,
-            upper=upper,
-            manual=manual,
-            ik=ik,
             targets=T[:, :3, 3].copy(),
-            paper=ref,
-            notes=notes,
+            **common,
         )
     else:
         from planner.kinematics.irb2600 import abb_range_report, paper_to_abb
@@ -496,14 +494,9 @@ def load_paper_case(limits: str = "paper") -> Case:
             limits_preset="datasheet",
             waypoints=w_abb,
             limits=lim,
-            lower=lower,
-            upper=upper,
-            manual=manual,
-            ik=ik,
             targets=fk_abb[:, :3, 3].copy(),
-            paper=ref,
-            notes=notes,
             waypoints_paper_convention=q_ik,
+            **common,
         )
     case.timings["ik"] = time.perf_counter() - t0
     return case
