@@ -88,3 +88,33 @@ def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def read_text_capped(path: str | os.PathLike[str], max_bytes: int, what: str, expected: str) -> str:
+    """Read a UTF-8 text file of at most ``max_bytes`` bytes, refusing larger ones unread.
+
+    The size is checked before reading and the read itself is capped, so a device or a growing
+    file cannot exhaust memory. ``what`` names the file kind in messages ("DH file"),
+    ``expected`` the format ("TOML").
+
+    Raises:
+        FileFormatError: too large, or not UTF-8 text.
+        OSError: the file cannot be read (missing, a folder, no permission).
+    """
+    from planner.errors import FileFormatError
+
+    p = Path(path)
+    size = p.stat().st_size
+    too_big = f"more than {max_bytes} (the file is larger than allowed)"
+    if size > max_bytes:
+        raise FileFormatError(f"{p}: {what} is {size} bytes, {too_big}")
+    with p.open("rb") as fh:
+        raw = fh.read(max_bytes + 1)
+    if len(raw) > max_bytes:
+        raise FileFormatError(f"{p}: {what} is over {max_bytes} bytes, {too_big}")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(
+            f"{p}: {what} is not UTF-8 text (byte {exc.start}: {exc.reason}); expected {expected}"
+        ) from None

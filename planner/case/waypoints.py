@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner._io import read_text_capped
 from planner.errors import FileFormatError
 
 try:
@@ -337,21 +338,9 @@ def load_waypoints(path: str | Path) -> WaypointSpec:
     """
     p = Path(path)
     try:
-        size = p.stat().st_size
+        text = read_text_capped(p, MAX_FILE_BYTES, "waypoint file", "TOML")
     except FileNotFoundError as exc:
         raise FileFormatError(f"{p}: waypoint file not found") from exc
-    if size > MAX_FILE_BYTES:
-        raise FileFormatError(
-            f"{p}: waypoint file is {size} bytes, larger than {MAX_FILE_BYTES} bytes"
-        )
-    try:
-        with p.open("rb") as fh:  # never more than the cap, even from a device or a pipe
-            raw = fh.read(MAX_FILE_BYTES + 1)
-        if len(raw) > MAX_FILE_BYTES:
-            raise FileFormatError(f"{p}: waypoint file is larger than {MAX_FILE_BYTES} bytes")
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
     except IsADirectoryError as exc:
         raise FileFormatError(f"{p}: is a folder, expected a waypoint TOML file") from exc
     try:

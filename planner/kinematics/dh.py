@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from planner._io import read_text_capped
 from planner.errors import FileFormatError, InputError
 
 try:  # Python >= 3.11
@@ -239,19 +240,7 @@ def load_dh(path: str | os.PathLike[str]) -> DHTable:
         OSError: the file cannot be read.
     """
     p = Path(path)
-    size = p.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise FileFormatError(f"{p}: DH file is {size} bytes, larger than {MAX_FILE_BYTES}")
-    with p.open("rb") as fh:  # capped read: a device or a growing file cannot exhaust memory
-        raw = fh.read(MAX_FILE_BYTES + 1)
-    if len(raw) > MAX_FILE_BYTES:
-        raise FileFormatError(f"{p}: DH file is larger than {MAX_FILE_BYTES} bytes")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(
-            f"{p}: DH file is not UTF-8 text (byte {exc.start}: {exc.reason}); expected TOML"
-        ) from None
+    text = read_text_capped(p, MAX_FILE_BYTES, "DH file", "TOML")
     return parse_dh(text, source=p)
 
 

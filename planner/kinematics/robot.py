@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from planner._io import robots_dir
+from planner._io import read_text_capped, robots_dir
 from planner.errors import FileFormatError, IKError, InputError, RobotNotFoundError
 from planner.kinematics.dh import load_dh
 
@@ -361,19 +361,7 @@ class Robot:
             InputError: unknown tool frame or lock joint, unsupported joint types.
         """
         p = Path(path)
-        size = p.stat().st_size
-        if size > MAX_URDF_CHARS:
-            raise FileFormatError(f"{p}: URDF file is {size} bytes, more than {MAX_URDF_CHARS}")
-        with p.open("rb") as fh:  # capped read: a device or a growing file cannot exhaust memory
-            raw = fh.read(MAX_URDF_CHARS + 1)
-        if len(raw) > MAX_URDF_CHARS:
-            raise FileFormatError(f"{p}: URDF file is larger than {MAX_URDF_CHARS} bytes")
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise FileFormatError(
-                f"{p}: URDF is not UTF-8 text (byte {exc.start}: {exc.reason}); expected XML"
-            ) from None
+        text = read_text_capped(p, MAX_URDF_CHARS, "URDF file", "XML")
         return cls.from_urdf_string(
             text,
             tool_frame=tool_frame,
