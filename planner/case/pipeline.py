@@ -239,18 +239,10 @@ class ScaledObjective:
         self.limits = limits
         self.lower, self.upper = float(lower), float(upper)
         self.bounds = np.array([[self.lower, self.upper]] * 3)
-        which = []
-        if limits.velocity is not None:
-            which.append("qd")
-        if limits.acceleration is not None:
-            which.append("qdd")
-        if limits.jerk is not None:
-            which.append("qddd")
-        if limits.has_position:
-            which.append("q")
+        which = limits.limited
         if not any(w in which for w in ("qd", "qdd", "qddd")):
             raise InputError("the scaled objective needs a velocity, acceleration or jerk limit")
-        self._which = tuple(which)
+        self._which = which
 
     def scale(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(k (m,), position_excess (m,))`` for positive candidates ``X`` ``(m, 3)`` (s).

@@ -162,6 +162,17 @@ class JointLimits:
         """True when any finite position bound is set."""
         return any(a is not None and np.any(np.isfinite(a)) for a in (self.lower, self.upper))
 
+    @property
+    def limited(self) -> tuple[str, ...]:
+        """The quantities that have a limit, in the order ``q``, ``qd``, ``qdd``, ``qddd``."""
+        flags = (
+            self.has_position,
+            self.velocity is not None,
+            self.acceleration is not None,
+            self.jerk is not None,
+        )
+        return tuple(w for w, f in zip(("q", "qd", "qdd", "qddd"), flags, strict=True) if f)
+
 
 # --------------------------------------------------------------------------------------------
 # Closed-form roots on [0, 1] (vectorised)
@@ -659,15 +670,7 @@ def check_feasibility(
     n = x.shape[0]
     if limits.n != n:
         raise InputError(f"limits are for {limits.n} joints but waypoints have {n} joints")
-    which = []
-    if limits.has_position:
-        which.append("q")
-    if limits.velocity is not None:
-        which.append("qd")
-    if limits.acceleration is not None:
-        which.append("qdd")
-    if limits.jerk is not None:
-        which.append("qddd")
+    which = list(limits.limited)
     lo = limits.lower if limits.lower is not None else np.full(n, -np.inf)
     up = limits.upper if limits.upper is not None else np.full(n, np.inf)
     pk = _peaks_batched(x, t, set(which), False, (lo, up))

@@ -119,16 +119,7 @@ class _TimingProblem:
         self.penalty_base = float(penalty_base)
         self.penalty_scale = float(penalty_scale)
         self._x = waypoints.T.copy()  # (n, 4)
-        which = set()
-        if limits.has_position:
-            which.add("q")
-        if limits.velocity is not None:
-            which.add("qd")
-        if limits.acceleration is not None:
-            which.add("qdd")
-        if limits.jerk is not None:
-            which.add("qddd")
-        self._which = which
+        self._which = set(limits.limited)
         lo = limits.lower if limits.lower is not None else np.full(n, -np.inf)
         up = limits.upper if limits.upper is not None else np.full(n, np.inf)
         self._pos = (lo, up)
