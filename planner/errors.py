@@ -28,7 +28,44 @@ class IKError(PlannerError):
 
 
 class InfeasibleError(PlannerError):
-    """No timing inside the search box satisfies the limits."""
+    """No timing inside the search box satisfies the limits.
+
+    Attributes (``None`` / empty when not known): ``min_violation`` the smallest summed relative
+    violation found, ``least_violating`` the candidate that had it (a diagnostic, not a plan),
+    ``binding`` the joint limits it violates most, e.g. ``["joint 3 velocity (1.21 x limit)"]``.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        min_violation: float | None = None,
+        least_violating: object = None,
+        binding: list[str] | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.min_violation = min_violation
+        self.least_violating = least_violating
+        self.binding = list(binding or [])
+
+    @classmethod
+    def from_search(
+        cls,
+        what: str,
+        min_violation: float,
+        least_violating: object,
+        binding: list[str],
+    ) -> InfeasibleError:
+        """``"<what>; binding: ...; smallest relative violation ... at ..."``, one line."""
+        import numpy as np
+
+        where = np.round(np.asarray(least_violating, dtype=float), 4).tolist()
+        bind = f"; binding: {', '.join(binding)}" if binding else ""
+        return cls(
+            f"{what}{bind}; smallest relative violation {min_violation:.4g} at {where}",
+            min_violation,
+            least_violating,
+            binding,
+        )
 
 
 class OptimizerError(InputError):

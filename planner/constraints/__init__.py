@@ -1,0 +1,28 @@
+"""What limits a motion: one object per limit kind, one contract (:class:`Constraint`).
+
+Every constraint reads what it needs from a batch of candidate trajectories (exact peaks, or
+samples per piece) and returns the summed relative violation per candidate, the absolute excess
+per joint, and, when slowing the motion down uniformly can repair it, the smallest such slow-down
+factor. :class:`ConstraintSet` combines them for the timing problems.
+
+Kinds: :class:`PositionLimit` (joint ranges), :class:`VelocityLimit`,
+:class:`AccelerationLimit`, :class:`JerkLimit`; torque and clearance follow the same contract.
+"""
+
+from __future__ import annotations
+
+from planner.constraints.acceleration import AccelerationLimit
+from planner.constraints.base import Constraint, ConstraintSet, DerivativeLimit
+from planner.constraints.jerk import JerkLimit
+from planner.constraints.position import PositionLimit
+from planner.constraints.velocity import VelocityLimit
+
+__all__ = [
+    "Constraint",
+    "ConstraintSet",
+    "DerivativeLimit",
+    "PositionLimit",
+    "VelocityLimit",
+    "AccelerationLimit",
+    "JerkLimit",
+]

@@ -1,0 +1,258 @@
+"""The constraint contract and the set of constraints a timing problem evaluates.
+
+A *batch* (see :mod:`planner.trajectory.batch`) stands for ``m`` candidate trajectories of ``n``
+joints; a constraint asks it for what it needs (``batch.peaks(which)``: exact peaks, ``(m, n)``
+arrays; ``batch.piece_samples(k)``: samples per piece) and returns
+
+* :meth:`Constraint.violation` ``(m,)``: the summed RELATIVE violation (0 iff satisfied),
+* :meth:`Constraint.excess` ``(m, n)``: the absolute excess per joint in the constraint's unit,
+* :meth:`Constraint.ratio` ``(m, n)``: peak / limit per joint (<= 1 iff satisfied; position:
+  the excess over the range width),
+* :meth:`Constraint.min_scale` ``(m,)`` (only when :attr:`Constraint.time_scalable`): the
+  smallest factor ``k`` such that the candidate slowed down uniformly by ``k`` (``t -> k t``)
+  satisfies the constraint; ``inf`` where no factor helps.
+
+Under ``t -> k t`` positions are unchanged, velocities scale by ``1/k``, accelerations by
+``1/k^2`` and jerks by ``1/k^3``: for a derivative limit of order ``p`` the smallest factor is
+``max_j (peak_j / limit_j)^(1/p)`` in closed form.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from planner.errors import InputError
+
+__all__ = ["Constraint", "ConstraintSet", "DerivativeLimit", "as_joint_array"]
+
+_Arr = NDArray[np.float64]
+
+
+def as_joint_array(value: ArrayLike, n: int | None, name: str, positive: bool) -> _Arr:
+    """``value`` as a float ``(n,)`` array (a scalar is broadcast); checks NaN and sign."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        a = np.full(1 if n is None else n, float(a))
+    if a.ndim != 1 or (n is not None and a.shape[0] != n):
+        want = "n" if n is None else str(n)
+        raise InputError(f"{name} must be a scalar or a ({want},) array, got shape {a.shape}")
+    if np.any(np.isnan(a)):
+        raise InputError(f"{name} must not contain NaN, got {a.tolist()}")
+    if positive and np.any(a <= 0):
+        raise InputError(
+            f"{name} limits must be > 0 (use inf for no limit), got {float(a[a <= 0][0])!r}"
+        )
+    return a.copy()
+
+
+class Constraint(ABC):
+    """A limit on every candidate of a batch (see the module docstring for the contract)."""
+
+    #: short name of the limited quantity ("velocity", "torque", ...)
+    kind: ClassVar[str] = ""
+    #: unit of :meth:`excess` ("rad/s", "N m", ...)
+    unit: ClassVar[str] = ""
+    #: True if slowing the motion down uniformly can repair a violation
+    time_scalable: ClassVar[bool] = False
+    #: peak quantities the constraint reads from ``batch.peaks`` ("q", "qd", "qdd", "qddd")
+    needs: ClassVar[frozenset[str]] = frozenset()
+
+    @property
+    @abstractmethod
+    def n(self) -> int:
+        """Number of joints the constraint covers."""
+
+    @abstractmethod
+    def ratio(self, batch: Any) -> _Arr:
+        """``(m, n)`` peak / limit per joint (<= 1 iff satisfied)."""
+
+    @abstractmethod
+    def excess(self, batch: Any) -> _Arr:
+        """``(m, n)`` absolute excess over the limit (0 where satisfied), in :attr:`unit`."""
+
+    @abstractmethod
+    def violation(self, batch: Any) -> _Arr:
+        """``(m,)`` summed relative violation over joints; 0 iff satisfied."""
+
+    def min_scale(self, batch: Any) -> _Arr:
+        """``(m,)`` smallest uniform slow-down factor that satisfies the constraint."""
+        raise NotImplementedError(f"a {self.kind} limit cannot be repaired by a time scaling")
+
+    def slacks(self, batch: Any) -> _Arr:
+        """``(m, s)`` signed relative slacks (>= 0 iff satisfied), each a smooth function of the
+        candidate where possible (one entry per joint and piece): what a gradient-based polish
+        (SLSQP) constrains. Default: ``1 - max ratio`` (one entry)."""
+        return 1.0 - np.asarray(self.ratio(batch)).max(axis=1, keepdims=True)
+
+    @abstractmethod
+    def describe(self) -> str:
+        """One line for reports, e.g. ``"velocity <= 1.396 rad/s (all joints)"``."""
+
+    def subset(self, joints: Sequence[int] | NDArray[np.int_]) -> Constraint:
+        """The same constraint restricted to some joints (for per-joint problems)."""
+        raise NotImplementedError(f"{type(self).__name__} has no per-joint subset")
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.describe()})"
+
+
+def _fmt(values: _Arr, unit: str) -> str:
+    fin = values[np.isfinite(values)]
+    if fin.size == 0:
+        return "unlimited"
+    if np.all(values == values[0]):
+        return f"{values[0]:.4g} {unit} (all joints)"
+    return "[" + ", ".join(f"{v:.4g}" for v in values) + f"] {unit}"
+
+
+class DerivativeLimit(Constraint):
+    """``|d^p q_j / dt^p| <= limit_j`` for every joint ``j`` (p = 1, 2, 3).
+
+    Subclasses set :attr:`order` and :attr:`peak_key`. ``limit``: scalar or ``(n,)``, > 0, ``inf``
+    for an unlimited joint.
+    """
+
+    time_scalable: ClassVar[bool] = True
+    order: ClassVar[int] = 1
+    peak_key: ClassVar[str] = "qd"
+
+    def __init__(self, limit: ArrayLike, n: int | None = None) -> None:
+        self.limit = as_joint_array(limit, n, self.kind, positive=True)
+
+    @property
+    def n(self) -> int:
+        return int(self.limit.shape[0])
+
+    def _peak(self, batch: Any) -> _Arr:
+        return getattr(batch.peaks(self.needs), self.peak_key)
+
+    def ratio(self, batch: Any) -> _Arr:
+        return self._peak(batch) / self.limit
+
+    def excess(self, batch: Any) -> _Arr:
+        return np.maximum(self._peak(batch) - self.limit, 0.0)
+
+    def violation(self, batch: Any) -> _Arr:
+        return (np.maximum(self._peak(batch) - self.limit, 0.0) / self.limit).sum(axis=1)
+
+    def min_scale(self, batch: Any) -> _Arr:
+        r = (self._peak(batch) / self.limit).max(axis=1)
+        if self.order == 1:
+            return r
+        return np.sqrt(r) if self.order == 2 else np.cbrt(r)
+
+    def slacks(self, batch: Any) -> _Arr:
+        pk = getattr(batch.piece_peaks(self.needs), self.peak_key)  # (m, n, P)
+        sl = (self.limit[None, :, None] - pk) / self.limit[None, :, None]
+        sl = np.where(np.isfinite(self.limit)[None, :, None], sl, 1.0)
+        return sl.reshape(sl.shape[0], -1)
+
+    def describe(self) -> str:
+        return f"{self.kind} <= {_fmt(self.limit, self.unit)}"
+
+    def subset(self, joints: Sequence[int] | NDArray[np.int_]) -> DerivativeLimit:
+        return type(self)(self.limit[np.atleast_1d(joints)])
+
+
+class ConstraintSet:
+    """The constraints of one problem, evaluated together on a batch.
+
+    The peaks every member needs are computed once per batch (``batch.prefetch``); violations
+    are summed in the order of the members; :meth:`min_scale` is the largest factor over the
+    time-scalable members; :meth:`fixed_violation` sums the members no time scaling repairs
+    (joint ranges, clearance).
+    """
+
+    def __init__(self, constraints: Iterable[Constraint]) -> None:
+        self.members: tuple[Constraint, ...] = tuple(constraints)
+        for c in self.members:
+            if not isinstance(c, Constraint):
+                raise InputError(f"constraints must be Constraint objects, got {c!r}")
+        ns = {c.n for c in self.members}
+        if len(ns) > 1:
+            raise InputError(f"constraints cover different joint counts: {sorted(ns)}")
+        self.needs: frozenset[str] = frozenset().union(*(c.needs for c in self.members))
+        self.scalable = tuple(c for c in self.members if c.time_scalable)
+        self.fixed = tuple(c for c in self.members if not c.time_scalable)
+        pos = [c for c in self.members if c.kind == "position"]
+        self.pos_bounds: tuple[_Arr, _Arr] | None = (
+            (pos[0].lower, pos[0].upper) if pos else None
+        )
+
+    def __iter__(self):
+        return iter(self.members)
+
+    def __len__(self) -> int:
+        return len(self.members)
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """Kinds of the members, in order."""
+        return tuple(c.kind for c in self.members)
+
+    def get(self, kind: str) -> Constraint | None:
+        """The member of that kind, or ``None``."""
+        for c in self.members:
+            if c.kind == kind:
+                return c
+        return None
+
+    def prefetch(self, batch: Any) -> None:
+        """Compute once, on ``batch``, the peaks every member needs."""
+        if self.needs:
+            batch.peaks(self.needs, self.pos_bounds)
+
+    def violation(self, batch: Any) -> _Arr:
+        """``(m,)`` summed relative violation of all members (NaN counts as inf)."""
+        self.prefetch(batch)
+        v = np.zeros(batch.m)
+        for c in self.members:
+            v = v + c.violation(batch)
+        return np.where(np.isnan(v), np.inf, v)
+
+    def fixed_violation(self, batch: Any) -> _Arr:
+        """``(m,)`` summed relative violation of the members no time scaling repairs."""
+        self.prefetch(batch)
+        v = np.zeros(batch.m)
+        for c in self.fixed:
+            v = v + c.violation(batch)
+        return v
+
+    def min_scale(self, batch: Any) -> _Arr:
+        """``(m,)`` largest :meth:`Constraint.min_scale` over the time-scalable members (0 when
+        there is none)."""
+        self.prefetch(batch)
+        k = np.zeros(batch.m)
+        for c in self.scalable:
+            k = np.maximum(k, c.min_scale(batch))
+        return k
+
+    def binding(self, batch: Any, row: int = 0, tol: float = 1e-6) -> list[str]:
+        """Names of the joint limits at or beyond their limit for candidate ``row``, worst
+        first (e.g. ``["joint 6 velocity (1.0000 x limit)"]``)."""
+        self.prefetch(batch)
+        items: list[tuple[float, str]] = []
+        for c in self.members:
+            r = np.asarray(c.ratio(batch))[row]
+            for j in np.nonzero(r >= 1.0 - tol)[0]:
+                items.append((float(r[j]), f"joint {j + 1} {c.kind} ({r[j]:.4f} x limit)"))
+        items.sort(key=lambda it: -it[0])
+        return [s for _, s in items]
+
+    def slacks(self, batch: Any) -> _Arr:
+        """``(m, s)`` all members' :meth:`Constraint.slacks`, side by side."""
+        parts = [c.slacks(batch) for c in self.members]
+        return np.concatenate(parts, axis=1) if parts else np.ones((batch.m, 1))
+
+    def subset(self, joints: Sequence[int] | NDArray[np.int_]) -> ConstraintSet:
+        """The set restricted to some joints."""
+        return ConstraintSet(c.subset(joints) for c in self.members)
+
+    def describe(self) -> list[str]:
+        """One line per member."""
+        return [c.describe() for c in self.members]

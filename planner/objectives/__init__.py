@@ -1,0 +1,24 @@
+"""What a timing problem minimises: one object per objective, one contract (:class:`Objective`).
+
+* :class:`PenaltyTime` -- the paper's procedure (Section 4.2, step 4): total time plus a large,
+  graded penalty where a limit or the box is violated.
+* :class:`ScaledTime` -- the same candidate evaluated at its smallest feasible uniform time
+  scaling (closed form for velocity, acceleration, jerk and torque limits): same minimiser, no
+  penalty cliff at the optimum.
+"""
+
+from __future__ import annotations
+
+from planner.objectives.base import OBJECTIVES, Objective, make_objective, penalty_base_for
+from planner.objectives.time_penalty import PenaltyTime
+from planner.objectives.time_scaled import SCALE_MARGIN, ScaledTime
+
+__all__ = [
+    "OBJECTIVES",
+    "Objective",
+    "PenaltyTime",
+    "ScaledTime",
+    "SCALE_MARGIN",
+    "make_objective",
+    "penalty_base_for",
+]

@@ -1,0 +1,120 @@
+"""Batches of candidate trajectories: what constraints and objectives read.
+
+A timing problem turns its ``(m, dim)`` decision array into a batch of ``m`` candidate
+trajectories of one family; constraints ask the batch for exact peaks (:meth:`PolyBatch.peaks`)
+or for samples per piece (:meth:`PolyBatch.piece_samples`), both computed lazily and cached, so
+that several constraints share one computation.
+
+:class:`PolyBatch` is the batch of the polynomial family (3-5-...-5-3 for N >= 4, 4-4 for
+N = 3, a quintic for N = 2): ``m`` duration vectors for the same ``(N, n)`` waypoints.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.trajectory.limits import Peaks
+
+if TYPE_CHECKING:
+    from planner.trajectory.samples import PieceSamples
+
+__all__ = ["PolyBatch"]
+
+_Arr = NDArray[np.float64]
+_ALL = frozenset({"q", "qd", "qdd", "qddd"})
+
+
+class PolyBatch:
+    """``m`` candidates of the polynomial family through the same waypoints.
+
+    Parameters
+    ----------
+    waypoints: ``(N, n)`` (rad), rows are points.
+    durations: ``(m, N-1)`` segment durations (s), all > 0 and finite (not validated: the
+        problems pass only valid rows and mark the others in ``valid``).
+    valid: ``(m,)`` bool, rows the problem could build (others hold placeholder durations).
+    """
+
+    def __init__(
+        self, waypoints: _Arr, durations: _Arr, valid: NDArray[np.bool_] | None = None
+    ) -> None:
+        self.waypoints = waypoints
+        self.durations = durations
+        self.m = int(durations.shape[0])
+        self.n = int(waypoints.shape[1])
+        self.n_pieces = int(durations.shape[1])
+        self.valid = np.ones(self.m, dtype=bool) if valid is None else valid
+        self._peaks: Peaks | None = None
+        self._which: frozenset[str] = frozenset()
+        self._pos: Any = None
+        self._samples: dict[int, PieceSamples] = {}
+        self._x = waypoints.T.copy() if waypoints.shape[0] == 4 else None
+
+    @property
+    def totals(self) -> _Arr:
+        """``(m,)`` total time of every candidate (s)."""
+        return self.durations.sum(axis=1)
+
+    def peaks(self, which: frozenset[str], pos_bounds: Any = None) -> Peaks:
+        """Exact peaks ``(m, n)`` of at least the quantities in ``which`` (cached).
+
+        ``pos_bounds = (lower (n,), upper (n,))`` lets the position range use a cheap
+        Bernstein-hull bound where it already proves the range check (exact elsewhere).
+        """
+        if self._peaks is not None and which <= self._which and (
+            "q" not in which or pos_bounds is None or self._pos is not None
+        ):
+            return self._peaks
+        want = frozenset(which) | self._which
+        pos = pos_bounds if pos_bounds is not None else self._pos
+        self._peaks = _poly_peaks(self.waypoints, self._x, self.durations, want, pos)
+        self._which = want
+        self._pos = pos
+        return self._peaks
+
+    def piece_peaks(self, which: frozenset[str]) -> Peaks:
+        """Exact peaks per piece, ``(m, n, P)`` arrays (not cached)."""
+        return _poly_peaks(self.waypoints, self._x, self.durations, which, None, per_piece=True)
+
+    def piece_samples(self, k: int) -> PieceSamples:
+        """``k`` samples per piece, both ends included (cached per ``k``)."""
+        if k not in self._samples:
+            from planner.trajectory.piecewise import sample_pieces
+
+            self._samples[k] = sample_pieces(self.waypoints, self.durations, k)
+        return self._samples[k]
+
+    def scaled(self, k: _Arr) -> PolyBatch:
+        """The batch with every candidate slowed down by its factor ``k`` ``(m,)``."""
+        return PolyBatch(self.waypoints, self.durations * np.asarray(k)[:, None], self.valid)
+
+    def rows(self, idx: NDArray[np.int_]) -> PolyBatch:
+        """A sub-batch of the candidates ``idx``."""
+        return PolyBatch(self.waypoints, self.durations[idx], self.valid[idx])
+
+
+def _poly_peaks(
+    waypoints: _Arr,
+    x353: _Arr | None,
+    durations: _Arr,
+    which: frozenset[str],
+    pos: Any,
+    per_piece: bool = False,
+) -> Peaks:
+    if x353 is not None:
+        from planner.trajectory.limits import _peaks_batched
+
+        return _peaks_batched(x353, durations[:, None, :], set(which), per_piece, pos)
+    from planner.trajectory.piecewise import compute_peaks
+
+    return compute_peaks(
+        waypoints,
+        durations,
+        which=tuple(sorted(which)),
+        per_piece=per_piece,
+        validate=False,
+        pos_bounds=pos,
+    )
