@@ -118,3 +118,36 @@ def read_text_capped(path: str | os.PathLike[str], max_bytes: int, what: str, ex
         raise FileFormatError(
             f"{p}: {what} is not UTF-8 text (byte {exc.start}: {exc.reason}); expected {expected}"
         ) from None
+
+
+#: Largest TOML file the planner reads (bytes): task files, DH tables and the paper case are a
+#: few kB.
+MAX_TOML_BYTES = 1_000_000
+
+
+def read_toml(path: str | os.PathLike[str], what: str, max_bytes: int = MAX_TOML_BYTES) -> dict:
+    """Read a TOML file through :func:`read_text_capped` and parse it.
+
+    Raises :class:`planner.errors.FileFormatError` (one line naming the file) when it is
+    missing, a folder, too large, not UTF-8 or not valid TOML.
+    """
+    from planner.errors import FileFormatError
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+        import tomli as tomllib  # type: ignore[no-redef]
+
+    p = Path(path)
+    try:
+        text = read_text_capped(p, max_bytes, what, "TOML")
+    except FileNotFoundError as exc:
+        raise FileFormatError(f"{p}: {what} not found") from exc
+    except IsADirectoryError as exc:
+        raise FileFormatError(f"{p}: is a folder, expected a {what} (TOML)") from exc
+    if text.startswith("\ufeff"):
+        text = text[1:]  # a UTF-8 byte-order mark (Windows editors) is not TOML
+    try:
+        return tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
+        raise FileFormatError(f"{p}: {what} is not valid TOML: {str(exc)[:200]}") from exc

@@ -53,7 +53,7 @@ def bench_inprocess(solves: int) -> list[tuple[str, float, str]]:
 
     t0 = time.perf_counter()
     from planner.baseline import retime_ppoly, retime_spline
-    from planner.case.pipeline import load_paper_case, plan_case
+    from planner.case import load_paper_case, plan_case
 
     t_import = time.perf_counter() - t0
     case_s, core_s, plan_s = [], [], []
@@ -75,7 +75,7 @@ def bench_inprocess(solves: int) -> list[tuple[str, float, str]]:
     acc = np.where(acc > 1e-12, acc, 1.0)
     ppoly = res.trajectory.to_ppoly()
     rows = [
-        ("imports (planner.case.pipeline, planner.baseline)", t_import, "once"),
+        ("imports (planner.case, planner.baseline)", t_import, "once"),
         ("load_paper_case: TOML, robot model, IK of the 4 waypoints", _median(case_s), ""),
         (
             "planner core: per-joint + coupled TFHO, 15,000 evaluations each",

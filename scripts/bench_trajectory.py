@@ -35,7 +35,7 @@ from planner._io import REPO_ROOT, robots_dir, write_text_atomic
 from planner._machine import cpu_model, nproc
 from planner.trajectory.limits import JointLimits, _cubic_candidates, check_feasibility
 from planner.trajectory.poly353 import coefficients, solve_353_linear
-from planner.trajectory.timing import (
+from planner.timing import (
     _VIOLATION_CAP,
     CoupledTimingProblem,
     JointTimingProblem,

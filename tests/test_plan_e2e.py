@@ -222,9 +222,8 @@ def test_any_robot_from_a_file_and_rerun_replaces_the_folder(tmp_path):
 
 
 def test_scaled_objective_lands_on_the_limit_and_matches_the_penalty_form():
-    from planner.case.pipeline import ScaledObjective
+    from planner.timing import DurationProblem, JointTimingProblem
     from planner.trajectory.limits import JointLimits, check_feasibility
-    from planner.trajectory.timing import JointTimingProblem
 
     W = np.array(
         [
@@ -235,10 +234,10 @@ def test_scaled_objective_lands_on_the_limit_and_matches_the_penalty_form():
         ]
     )
     lim = JointLimits.uniform(1, velocity=V80, acceleration=0.3)
-    obj = ScaledObjective(W[:, :1], lim, 0.1, 4.0)
+    obj = DurationProblem(W[:, :1], lim, (0.1, 4.0), objective="scaled")
     pen = JointTimingProblem(W[:, 0], lim, (0.1, 4.0))
     X = np.random.default_rng(1).uniform(0.1, 4.0, (200, 3))
-    T = obj.scaled(X)
+    T = obj.decode_batch(X)
     f = obj(X)
     inside = T.max(axis=1) <= 4.0
     rep = check_feasibility(W[:, :1], T[inside], lim)
@@ -254,7 +253,7 @@ def test_scaled_objective_lands_on_the_limit_and_matches_the_penalty_form():
 
 
 def test_datasheet_case_maps_the_waypoints_into_the_abb_ranges():
-    from planner.case.pipeline import load_paper_case
+    from planner.case import load_paper_case
     from planner.kinematics.irb2600 import ABB_LOWER, ABB_UPPER, paper_to_abb
 
     case = load_paper_case("datasheet")
@@ -262,7 +261,7 @@ def test_datasheet_case_maps_the_waypoints_into_the_abb_ranges():
     np.testing.assert_allclose(case.waypoints, paper_to_abb(case.waypoints_paper_convention))
     assert np.all((case.waypoints >= ABB_LOWER) & (case.waypoints <= ABB_UPPER))
     # the same tool positions in both conventions (the tool frames differ by Rz(90 deg) only)
-    assert case.ik["max_mapped_tool_position_difference_m"] < 1e-9
+    assert case.ik.max_mapped_tool_position_difference_m < 1e-9
     np.testing.assert_allclose(case.limits.velocity, np.radians([175, 175, 175, 360, 360, 500]))
     assert case.limits.acceleration is not None
     assert any("ASSUMPTIONS" in n for n in case.notes)
@@ -272,14 +271,15 @@ def test_ablation_tfho_reaches_the_papers_table9_row():
     """Table 9 with the full budget: TFHO (the Table 1 reading) over 30 runs of 15,000
     evaluations, population 30, the paper's penalty objective: mean <= 4.1331 s and std <=
     0.0023 s (the paper: 4.133064 s, 0.0023 s)."""
-    from planner.case.pipeline import ABLATION_ALGORITHMS, _AblationRunner, load_paper_case
+    from planner.case import load_paper_case
+    from planner.case.ablation import ABLATION_ALGORITHMS, AblationRunner
 
     case = load_paper_case("paper")
-    runner = _AblationRunner(case, "penalty", 30, 30, 15000, 0, 2)
+    runner = AblationRunner(case, "penalty", 30, 30, 15000, 0, 2)
     runner.jobs = [job for job in runner.jobs if job[0] == "TFHO"]
     assert ABLATION_ALGORITHMS["TFHO"][1]["keep_parents"] is True
-    out = runner.start().collect()
-    assert out["TFHO"]["infeasible_runs"] == 0
-    assert out["TFHO"]["mean"] <= 4.1331
-    assert out["TFHO"]["std"] <= 0.0023
-    assert out["TFHO"]["best"] >= 4.12952 - 1e-6  # never below the reference optimum
+    tfho = runner.start().collect().rows["TFHO"]
+    assert tfho.infeasible_runs == 0
+    assert tfho.mean <= 4.1331
+    assert tfho.std <= 0.0023
+    assert tfho.best >= 4.12952 - 1e-6  # never below the reference optimum

@@ -1,6 +1,6 @@
 """Property-based tests (hypothesis) across the engine.
 
-* Feasibility (:mod:`planner.trajectory.limits`, :mod:`planner.trajectory.timing`): a candidate
+* Feasibility (:mod:`planner.trajectory.limits`, :mod:`planner.timing`): a candidate
   called feasible never violates a limit on a dense sample of the trajectory, and the exact
   peaks bound the sampled ones from above without overestimating them.
 * Optimizers (:func:`planner.optimize.minimize`, every algorithm of the registry): the objective
@@ -150,7 +150,8 @@ def test_feasible_means_dense_samples_within_limits(case):
 def test_timing_problem_feasible_means_dense_samples_within_limits(w, t, vfac, afac):
     """The objective the optimizers see: ``is_feasible`` and a total-only value agree with
     dense sampling."""
-    from planner.trajectory import JointLimits, JointTimingProblem, Trajectory353
+    from planner.timing import JointTimingProblem
+    from planner.trajectory import JointLimits, Trajectory353
 
     wj = np.array(w)
     assume(np.ptp(wj) > 1e-6)
@@ -177,10 +178,10 @@ def test_timing_problem_feasible_means_dense_samples_within_limits(w, t, vfac, a
     use=st.lists(st.booleans(), min_size=3, max_size=3),
 )
 def test_scaled_objective_values_are_feasible_timings(w, t, rates, use):
-    """The case's ``scaled`` objective (planner.case.pipeline.ScaledObjective): a value below
-    the penalty is the total of a timing ``k t`` that dense sampling shows feasible, and a
-    slightly faster timing on the same ray violates a limit (unless the box bound binds)."""
-    pipeline = pytest.importorskip("planner.case.pipeline")
+    """The ``scaled`` objective (planner.objectives.ScaledTime): a value below the penalty is
+    the total of a timing ``k t`` that dense sampling shows feasible, and a slightly faster
+    timing on the same ray violates a limit (unless the box bound binds)."""
+    from planner.timing import DurationProblem
     from planner.trajectory import JointLimits, Trajectory353
 
     W = np.array(w).reshape(4, 2)
@@ -189,11 +190,11 @@ def test_scaled_objective_values_are_feasible_timings(w, t, rates, use):
         use = [True, False, False]
     v, a, j = (np.full(2, r) if on else None for r, on in zip(rates, use, strict=True))
     limits = JointLimits(velocity=v, acceleration=a, jerk=j, n=2)
-    obj = pipeline.ScaledObjective(W, limits, 0.1, 4.0)
+    obj = DurationProblem(W, limits, (0.1, 4.0), objective="scaled")
     x = np.array(t)[None]
     value = float(obj(x)[0])
-    kt = obj.scaled(x)[0]
-    if value >= pipeline.SCALED_PENALTY:
+    kt = obj.decode_batch(x)[0]
+    if value >= 1000.0:  # the penalty base of the [0.1, 4] s box
         assert kt.max() > 4.0 * (1 - 1e-12)  # only the box makes it infeasible here
         return
     assert math.isclose(value, kt.sum(), rel_tol=1e-12)

@@ -544,8 +544,8 @@ def _wp_variants() -> list[tuple[str, str | bytes, str]]:
             w.replace(row, '["a", -90.0, 90.0, -90.0, -90.0, 0.0]'),
             r"expected numbers",
         ),
-        ("ragged rows", w.replace(row, "[0.0, -90.0, 90.0]"), r"expected (an array|numbers)"),
-        ("3 waypoints", w.replace(row + ",", "", 1), r"shape 4 x n"),
+        ("ragged rows", w.replace(row, "[0.0, -90.0, 90.0]"), r"row \d has \d values, row 1 has \d"),
+        ("3 waypoints, 3 manual", w.replace(row + ",", "", 1), r"3 waypoints need 2"),
         ("unknown key", w.replace("velocity_deg_s", "velocity_rpm"), r"unknown key"),
         ("two units", w.replace("joints_deg", "joints_deg = []\njoints_rad", 1), r"exactly one of"),
         ("zero speed", w.replace("velocity_deg_s = 90.0", "velocity_deg_s = 0.0"), r"> 0"),
@@ -575,7 +575,7 @@ def test_waypoint_valid_example_loads():
 
 def test_waypoint_wrong_units_are_caught_against_the_robot(tmp_path):
     """mm labelled m, degrees labelled rad: the parser cannot tell, the case builder can."""
-    from planner.case.pipeline import case_from_spec
+    from planner.case import case_from_spec
     from planner.errors import IKError
 
     ur5 = Robot.load("ur5")
@@ -621,8 +621,10 @@ def test_waypoint_million_joints_refused_before_parsing(tmp_path, monkeypatch):
     (Parsing them would take ~13 s on this machine; the spy turns that into an immediate
     failure if the size check ever goes.)
     """
-    spy = _ParseSpy(waypoints_mod.tomllib.loads, 1_000_000)
-    monkeypatch.setattr(waypoints_mod.tomllib, "loads", spy)
+    import tomllib
+
+    spy = _ParseSpy(tomllib.loads, waypoints_mod.MAX_FILE_BYTES)
+    monkeypatch.setattr(tomllib, "loads", spy)
     row = "[" + "0," * 1_000_000 + "0]"
     text = WAYPOINT_TEXT.replace(
         WAYPOINT_TEXT[WAYPOINT_TEXT.index("joints_deg") : WAYPOINT_TEXT.index("[limits]")],

@@ -9,7 +9,7 @@ from planner._io import robots_dir
 from planner.errors import InfeasibleError, InputError
 from planner.trajectory.limits import JointLimits, check_feasibility
 from planner.trajectory.poly353 import Trajectory353
-from planner.trajectory.timing import (
+from planner.timing import (
     INVALID_VALUE,
     CoupledTimingProblem,
     JointTimingProblem,
@@ -166,8 +166,10 @@ def test_bad_problem_inputs():
     lim = JointLimits.uniform(1, velocity=1.0)
     with pytest.raises(InputError, match="box"):
         JointTimingProblem([0, 1, 2, 3], lim, box=(0.0, 4.0))
-    with pytest.raises(InputError, match="waypoints"):
-        JointTimingProblem([0, 1, 2], lim)
+    with pytest.raises(InputError, match="at least 2 rows"):
+        JointTimingProblem([0.5], lim)  # one waypoint is no motion
+    with pytest.raises(InputError, match="shape"):
+        JointTimingProblem([[0, 1], [2, 3]], lim)  # two joints for a one-joint problem
     with pytest.raises(InputError, match="joints"):
         CoupledTimingProblem(np.zeros((4, 2)), lim)
     with pytest.raises(InputError, match=r"-2\.0"):

@@ -31,8 +31,8 @@ def test_joint_waypoints_in_degrees_are_converted_to_radians():
     lim = spec.limit_arrays(6)
     np.testing.assert_allclose(lim["velocity"], math.pi / 2)
     assert lim["acceleration"] is None
-    assert spec.lower == 0.1 and spec.upper == 4.0
-    np.testing.assert_allclose(spec.manual_durations, [4.0, 4.0, 4.0])
+    assert spec.lower == 0.1 and spec.upper is None  # the default box grows with the distance
+    assert spec.manual_durations is None  # 4 s per segment, set by the planner
 
 
 def test_cartesian_waypoints_mm_and_rpy_deg():
@@ -73,7 +73,9 @@ def test_rpy_convention_is_rz_ry_rx():
 @pytest.mark.parametrize(
     ("doc", "field"),
     [
-        (_doc(waypoints={"joints_deg": JOINTS_DEG[:3]}), "joints_deg"),
+        (_doc(waypoints={"joints_deg": JOINTS_DEG[:1]}), "at least 2 waypoints"),
+        (_doc(waypoints={"joints_deg": [JOINTS_DEG[0], JOINTS_DEG[1][:3]]}), "row 2 has 3"),
+        (_doc(waypoints={"joints_deg": [[True] * 6] * 4}), "boolean at [0][0]"),
         (_doc(waypoints={"joints_rad": [[0, "a"]] * 4}), "joints_rad"),
         (_doc(waypoints={"joints_deg": JOINTS_DEG, "positions_m": [[0, 0, 0]] * 4}), "exactly one"),
         (_doc(waypoints={"joints_deg": JOINTS_DEG, "extra": 1}), "extra"),

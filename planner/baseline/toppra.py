@@ -41,6 +41,7 @@ __all__ = [
     "LIMIT_TOLERANCE",
     "PPolyPath",
     "Straightened353Path",
+    "StraightenedEndsPath",
     "ToppraResult",
     "retime_path",
     "retime_ppoly",
@@ -95,60 +96,77 @@ class PPolyPath(toppra.interpolator.AbstractGeometricPath):
         return np.asarray(self._pp[0].x, dtype=float)
 
 
-class Straightened353Path(toppra.interpolator.AbstractGeometricPath):
-    """The geometric path of a shared-duration 3-5-3 plan, with its end segments re-parametrised.
+class StraightenedEndsPath(toppra.interpolator.AbstractGeometricPath):
+    """The geometric path of a polynomial-family plan, with its straight end pieces
+    re-parametrised linearly.
 
-    With rest at both ends, the first and last cubics of a 3-5-3 plan are straight lines in joint
-    space traversed as ``x0 + (x1 - x0) (s/t1)^3`` (and mirrored at the end). Their tangent
-    vanishes to second order at the end points, which makes toppra's seidel solver return NaN
-    controllable sets on many grids. This path traverses the *same* straight lines linearly, with
-    lengths ``t1/3`` and ``t3/3`` so that the tangent is continuous at the inner knots; the
-    middle quintic keeps the plan's own time as its parameter. The joint-space path is exactly
-    the plan's; only its parametrisation (which TOPP-RA replaces anyway) differs.
+    With rest at both ends, the first and last cubics of a 3-5-...-5-3 plan (and the single
+    quintic of a 2-waypoint plan) are straight lines in joint space traversed as
+    ``x0 + (x1 - x0) (s/t1)^3`` (mirrored at the end). Their tangent vanishes to second order at
+    the end points, which makes toppra's seidel solver return NaN controllable sets on many
+    grids. This path traverses the *same* straight lines linearly, with lengths ``t1/3`` and
+    ``t_last/3`` so that the tangent is continuous at the inner knots (a whole straight single
+    piece has length 1); the interior pieces keep the plan's own time as their parameter. The
+    joint-space path is exactly the plan's; only its parametrisation (which TOPP-RA replaces
+    anyway) differs.
 
     Parameters
     ----------
-    ppoly: the plan's vector-valued PPoly with 3 pieces (breakpoints ``0, t1, t1+t2, T``).
+    ppoly: the plan's vector-valued PPoly with P >= 1 pieces (breakpoints = the knots) whose
+        first and last pieces are straight lines (checked).
     """
 
     def __init__(self, ppoly: PPoly) -> None:
         c = np.asarray(ppoly.c, dtype=float)
         x = np.asarray(ppoly.x, dtype=float)
-        if c.ndim != 3 or c.shape[1] != 3:
-            raise InputError(f"a 3-5-3 PPoly has 3 pieces with vector values, got c {c.shape}")
-        self._mid = [PPoly(c[:, 1:2, :], x[1:3])]
-        for _ in range(3):
-            self._mid.append(self._mid[-1].derivative())
-        t1, t2, t3 = np.diff(x)
-        self._p = ppoly(x)  # the four waypoints, (4, dof)
-        self._t = (float(t1), float(t2), float(t3))
-        self._r = np.array([0.0, t1 / 3.0, t1 / 3.0 + t2, t1 / 3.0 + t2 + t3 / 3.0])
-        self._x0 = float(x[0])
+        if c.ndim != 3:
+            raise InputError(f"a path PPoly has vector values, got c of shape {c.shape}")
+        P = c.shape[1]
+        self._P = P
+        self._pts = ppoly(x)  # (P + 1, dof) the waypoints
         self._dof = int(c.shape[2])
-        # the end pieces must be straight lines: q(s) on them equals the linear interpolation
-        for seg, (lo, hi) in ((0, (x[0], x[1])), (2, (x[2], x[3]))):
-            s = np.linspace(lo, hi, 7)
+        self._x0 = float(x[0])
+        d = np.diff(x)
+        straight = [0] if P == 1 else [0, P - 1]
+        for seg in straight:
+            s = np.linspace(x[seg], x[seg + 1], 7)
             q = ppoly(s)
-            a, b = self._p[seg], self._p[seg + 1]
-            d = b - a
-            lam = (q - a) @ d / max(float(d @ d), 1e-300)
-            if np.max(np.abs(q - (a + lam[:, None] * d))) > 1e-9 * (1.0 + np.max(np.abs(d))):
+            a, b = self._pts[seg], self._pts[seg + 1]
+            dd = b - a
+            lam = (q - a) @ dd / max(float(dd @ dd), 1e-300)
+            if np.max(np.abs(q - (a + lam[:, None] * dd))) > 1e-9 * (1.0 + np.max(np.abs(dd))):
                 raise InputError("the end pieces of this PPoly are not straight lines")
+        if P == 1:
+            lengths = np.array([1.0])
+        else:
+            lengths = d.copy()
+            lengths[0] = d[0] / 3.0
+            lengths[-1] = d[-1] / 3.0
+        self._r = np.concatenate([[0.0], np.cumsum(lengths)])
+        self._len = lengths
+        self._t_start = x  # the plan's time at each breakpoint
+        self._mid = None
+        if P > 2:
+            self._mid = [PPoly(c[:, 1 : P - 1, :], x[1:P])]
+            for _ in range(3):
+                self._mid.append(self._mid[-1].derivative())
 
     def __call__(self, path_positions: float | np.ndarray, order: int = 0) -> np.ndarray:
-        """Evaluate derivative ``order`` (0..3): ``(N, dof)`` for arrays, ``(dof,)`` for scalars."""
+        """Evaluate derivative ``order`` (0..3): ``(T, dof)`` for arrays, ``(dof,)`` for
+        scalars."""
         if order not in (0, 1, 2, 3):
             raise InputError(f"path order must be 0..3, got {order}")
         r_in = np.asarray(path_positions, dtype=float)
         r = np.clip(np.atleast_1d(r_in), self._r[0], self._r[-1])
         out = np.empty((r.size, self._dof))
-        seg = np.clip(np.searchsorted(self._r, r, side="right") - 1, 0, 2)
-        t1, _, t3 = self._t
-        for k, length in ((0, t1 / 3.0), (2, t3 / 3.0)):
+        P = self._P
+        seg = np.clip(np.searchsorted(self._r, r, side="right") - 1, 0, P - 1)
+        for k in {0, P - 1}:
             m = seg == k
             if not np.any(m):
                 continue
-            a, b = self._p[k], self._p[k + 1]
+            a, b = self._pts[k], self._pts[k + 1]
+            length = self._len[k]
             if order == 0:
                 lam = (r[m] - self._r[k]) / length
                 out[m] = a + lam[:, None] * (b - a)
@@ -156,9 +174,9 @@ class Straightened353Path(toppra.interpolator.AbstractGeometricPath):
                 out[m] = (b - a) / length
             else:
                 out[m] = 0.0
-        m = seg == 1
-        if np.any(m):
-            s = r[m] - self._r[1] + self._x0 + t1
+        m = (seg > 0) & (seg < P - 1)
+        if np.any(m) and self._mid is not None:
+            s = r[m] - self._r[1] + self._t_start[1]
             out[m] = self._mid[order](s)
         return out[0] if r_in.ndim == 0 else out
 
@@ -169,13 +187,17 @@ class Straightened353Path(toppra.interpolator.AbstractGeometricPath):
 
     @property
     def path_interval(self) -> np.ndarray:
-        """``[0, t1/3 + t2 + t3/3]``, shape ``(2,)``."""
+        """``[0, length]``, shape ``(2,)``."""
         return np.array([self._r[0], self._r[-1]])
 
     @property
     def knots(self) -> np.ndarray:
-        """Path positions of the four waypoints, shape ``(4,)``."""
+        """Path positions of the waypoints, shape ``(P + 1,)``."""
         return self._r.copy()
+
+
+#: The 3-piece case of :class:`StraightenedEndsPath` (round-1 name).
+Straightened353Path = StraightenedEndsPath
 
 
 @dataclass
@@ -394,14 +416,15 @@ def retime_ppoly(
 ) -> ToppraResult:
     """Retime the path of a vector-valued PPoly (e.g. a planned 3-5-3 trajectory's ``to_ppoly()``).
 
-    A 3-piece PPoly whose end pieces are straight lines (any shared-duration 3-5-3 plan) is
-    retimed through :class:`Straightened353Path`; any other through :class:`PPolyPath`.
+    A PPoly whose end pieces are straight lines (any shared-duration 3-5-...-5-3 plan, or a
+    2-waypoint quintic) is retimed through :class:`StraightenedEndsPath`; any other through
+    :class:`PPolyPath`.
 
     Keyword arguments go to :func:`retime_path`; ``name`` defaults to ``"same_path"``.
     """
     kwargs.setdefault("name", "same_path")
     try:
-        path: toppra.interpolator.AbstractGeometricPath = Straightened353Path(ppoly)
+        path: toppra.interpolator.AbstractGeometricPath = StraightenedEndsPath(ppoly)
     except InputError:
         path = PPolyPath(ppoly)
     return retime_path(path, velocity, acceleration, **kwargs)

@@ -1,23 +1,24 @@
-"""The waypoint file: a TOML description of one 3-5-3 planning case for any robot.
+"""The task (waypoint) file: a TOML description of one planning case for any robot.
 
-A 3-5-3 plan passes through exactly **four** waypoints (start, two via points, goal), at rest at
+A plan passes through **N >= 2** waypoints (start, any number of via points, goal), at rest at
 both ends. Format (every key is checked; an unknown key or a bad value raises
 :class:`planner.errors.FileFormatError` naming the field)::
 
     name = "ur5-demo"              # optional, free text
-    robot = "ur5"                  # optional; the robot the file was written for
+    robot = "ur5"                  # optional; the robot the file was written for (used when
+                                   # the command line gives no --robot)
+    method = "auto"                # optional: "auto" (default), "353" or "jerk-limited"
 
     [waypoints]
-    # EITHER joint-space waypoints, 4 rows of nq values, in rad or deg:
+    # EITHER joint-space waypoints, N rows of nq values, in rad or deg:
     joints_rad = [[0.0, -1.57, 1.57, 0.0, 1.57, 0.0], ...]        # or joints_deg = [...]
-    # OR Cartesian tool positions, 4 rows of (x, y, z), in m or mm:
+    # OR Cartesian tool positions, N rows of (x, y, z), in m or mm:
     positions_m = [[0.4, 0.1, 0.3], ...]                           # or positions_mm = [...]
-    # with, optionally, the tool orientations (else the IK keeps the seed's orientation
-    # constraint-free: position-only IK):
-    rotations = [[[1,0,0],[0,1,0],[0,0,1]], ...]                    # 4 rotation matrices
+    # with, optionally, the tool orientations (else position-only IK):
+    rotations = [[[1,0,0],[0,1,0],[0,0,1]], ...]                    # N rotation matrices
     # or rpy_rad / rpy_deg = [[roll, pitch, yaw], ...]   (R = Rz(yaw) Ry(pitch) Rx(roll))
     seed_rad = [0.0, -1.0, 1.0, 0.0, 1.0, 0.0]    # optional IK seed for the first point
-                                                  # (or seed_deg)
+                                                  # (or seed_deg; default: mid-range)
 
     [limits]
     # per joint (a list of nq values) or uniform (one number); velocity is required
@@ -25,10 +26,10 @@ both ends. Format (every key is checked; an unknown key or a bad value raises
     acceleration_rad_s2 = 5.0       # optional, or acceleration_deg_s2
     jerk_rad_s3 = 50.0              # optional, or jerk_deg_s3
 
-    [search]                        # optional; defaults are the paper's
-    lower_s = 0.1                   # box for every segment duration (s)
-    upper_s = 4.0
-    manual_durations_s = [4.0, 4.0, 4.0]   # the hand-picked baseline
+    [search]                        # optional
+    lower_s = 0.1                   # box for every segment duration (s), default 0.1
+    upper_s = 4.0                   # default: max(4, 5 x the time each segment needs at rest)
+    manual_durations_s = [4.0, 4.0, 4.0]   # the hand-picked baseline, N-1 values (default 4 s)
 
 Units are converted to SI (rad, m, s) when the file is read.
 """
@@ -36,23 +37,22 @@ Units are converted to SI (rad, m, s) when the file is read.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from planner._io import read_text_capped
+from planner._io import read_toml
 from planner.errors import FileFormatError
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
 
 __all__ = ["WaypointSpec", "load_waypoints", "parse_waypoints", "rpy_to_matrix"]
 
-N_WAYPOINTS = 4
-_TOP_KEYS = {"name", "robot", "waypoints", "limits", "search"}
+#: Fewest and most waypoints of a task (a start and a goal; 1000 is far beyond any real task).
+MIN_WAYPOINTS = 2
+MAX_WAYPOINTS = 1000
+#: Trajectory families a task may ask for.
+METHODS = ("auto", "353", "jerk-limited")
+_TOP_KEYS = {"name", "robot", "method", "waypoints", "limits", "search"}
 _WP_KEYS = {
     "joints_rad",
     "joints_deg",
@@ -104,14 +104,16 @@ class WaypointSpec:
     ----------
     name, robot: free text from the file (``robot`` may be ``None``).
     kind: ``"joint"`` or ``"cartesian"``.
-    joints: ``(4, nq)`` rad (joint kind) or ``None``.
-    positions: ``(4, 3)`` m (Cartesian kind) or ``None``.
-    rotations: ``(4, 3, 3)`` (Cartesian kind with orientations) or ``None``.
+    joints: ``(N, nq)`` rad (joint kind) or ``None``.
+    positions: ``(N, 3)`` m (Cartesian kind) or ``None``.
+    rotations: ``(N, 3, 3)`` (Cartesian kind with orientations) or ``None``.
     seed: ``(nq,)`` rad IK seed or ``None``.
     velocity, acceleration, jerk: per joint ``(nq,)`` or uniform scalar (rad/s, rad/s^2,
         rad/s^3); ``acceleration`` and ``jerk`` may be ``None``.
-    lower, upper: search box of every segment duration (s).
-    manual_durations: ``(3,)`` s.
+    lower, upper: search box of every segment duration (s); ``upper`` is ``None`` when the
+        file does not set it (the planner's default box then grows with the joint distance).
+    manual_durations: ``(N-1,)`` s.
+    method: ``"auto"``, ``"353"`` or ``"jerk-limited"``.
     source: the file it came from (or ``"<string>"``).
     """
 
@@ -126,9 +128,16 @@ class WaypointSpec:
     acceleration: np.ndarray | float | None = None
     jerk: np.ndarray | float | None = None
     lower: float = 0.1
-    upper: float = 4.0
-    manual_durations: np.ndarray = field(default_factory=lambda: np.array([4.0, 4.0, 4.0]))
+    upper: float | None = None
+    manual_durations: np.ndarray | None = None
+    method: str = "auto"
     source: str = "<string>"
+
+    @property
+    def n_points(self) -> int:
+        """Number of waypoints N."""
+        arr = self.joints if self.joints is not None else self.positions
+        return 0 if arr is None else int(arr.shape[0])
 
     def limit_arrays(self, nq: int) -> dict[str, np.ndarray | None]:
         """The limits as ``(nq,)`` arrays (``None`` when not given); checks per-joint lengths."""
@@ -150,8 +159,8 @@ class WaypointSpec:
         return out
 
 
-#: Largest waypoint file read (bytes): a 4 x 64 table is a few kB.
-MAX_FILE_BYTES = 1_000_000
+#: Largest waypoint file read (bytes): a 1000 x 64 table is about 1 MB.
+MAX_FILE_BYTES = 2_000_000
 #: Most joints per waypoint (the DH format allows 64 too).
 MAX_JOINTS = 64
 #: Largest |joint value| accepted (rad) and |position| (m): anything larger is a unit error.
@@ -163,12 +172,44 @@ def _fail(src: str, field_name: str, msg: str) -> FileFormatError:
     return FileFormatError(f"{src}: {field_name}: {msg}")
 
 
+def _first_bool(value: object, where: str = "") -> str | None:
+    """The position of the first boolean inside nested lists (``"[2][0]"``), or ``None``."""
+    if isinstance(value, bool):
+        return where or "the value"
+    if isinstance(value, list):
+        for i, v in enumerate(value):
+            hit = _first_bool(v, f"{where}[{i}]")
+            if hit is not None:
+                return hit
+    return None
+
+
+def _ragged(value: object) -> str | None:
+    """A message locating the first row whose length differs from the first row's."""
+    if not (isinstance(value, list) and value and all(isinstance(r, list) for r in value)):
+        return None
+    n0 = len(value[0])
+    for i, r in enumerate(value):
+        if len(r) != n0:
+            return f"row {i + 1} has {len(r)} values, row 1 has {n0} (every row needs the same)"
+        hit = _ragged(r)
+        if hit is not None:
+            return f"row {i + 1}: {hit}"
+    return None
+
+
 def _array(src: str, name: str, value: object, shape: tuple[int | None, ...]) -> np.ndarray:
     """A finite float array of the given shape (``None`` = any length > 0)."""
+    where = _first_bool(value)
+    if where is not None:
+        raise _fail(src, name, f"expected numbers, got a boolean at {where}")
+    rag = _ragged(value)
+    if rag is not None:
+        raise _fail(src, name, rag)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise _fail(src, name, f"expected numbers, got {value!r}") from exc
+        raise _fail(src, name, f"expected numbers, got {str(value)[:80]}") from exc
     if arr.ndim != len(shape) or any(
         s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)
     ):
@@ -212,9 +253,12 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
     if not isinstance(data, dict):
         raise FileFormatError(f"{src}: expected a TOML table at the top level")
     _check_keys(src, "top-level", data, _TOP_KEYS)
-    for key in ("name", "robot"):
+    for key in ("name", "robot", "method"):
         if key in data and not isinstance(data[key], str):
             raise _fail(src, key, f"expected a string, got {data[key]!r}")
+    method = data.get("method", "auto")
+    if method not in METHODS:
+        raise _fail(src, "method", f"expected one of {', '.join(METHODS)}, got {method!r}")
     wp = data.get("waypoints")
     if not isinstance(wp, dict):
         raise _fail(src, "[waypoints]", "missing table (joints_rad/_deg or positions_m/_mm)")
@@ -228,7 +272,12 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
             "give exactly one of joints_rad, joints_deg, positions_m, positions_mm "
             f"(got {joint_keys + cart_keys or 'none'})",
         )
-    spec_kw: dict = {"source": src, "name": data.get("name", ""), "robot": data.get("robot")}
+    spec_kw: dict = {
+        "source": src,
+        "name": data.get("name", ""),
+        "robot": data.get("robot"),
+        "method": method,
+    }
     if joint_keys:
         key = joint_keys[0]
         rows = wp[key]
@@ -239,7 +288,8 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
             raise _fail(
                 src, f"[waypoints] {key}", f"{longest} joints given; expected 1..{MAX_JOINTS}"
             )
-        arr = _array(src, f"[waypoints] {key}", rows, (N_WAYPOINTS, None))
+        arr = _array(src, f"[waypoints] {key}", rows, (None, None))
+        _check_count(src, f"[waypoints] {key}", arr.shape[0])
         spec_kw["kind"] = "joint"
         spec_kw["joints"] = np.deg2rad(arr) if key.endswith("deg") else arr
         if np.abs(spec_kw["joints"]).max() > MAX_ABS_JOINT_RAD:
@@ -254,7 +304,9 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
                 raise _fail(src, f"[waypoints] {k}", "only allowed with Cartesian positions")
     else:
         key = cart_keys[0]
-        arr = _array(src, f"[waypoints] {key}", wp[key], (N_WAYPOINTS, 3))
+        arr = _array(src, f"[waypoints] {key}", wp[key], (None, 3))
+        _check_count(src, f"[waypoints] {key}", arr.shape[0])
+        n_pts = arr.shape[0]
         spec_kw["kind"] = "cartesian"
         spec_kw["positions"] = arr * 1e-3 if key.endswith("mm") else arr
         if np.abs(spec_kw["positions"]).max() > MAX_ABS_POSITION_M:
@@ -268,7 +320,7 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
         if len(rot_keys) > 1:
             raise _fail(src, "[waypoints]", f"give at most one orientation key, got {rot_keys}")
         if rot_keys == ["rotations"]:
-            R = _array(src, "[waypoints] rotations", wp["rotations"], (N_WAYPOINTS, 3, 3))
+            R = _array(src, "[waypoints] rotations", wp["rotations"], (n_pts, 3, 3))
             err = np.abs(np.einsum("kij,kil->kjl", R, R) - np.eye(3)).max(axis=(1, 2))
             det = np.linalg.det(R)
             bad = np.nonzero((err > 1e-6) | (np.abs(det - 1.0) > 1e-6))[0]
@@ -281,7 +333,7 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
             spec_kw["rotations"] = R
         elif rot_keys:
             k = rot_keys[0]
-            rpy = _array(src, f"[waypoints] {k}", wp[k], (N_WAYPOINTS, 3))
+            rpy = _array(src, f"[waypoints] {k}", wp[k], (n_pts, 3))
             spec_kw["rotations"] = rpy_to_matrix(np.deg2rad(rpy) if k.endswith("deg") else rpy)
         seed_keys = [k for k in ("seed_rad", "seed_deg") if k in wp]
         if len(seed_keys) > 1:
@@ -317,18 +369,37 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise _fail(src, f"[search] {k}", f"expected a finite number, got {v!r}")
     lower = float(search.get("lower_s", 0.1))
-    upper = float(search.get("upper_s", 4.0))
-    if not (0 < lower < upper):
+    upper = float(search["upper_s"]) if "upper_s" in search else None
+    if not (0 < lower and (upper is None or lower < upper)):
         raise _fail(
             src, "[search] lower_s/upper_s", f"need 0 < lower < upper, got {lower}, {upper}"
         )
     spec_kw["lower"], spec_kw["upper"] = lower, upper
+    n_seg = (spec_kw.get("joints") if "joints" in spec_kw else spec_kw["positions"]).shape[0] - 1
     if "manual_durations_s" in search:
-        man = _array(src, "[search] manual_durations_s", search["manual_durations_s"], (3,))
+        man = _array(src, "[search] manual_durations_s", search["manual_durations_s"], (None,))
+        if man.shape[0] != n_seg:
+            raise _fail(
+                src,
+                "[search] manual_durations_s",
+                f"has {man.shape[0]} values; {n_seg + 1} waypoints need {n_seg} (one duration "
+                "per segment, s)",
+            )
         if np.any(man <= 0):
             raise _fail(src, "[search] manual_durations_s", f"must be > 0, got {man.tolist()}")
         spec_kw["manual_durations"] = man
     return WaypointSpec(**spec_kw)
+
+
+def _check_count(src: str, name: str, n: int) -> None:
+    if n < MIN_WAYPOINTS:
+        raise _fail(
+            src,
+            name,
+            f"has {n} row; a motion needs at least {MIN_WAYPOINTS} waypoints (a start and a goal)",
+        )
+    if n > MAX_WAYPOINTS:
+        raise _fail(src, name, f"has {n} rows; expected at most {MAX_WAYPOINTS} waypoints")
 
 
 def load_waypoints(path: str | Path) -> WaypointSpec:
@@ -337,14 +408,5 @@ def load_waypoints(path: str | Path) -> WaypointSpec:
     Files over :data:`MAX_FILE_BYTES` are refused before they are read.
     """
     p = Path(path)
-    try:
-        text = read_text_capped(p, MAX_FILE_BYTES, "waypoint file", "TOML")
-    except FileNotFoundError as exc:
-        raise FileFormatError(f"{p}: waypoint file not found") from exc
-    except IsADirectoryError as exc:
-        raise FileFormatError(f"{p}: is a folder, expected a waypoint TOML file") from exc
-    try:
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
-        raise FileFormatError(f"{p}: not valid TOML: {str(exc)[:200]}") from exc
+    data = read_toml(p, "waypoint file", MAX_FILE_BYTES)
     return parse_waypoints(data, source=str(p))

@@ -1,9 +1,10 @@
-"""``planner plan``: plan a time-optimal 3-5-3 trajectory and write the report folder.
+"""``planner plan``: plan a time-optimal trajectory through N waypoints and write the report
+folder.
 
-With no ``--waypoints`` and an IRB 2600 robot it runs the paper's case (Section 4.2); with
-``--waypoints FILE.toml`` it plans any robot the planner loads (format:
-:mod:`planner.case.waypoints`). Outputs (atomic): report.md, report.json, trajectory.csv,
-figures/, animation.html.
+With no ``--waypoints`` it runs the paper's IRB 2600 case (Section 4.2); with ``--waypoints
+FILE.toml`` it plans any robot the planner loads, by name or URDF path (``--robot``, else the
+file's own ``robot = ...``; format: :mod:`planner.case.waypoints`). Outputs (atomic): report.md,
+report.json, trajectory.csv, figures/, animation.html.
 """
 
 from __future__ import annotations
@@ -16,15 +17,14 @@ from pathlib import Path
 
 from planner.errors import InputError
 
-PAPER_ROBOTS = ("irb2600-paper", "irb2600")
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``planner plan`` (also used by ``scripts/plan_irb2600.py``)."""
     parser.add_argument(
         "--robot",
-        default="irb2600-paper",
-        help="robot name (default irb2600-paper: the paper's model)",
+        default=None,
+        help="robot name or URDF file (default: the waypoint file's `robot`, or irb2600-paper "
+        "for the paper's case)",
     )
     parser.add_argument(
         "--waypoints",
@@ -110,9 +110,13 @@ class _Progress:
 def _summary(rd: dict, out: Path, wall: float) -> str:
     lines = []
     pj = rd["per_joint"]
-    lines.append(f"{'joint':>5} {'t1':>8} {'t2':>8} {'t3':>8} {'total':>8} {'ref.opt':>8}")
+    n_seg = len(pj["durations_s"][0])
+    show = n_seg <= 6
+    segs = "".join(f" {'t' + str(i + 1):>8}" for i in range(n_seg)) if show else ""
+    lines.append(f"{'joint':>5}{segs} {'total':>8} {'ref.opt':>8}")
     for j, (d, ref) in enumerate(zip(pj["durations_s"], pj["reference_optimum_s"], strict=True)):
-        lines.append(f"{j + 1:>5} {d[0]:8.4f} {d[1]:8.4f} {d[2]:8.4f} {sum(d):8.4f} {ref:8.4f}")
+        cells = "".join(f" {v:8.4f}" for v in d) if show else ""
+        lines.append(f"{j + 1:>5}{cells} {sum(d):8.4f} {ref:8.4f}")
     for key, label in (
         ("synchronized_max", "max-sync"),
         ("synchronized_coupled", "coupled"),
@@ -120,10 +124,12 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
     ):
         s = rd[key]
         d = s["durations_s"]
+        terms = " + ".join(f"{v:.4f}" for v in d) if show else f"{len(d)} segments"
         lines.append(
-            f"{label:>8}: {d[0]:.4f} + {d[1]:.4f} + {d[2]:.4f} = {s['total_s']:.4f} s "
+            f"{label:>8}: {terms} = {s['total_s']:.4f} s "
             f"({'feasible' if s['feasible'] else 'INFEASIBLE'})"
         )
+    lines.append(f"    plan: {rd['plan_total_s']:.4f} s, planned by {rd.get('planned_by')}")
     lines.append(f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} %")
     tp = rd["toppra"]
     if tp.get("same_path_total_s") is not None:
@@ -156,12 +162,9 @@ def _command_line() -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline; bad input raises (the CLI turns it into one line, exit 2)."""
     t_start = time.perf_counter()
-    from planner.case.pipeline import (
-        ABLATION_ALGORITHMS,
-        case_from_spec,
-        load_paper_case,
-        plan_case,
-    )
+    from planner.case import case_from_spec, load_paper_case, plan_case
+    from planner.case.ablation import ABLATION_ALGORITHMS
+    from planner.case.paper import PAPER_ROBOTS
 
     if args.fes < 1:
         raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
@@ -172,18 +175,29 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
     if args.waypoints is None:
-        if args.robot not in PAPER_ROBOTS:
+        robot_name = args.robot or (
+            "irb2600" if args.limits == "datasheet" else "irb2600-paper"
+        )
+        if robot_name not in PAPER_ROBOTS:
             from planner.kinematics.robot import robot_names
 
-            if args.robot not in robot_names():
+            if robot_name not in robot_names() and not Path(robot_name).is_file():
                 raise InputError(
-                    f"unknown robot {args.robot!r}; valid names: {', '.join(robot_names())}"
+                    f"unknown robot {robot_name!r}; valid names: {', '.join(robot_names())} "
+                    "or a URDF file"
                 )
             raise InputError(
-                f"--waypoints FILE.toml is required for robot {args.robot!r} (only the IRB 2600 "
+                f"--waypoints FILE.toml is required for robot {robot_name!r} (only the IRB 2600 "
                 "has a built-in case)"
             )
-        preset = args.limits or ("datasheet" if args.robot == "irb2600" else "paper")
+        preset = args.limits or ("datasheet" if robot_name == "irb2600" else "paper")
+        wanted = "irb2600-paper" if preset == "paper" else "irb2600"
+        if robot_name != wanted:
+            raise InputError(
+                f"--limits {preset} plans the model {wanted!r} (the paper's joint convention for "
+                f"'paper', the ABB one for 'datasheet'), not {robot_name!r}; use --robot "
+                f"{wanted} or --limits {'datasheet' if preset == 'paper' else 'paper'}"
+            )
         case = load_paper_case(preset)
         out = args.out or Path("out") / "irb2600"
     else:
@@ -193,12 +207,17 @@ def run(args: argparse.Namespace) -> int:
                 f"{args.waypoints} come from its [limits] table"
             )
         from planner.case.waypoints import load_waypoints
-        from planner.kinematics.robot import Robot
+        from planner.commands._common import load_robot
 
-        robot = Robot.load(args.robot)
         spec = load_waypoints(args.waypoints)
-        case = case_from_spec(robot, spec, robot_name=args.robot)
-        out = args.out or Path("out") / args.robot
+        robot_spec = args.robot or spec.robot
+        if robot_spec is None:
+            raise InputError(
+                f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in {args.waypoints}"
+            )
+        robot = load_robot(robot_spec)
+        case = case_from_spec(robot, spec, robot_name=robot.name)
+        out = args.out or Path("out") / Path(robot.name).stem
     progress = _Progress(
         {
             "reference": case.n,
@@ -223,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
         )
         try:
             # imported here: matplotlib and meshcat load while the ablation workers compute
-            from planner.case.report import write_outputs
+            from planner.report.write import write_outputs
 
             rd = write_outputs(
                 res,

@@ -63,4 +63,5 @@ class ScaledTime(Objective):
 
     def decode(self, problem: Any, batch: Any) -> NDArray[np.float64]:
         k, _ = self.scale(problem, batch)
-        return batch.durations * k[:, None]
+        # k >= lower_i / d_i up to the last bit: clip so the decoded timing is in the box
+        return np.maximum(batch.durations * k[:, None], problem.bounds[:, 0])

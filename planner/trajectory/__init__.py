@@ -1,8 +1,8 @@
-"""3-5-3 trajectories, exact joint-limit checks and the time-optimal timing problem.
+"""Trajectory families and their exact peaks (knows nothing of limits or optimizers).
 
-``poly353`` builds the piecewise polynomials (paper Section 2.2), ``limits`` checks them exactly
-(Eq. 9), ``timing`` states the time-optimal problem (Eq. 8) as vectorised objectives, with both
-synchronisations, a deterministic reference solver and the manual baseline.
+``poly353`` is the paper's 3-5-3 closed form (4 waypoints); ``limits`` holds :class:`JointLimits`
+and the exact peak kernels; ``batch`` the batches of candidates the timing problems evaluate.
+The timing problems themselves live in :mod:`planner.timing`.
 """
 
 from __future__ import annotations
@@ -15,17 +15,6 @@ from planner.trajectory.limits import (
     compute_peaks,
 )
 from planner.trajectory.poly353 import Trajectory353, coefficients, solve_353_linear
-from planner.trajectory.timing import (
-    CoupledTimingProblem,
-    JointTimingProblem,
-    ReferenceResult,
-    SyncResult,
-    manual_baseline,
-    per_joint_optima,
-    reference_optimum,
-    solve_or_raise,
-    synchronize_max,
-)
 
 __all__ = [
     "Trajectory353",
@@ -36,13 +25,4 @@ __all__ = [
     "FeasibilityReport",
     "compute_peaks",
     "check_feasibility",
-    "JointTimingProblem",
-    "CoupledTimingProblem",
-    "SyncResult",
-    "ReferenceResult",
-    "synchronize_max",
-    "reference_optimum",
-    "solve_or_raise",
-    "manual_baseline",
-    "per_joint_optima",
 ]

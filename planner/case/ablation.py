@@ -1,0 +1,238 @@
+"""The optimizer ablation on one joint (the paper's Table 9 and Figure 8).
+
+FHO, Tent-FHO and TFHO (plus labelled extra rows) are run ``runs`` times each on one joint's
+duration problem, with the paper's penalty objective by default. The runs are started early in
+forked worker processes so that they overlap the other phases of a plan (they depend on nothing
+but the case); each run has its own seed, so the numbers do not depend on the number of
+processes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from planner.case.results import AblationResult, AblationRow, Case
+from planner.timing import DurationProblem
+from planner.trajectory.limits import JointLimits
+
+__all__ = [
+    "ABLATION_ALGORITHMS",
+    "REACH_TOL",
+    "TABLE9_ROWS",
+    "TFHO_TABLE9_OPTIONS",
+    "AblationRunner",
+    "run_once",
+]
+
+#: TFHO options of the Table 9 reading: absolute mutation steps (s), the literal late-phase
+#: progress ``p = FEs / theta`` of Eqs. 24/26 (the scale passes through zero at 60 % of the
+#: budget: a fine local search), and the mutants *added* to the population (Table 1: "Add N ...
+#: particles"), so the current individuals stay in the selection pool.
+TFHO_TABLE9_OPTIONS: dict[str, Any] = {
+    "steps": "absolute",
+    "late_progress": "literal",
+    "keep_parents": True,
+}
+#: The ablation's rows (Table 9 and labelled extras): name -> (registry name, options).
+ABLATION_ALGORITHMS: dict[str, tuple[str, dict[str, Any]]] = {
+    "FHO": ("fho", {}),
+    "Tent-FHO": ("tent-fho", {}),
+    "TFHO": ("tfho", TFHO_TABLE9_OPTIONS),
+    "TFHO (parents replaced)": ("tfho", {"steps": "absolute", "late_progress": "literal"}),
+    "TFHO (resolved defaults)": ("tfho", {}),
+    "PSO": ("pso", {}),
+}
+#: The three rows of the paper's Table 9.
+TABLE9_ROWS = ("FHO", "Tent-FHO", "TFHO")
+#: Tolerance of the "evaluations to the optimum" statistic (s).
+REACH_TOL = 1e-6
+
+Progress = Callable[[str, int], Any]
+
+
+def run_once(
+    kind: str,
+    waypoints: np.ndarray,
+    limits: JointLimits,
+    bounds: np.ndarray,
+    algorithm: str,
+    pop_size: int,
+    max_fes: int,
+    seed: int,
+    options: dict[str, Any] | None = None,
+) -> tuple[float, bool, np.ndarray, np.ndarray]:
+    """One run: ``(total of the timing found (s), feasible, history nfev, history best)``."""
+    from planner.optimize import minimize
+
+    problem = DurationProblem(waypoints, limits, bounds, objective=kind)
+    res = minimize(
+        problem,
+        problem.bounds,
+        algorithm=algorithm,
+        pop_size=pop_size,
+        max_fes=max_fes,
+        seed=seed,
+        **(options or {}),
+    )
+    d = problem.decode(res.x)
+    feas = bool(np.all(np.isfinite(d)) and problem.is_feasible(d[None, :])[0])
+    return float(np.sum(d)), feas, np.asarray(res.history.nfev), np.asarray(res.history.best)
+
+
+def _indexed(item: tuple[int, tuple]) -> tuple[int, tuple]:
+    return item[0], run_once(*item[1])
+
+
+class AblationRunner:
+    """The ablation's runs, possibly in forked worker processes.
+
+    With ``n_jobs > 1`` on a platform with ``fork``, ``n_jobs`` forked workers take the runs as
+    soon as :meth:`start` is called; :meth:`collect` waits for them. Otherwise the runs happen
+    in :meth:`collect`. Results keep the order of the jobs.
+    """
+
+    def __init__(
+        self,
+        case: Case,
+        kind: str,
+        runs: int,
+        pop_size: int,
+        max_fes: int,
+        seed: int,
+        n_jobs: int,
+        reference_optimum_s: float | None = None,
+    ) -> None:
+        j = case.ablation_joint
+        w = case.waypoints[:, j : j + 1]
+        lim = case.limits.subset(j)
+        self.kind = kind
+        self.runs = max(0, int(runs))
+        self.max_fes = int(max_fes)
+        self.pop_size = int(pop_size)
+        self.joint = int(j + 1)
+        self.reference_optimum_s = reference_optimum_s
+        self.jobs: list[tuple[str, tuple]] = []
+        for a_idx, (name, (alg, opts)) in enumerate(ABLATION_ALGORITHMS.items()):
+            for r in range(self.runs):
+                s = int(np.random.SeedSequence([seed, 1000 + a_idx, r]).generate_state(1)[0])
+                self.jobs.append(
+                    (name, (kind, w, lim, case.bounds, alg, pop_size, max_fes, s, opts))
+                )
+        self.n_jobs = max(1, min(int(n_jobs), len(self.jobs) or 1))
+        self._pool = None
+        self._iter = None
+        self.t_start = time.perf_counter()
+
+    def start(self) -> AblationRunner:
+        """Hand the runs to forked workers (no-op for ``n_jobs == 1`` or no fork)."""
+        if self.n_jobs > 1 and self.jobs:
+            import multiprocessing as mp
+
+            try:
+                ctx = mp.get_context("fork")
+            except ValueError:  # pragma: no cover - no fork on this platform
+                return self
+            self._pool = ctx.Pool(self.n_jobs)
+            items = list(enumerate(a for _, a in self.jobs))
+            self._iter = self._pool.imap_unordered(_indexed, items, chunksize=2)
+        self.t_start = time.perf_counter()
+        return self
+
+    def close(self) -> None:
+        """Stop the workers (also on errors and Ctrl-C)."""
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def _results(self, progress: Progress | None) -> list[tuple]:
+        args = [a for _, a in self.jobs]
+        out: list[tuple | None] = [None] * len(args)
+        if self._iter is not None:
+            for i, r in self._iter:
+                out[i] = r
+                if progress:
+                    progress("ablation", 1)
+            self.close()
+        elif self.n_jobs > 1:  # pragma: no cover - platforms without fork
+            from joblib import Parallel, delayed
+
+            out = list(Parallel(n_jobs=self.n_jobs)(delayed(run_once)(*a) for a in args))
+            if progress:
+                progress("ablation", len(args))
+        else:
+            for i, a in enumerate(args):
+                out[i] = run_once(*a)
+                if progress:
+                    progress("ablation", 1)
+        return out  # type: ignore[return-value]
+
+    def empty(self) -> AblationResult:
+        """The result of a skipped ablation (``runs == 0``)."""
+        return AblationResult(
+            runs=self.runs,
+            max_fes=self.max_fes,
+            pop_size=self.pop_size,
+            joint=self.joint,
+            objective=self.kind,
+            rows={},
+            curves={},
+            reference_optimum_s=self.reference_optimum_s,
+            reach_tolerance_s=REACH_TOL,
+        )
+
+    def collect(self, progress: Progress | None = None) -> AblationResult:
+        """Wait for every run; return the ablation summary with the curves."""
+        if not self.jobs:
+            return self.empty()
+        try:
+            results = self._results(progress)
+        finally:
+            self.close()
+        curves: dict[str, list] = {name: [] for name in ABLATION_ALGORITHMS}
+        finals: dict[str, list] = {name: [] for name in ABLATION_ALGORITHMS}
+        infeasible: dict[str, int] = dict.fromkeys(ABLATION_ALGORITHMS, 0)
+        for (name, _), (total, feas, nfev, best) in zip(self.jobs, results, strict=True):
+            finals[name].append(total if feas else math.nan)
+            infeasible[name] += 0 if feas else 1
+            curves[name].append((nfev, best))
+        rows = {}
+        ref = self.reference_optimum_s
+        for name, (alg, opts) in ABLATION_ALGORITHMS.items():
+            vals = np.asarray(finals[name], dtype=float)
+            good = vals[np.isfinite(vals)]
+            reach = None
+            if ref is not None:
+                hits = []
+                for nfev, best in curves[name]:
+                    ok = np.nonzero(np.asarray(best) <= ref + REACH_TOL)[0]
+                    hits.append(float(np.asarray(nfev)[ok[0]]) if ok.size else math.inf)
+                med = float(np.median(hits)) if hits else math.inf
+                reach = med if math.isfinite(med) else None
+            rows[name] = AblationRow(
+                algorithm=alg,
+                options=dict(opts),
+                best=float(good.min()) if good.size else None,
+                mean=float(good.mean()) if good.size else None,
+                std=float(good.std(ddof=1)) if good.size > 1 else 0.0 if good.size else None,
+                infeasible_runs=int(infeasible[name]),
+                values=tuple(float(v) for v in vals),
+                evaluations_to_optimum=reach,
+            )
+        return AblationResult(
+            runs=self.runs,
+            max_fes=self.max_fes,
+            pop_size=self.pop_size,
+            joint=self.joint,
+            objective=self.kind,
+            rows=rows,
+            curves=curves,
+            reference_optimum_s=ref,
+            reach_tolerance_s=REACH_TOL,
+            wall_s=time.perf_counter() - self.t_start,
+        )

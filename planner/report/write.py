@@ -1,0 +1,156 @@
+"""The output folder of a planning run: report.md, report.json, trajectory.csv, figures/,
+animation.html, written atomically (:func:`planner._io.atomic_dir`): on an error or Ctrl-C
+nothing of a partial run is left, and a rerun into an existing output folder replaces it whole.
+
+``trajectory.csv``: header ``t,q1..qn,qd1..qdn,qdd1..qddn,qddd1..qdddn``, a step of at most
+10 ms with the knots included (rad, rad/s, rad/s^2, rad/s^3).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planner._io import atomic_dir
+from planner.case.results import PlanResult
+from planner.report import figures
+from planner.report.json import report_dict
+from planner.report.markdown import report_md
+
+__all__ = ["REPORT_FILES", "csv_header", "trajectory_csv", "write_outputs"]
+
+#: Files every run writes (animation.html unless asked not to).
+REPORT_FILES = (
+    "report.md",
+    "report.json",
+    "trajectory.csv",
+    "figures/joints.png",
+    "figures/ee_path.png",
+    "figures/ablation.png",
+    "figures/toppra.png",
+)
+
+
+def csv_header(n: int) -> list[str]:
+    """``["t", "q1", ..., "qn", "qd1", ..., "qddd1", ..., "qdddn"]``."""
+    cols = ["t"]
+    for p in ("q", "qd", "qdd", "qddd"):
+        cols += [f"{p}{j + 1}" for j in range(n)]
+    return cols
+
+
+def trajectory_csv(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                   qddd: np.ndarray) -> str:  # fmt: skip
+    """The text of trajectory.csv for samples ``t (T,)``, ``q, qd, qdd, qddd (T, n)``."""
+    n = q.shape[1]
+    data = np.column_stack([t, q, qd, qdd, qddd])
+    buf = io.StringIO()
+    buf.write(",".join(csv_header(n)) + "\n")
+    np.savetxt(buf, data, delimiter=",", fmt="%.12g")
+    return buf.getvalue()
+
+
+def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
+    """The ablation figure (``ablation=True``) or the others."""
+    s = res.samples
+    case = res.case
+    fig_dir = folder / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    vel = case.limits.velocity
+    if ablation:
+        ab = res.ablation
+        figures.plot_ablation(
+            fig_dir / "ablation.png",
+            ab.curves,
+            ab.max_fes,
+            reference=ab.reference_optimum_s,
+            title=f"Ablation on joint {ab.joint} ({ab.runs} runs, objective {ab.objective})",
+        )
+        return
+    figures.plot_joints(
+        fig_dir / "joints.png",
+        s.t,
+        s.q,
+        s.qd,
+        s.qdd,
+        res.trajectory.knots,
+        title=f"{case.name}: joint trajectories ({res.plan_name}, {res.trajectory.duration:.3f} s)",
+        velocity_limits=vel,
+    )
+    figures.plot_ee_path(
+        fig_dir / "ee_path.png",
+        s.ee,
+        s.ee_knots,
+        title=f"{case.name}: end-effector path",
+        targets=case.targets,
+    )
+    label = res.comparison[0].label if res.comparison else "plan"
+    profiles = {label: (s.t, s.qd)}
+    if res.toppra is not None:
+        for name, r in (
+            ("TOPP-RA same path", res.toppra.same_path),
+            ("TOPP-RA cubic spline", res.toppra.spline_path),
+        ):
+            if r is not None:
+                profiles[f"{name} ({r.duration:.2f} s)"] = (r.times, r.qd)
+    figures.plot_toppra(
+        fig_dir / "toppra.png",
+        profiles,
+        vel if vel is not None else np.full(case.n, np.inf),
+        title="Joint velocities: the plan vs TOPP-RA",
+    )
+
+
+def write_outputs(
+    res: PlanResult,
+    out_dir: str | Path,
+    command: str = "",
+    animation: bool = True,
+    progress: Any = None,
+) -> dict[str, Any]:
+    """Write every output of ``res`` into ``out_dir`` atomically; return report.json's dict.
+
+    ``animation``: also write ``animation.html``. A deferred ablation (``plan_case(...,
+    defer_ablation=True)``) is waited for after the other files are made, so that writing
+    overlaps it; ``progress`` is its progress callback.
+    """
+    t0 = time.perf_counter()
+    try:
+        with atomic_dir(out_dir) as tmp:
+            tmp = Path(tmp)
+            s = res.samples
+            (tmp / "trajectory.csv").write_text(
+                trajectory_csv(s.t, s.q, s.qd, s.qdd, s.qddd), encoding="utf-8"
+            )
+            _figures(res, tmp, ablation=False)
+            if animation:
+                from planner.viz.animation import write_animation
+
+                write_animation(
+                    res.case.robot, s.t, s.q, tmp / "animation.html", waypoints=res.case.waypoints
+                )
+            t_wait = time.perf_counter()
+            res.finish_ablation(progress)
+            t_wait = time.perf_counter() - t_wait
+            res.timings["ablation_wait"] = t_wait
+            _figures(res, tmp, ablation=True)
+            res.timings["write"] = time.perf_counter() - t0 - t_wait
+            rd = report_dict(res)
+            (tmp / "report.json").write_text(json.dumps(rd, indent=2) + "\n", encoding="utf-8")
+            (tmp / "report.md").write_text(report_md(res, rd, command), encoding="utf-8")
+            _make_readable(tmp)
+    finally:
+        res.close()
+    return rd
+
+
+def _make_readable(folder: Path) -> None:
+    """Give the folder and its files the usual modes (temporary files are created 0600)."""
+    folder.chmod(0o755)
+    for p in folder.rglob("*"):
+        p.chmod(0o755 if p.is_dir() else 0o644)
