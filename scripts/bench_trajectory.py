@@ -33,14 +33,14 @@ from scipy.interpolate import PPoly
 
 from planner._io import REPO_ROOT, robots_dir, write_text_atomic
 from planner._machine import cpu_model, nproc
-from planner.trajectory.limits import JointLimits, _cubic_candidates, check_feasibility
-from planner.trajectory.poly353 import coefficients, solve_353_linear
+from planner.objectives.time_penalty import VIOLATION_CAP as _VIOLATION_CAP
 from planner.timing import (
-    _VIOLATION_CAP,
     CoupledTimingProblem,
     JointTimingProblem,
     reference_optimum,
 )
+from planner.trajectory.limits import JointLimits, _cubic_candidates, check_feasibility
+from planner.trajectory.poly353 import coefficients, solve_353_linear
 
 try:
     import tomllib
@@ -106,7 +106,7 @@ def ppoly_objective(problem: JointTimingProblem, t: np.ndarray) -> np.ndarray:
         v += float(((np.maximum(lb - ti, 0.0) + np.maximum(ti - ub, 0.0)) / width).sum())
         total = float(ti.sum())
         if v > 0.0:
-            total += problem.penalty_base + problem.penalty_scale * min(v, _VIOLATION_CAP)
+            total += 1e3 + 1e3 * min(v, _VIOLATION_CAP)  # the paper box's P0, P1
         out[i] = total
     return out
 

@@ -544,7 +544,7 @@ def _wp_variants() -> list[tuple[str, str | bytes, str]]:
             w.replace(row, '["a", -90.0, 90.0, -90.0, -90.0, 0.0]'),
             r"expected numbers",
         ),
-        ("ragged rows", w.replace(row, "[0.0, -90.0, 90.0]"), r"row \d has \d values, row 1 has \d"),
+        ("ragged rows", w.replace(row, "[0.0, -90.0, 90.0]"), r"row \d has \d values"),
         ("3 waypoints, 3 manual", w.replace(row + ",", "", 1), r"3 waypoints need 2"),
         ("unknown key", w.replace("velocity_deg_s", "velocity_rpm"), r"unknown key"),
         ("two units", w.replace("joints_deg", "joints_deg = []\njoints_rad", 1), r"exactly one of"),

@@ -7,8 +7,6 @@ import pytest
 
 from planner._io import robots_dir
 from planner.errors import InfeasibleError, InputError
-from planner.trajectory.limits import JointLimits, check_feasibility
-from planner.trajectory.poly353 import Trajectory353
 from planner.timing import (
     INVALID_VALUE,
     CoupledTimingProblem,
@@ -19,6 +17,8 @@ from planner.timing import (
     solve_or_raise,
     synchronize_max,
 )
+from planner.trajectory.limits import JointLimits, check_feasibility
+from planner.trajectory.poly353 import Trajectory353
 
 try:
     import tomllib
