@@ -17,7 +17,14 @@ Both wall-clock and process CPU time are reported: the machine is shared, so wal
 are pessimistic when others are busy (the load average is printed). The figures are written to
 the section "Trajectory engine" of docs/performance.md (other sections are kept).
 
-Usage: ``python scripts/bench_trajectory.py [--repeat N] [--no-write]``
+The N-waypoint family (``planner.trajectory.piecewise``) is measured by ``--family`` alone
+(printed only, nothing written): for N = 4, 10, 20, 50, exact checks of all four quantities
+(position with the Bernstein-hull shortcut, velocity, acceleration, jerk) per second and per
+joint on 4,096 duration vectors, the cost of ``compute_peaks`` and of ``coefficients`` on a
+population of 100 for 6 joints, and the dense oracle (one ``numpy.linalg.solve`` per joint) for
+comparison.
+
+Usage: ``python scripts/bench_trajectory.py [--repeat N] [--no-write] [--family]``
 """
 
 from __future__ import annotations
@@ -215,6 +222,73 @@ def run(repeat: int, facts: dict | None = None) -> list[tuple[str, str, str, str
     return rows
 
 
+def run_family(repeat: int) -> list[tuple[str, str, str, str]]:
+    """The N-waypoint family for N = 4, 10, 20, 50: rows of (what, wall, cpu, note).
+
+    Waypoints are random (seeded) steps of up to 1 rad per joint, durations uniform in
+    [0.1, 4] s; N = 4 goes through the tuned 3-5-3 kernel, the other N through the banded
+    coefficients and the general kernel (:func:`planner.trajectory.peaks.piece_peaks`).
+    """
+    from planner.trajectory import piecewise
+
+    rng = np.random.default_rng(0)
+    rows = []
+    all4 = ("q", "qd", "qdd", "qddd")
+    bounds1 = (np.array([-np.pi]), np.array([np.pi]))
+    bounds6 = (np.full(6, -np.pi), np.full(6, np.pi))
+    for n_w in (4, 10, 20, 50):
+        w = np.cumsum(rng.uniform(-1.0, 1.0, (n_w, 6)), axis=0)
+        w -= w.mean(axis=0)
+        d4096 = rng.uniform(0.1, 4.0, (4096, n_w - 1))
+        d100 = rng.uniform(0.1, 4.0, (100, n_w - 1))
+        w1 = w[:, :1]
+        rep = max(1, repeat // (10 * n_w))
+
+        def check(w1=w1, d=d4096):
+            return piecewise.compute_peaks(w1, d, all4, validate=False, pos_bounds=bounds1)
+
+        wall, cpu = _timeit(check, rep)
+        rows.append(
+            (
+                f"N={n_w}: checks/s per joint, 4096 vectors, pos+vel+acc+jerk",
+                f"{4096 / wall / 1e6:.3f} M/s",
+                f"{4096 / cpu / 1e6:.3f} M/s",
+                f"{n_w - 1} pieces",
+            )
+        )
+        wall, cpu = _timeit(
+            lambda w=w, d=d100: piecewise.compute_peaks(
+                w, d, all4, validate=False, pos_bounds=bounds6
+            ),
+            rep,
+        )
+        rows.append(
+            (f"N={n_w}: compute_peaks, pop 100 x 6 joints, all four", f"{wall * 1e3:.2f} ms",
+             f"{cpu * 1e3:.2f} ms", "")
+        )
+        wall, cpu = _timeit(
+            lambda w=w, d=d100: piecewise.compute_peaks(w, d, ("qd",), validate=False), rep
+        )
+        rows.append(
+            (f"N={n_w}: compute_peaks, pop 100 x 6 joints, velocity only", f"{wall * 1e3:.2f} ms",
+             f"{cpu * 1e3:.2f} ms", "")
+        )
+        wall, cpu = _timeit(lambda w=w, d=d100: piecewise.coefficients(w.T, d[:, None, :]), rep)
+        rows.append(
+            (f"N={n_w}: coefficients (banded), pop 100 x 6 joints", f"{wall * 1e3:.2f} ms",
+             f"{cpu * 1e3:.2f} ms", "")
+        )
+        wall, cpu = _timeit(
+            lambda w=w, d=d100: [piecewise.solve_linear(w[:, j], d[0]) for j in range(6)],
+            max(1, rep // 4),
+        )
+        rows.append(
+            (f"N={n_w}: peer: dense system, 1 candidate x 6 joints", f"{wall * 1e3:.2f} ms",
+             f"{cpu * 1e3:.2f} ms", "x 100 for the population")
+        )
+    return rows
+
+
 def machine() -> str:
     """One line describing the machine and the library versions."""
     return (
@@ -249,8 +323,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=200, help="calls per timing (default 200)")
     ap.add_argument("--no-write", action="store_true", help="do not update docs/performance.md")
+    ap.add_argument(
+        "--family",
+        action="store_true",
+        help="measure only the N-waypoint family (N = 4, 10, 20, 50); prints, writes nothing",
+    )
     args = ap.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    if args.family:
+        print(_table(run_family(args.repeat)))
+        print(f"load average (1 min) at the start: {load:.2f} on {nproc()} CPUs")
+        print(f"machine: {machine()}")
+        return 0
     facts: dict = {}
     rows = run(args.repeat, facts)
     table = _table(rows)

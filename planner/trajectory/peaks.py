@@ -489,7 +489,6 @@ def _peaks_353_block(
 #: Largest number of pieces :func:`piece_peaks` handles in one block (keeps the working set,
 #: about 30 arrays of this length, in cache).
 _PIECE_BLOCK = 8192
-_POW6 = np.arange(6)
 
 
 def _poly_at(coefs: tuple[_Arr, ...], s: _Arr) -> _Arr:
@@ -654,8 +653,8 @@ def piece_peaks(
             np.broadcast_to(np.asarray(v, dtype=float), lead).reshape(k) for v in pos_bounds
         )
     # degree of each piece index over the whole batch (exact zeros in the top slots)
-    nonzero = np.any(cf != 0.0, axis=0)  # (P, 6)
-    deg = np.where(nonzero[:, 5], 5, np.where(nonzero[:, 4], 4, 3))
+    top = np.any(cf[:, :, 4:] != 0.0, axis=0)  # (P, 2)
+    deg = np.where(top[:, 1], 5, np.where(top[:, 0], 4, 3))
     want = [f for f in _FIELDS if (f[0:2] == "q_" and "q" in names) or f in names]
     res = {f: np.empty((k, n_pieces)) for f in want}
     for dg, kernel in _KERNELS.items():
@@ -663,16 +662,25 @@ def piece_peaks(
         if cols.size == 0:
             continue
         pc = cols.size
-        sub_h = hf[:, cols]
-        b = (cf[:, cols, :] * sub_h[..., None] ** _POW6).reshape(k * pc, 6)
-        hh = sub_h.reshape(k * pc)
-        bb = None if bounds is None else tuple(np.repeat(v, pc) for v in bounds)
+        if cols[-1] - cols[0] + 1 == pc:  # a range of pieces (the usual case): a view
+            cols = slice(int(cols[0]), int(cols[-1]) + 1)
         total = k * pc
+        hh = hf[:, cols].reshape(total)
+        cc = cf[:, cols, :].reshape(total, 6)
+        # normalised coefficients b_k = c_k h^k, one contiguous row per power: (6, L)
+        b = np.empty((6, total))
+        b[0] = cc[:, 0]
+        hk = hh
+        for j in range(1, 6):
+            b[j] = cc[:, j] * hk
+            if j < 5:
+                hk = hk * hh
+        bb = None if bounds is None else tuple(np.repeat(v, pc) for v in bounds)
         parts: dict[str, list[_Arr]] = {f: [] for f in want}
         for a0 in range(0, total, _PIECE_BLOCK):
             sl = slice(a0, min(a0 + _PIECE_BLOCK, total))
             got = kernel(
-                np.ascontiguousarray(b[sl].T),
+                b[:, sl],
                 hh[sl],
                 names,
                 None if bb is None else (bb[0][sl], bb[1][sl]),
@@ -680,7 +688,9 @@ def piece_peaks(
             for f in want:
                 parts[f].append(got[f])
         for f in want:
-            res[f][:, cols] = np.concatenate(parts[f]).reshape(k, pc)
+            res[f][:, cols] = (
+                parts[f][0] if len(parts[f]) == 1 else np.concatenate(parts[f])
+            ).reshape(k, pc)
     fields: dict[str, _Arr | None] = dict.fromkeys(_FIELDS)
     for f in want:
         r = res[f]
