@@ -158,6 +158,37 @@ def test_bad_duration_in_hot_path_spoils_only_its_candidate():
     np.testing.assert_array_equal(c[ok], clean)
 
 
+def test_band_fallback_isolates_a_non_positive_definite_system():
+    """If the stacked banded Cholesky fails, each candidate is solved alone: NaN for the one
+    whose matrix is not positive definite, the dense solution for the others."""
+    rng = np.random.default_rng(12)
+    size, r_n = 6, 2
+    mats = []
+    for b in range(3):
+        m = rng.normal(size=(size, size))
+        m = m @ m.T + size * np.eye(size)
+        m[np.abs(np.subtract.outer(range(size), range(size))) > 3] = 0.0  # keep it banded
+        m += (2 * size) * np.eye(size)  # still positive definite after the truncation
+        if b == 1:
+            m[0, 0] = -1.0  # indefinite
+        mats.append(m)
+    band = np.zeros((4, 3 * size))
+    for b, m in enumerate(mats):
+        for r in range(4):
+            for j in range(size - r):
+                band[r, b * size + j] = m[j + r, j]
+    vec = rng.normal(size=(3 * size, r_n))
+    with pytest.raises(np.linalg.LinAlgError):
+        from scipy.linalg import solveh_banded
+
+        solveh_banded(band, vec, lower=True)
+    out = pw._solve_one_by_one(band, vec, 3)
+    assert np.isnan(out[size : 2 * size]).all()
+    for b in (0, 2):
+        sl = slice(b * size, (b + 1) * size)
+        np.testing.assert_allclose(out[sl], np.linalg.solve(mats[b], vec[sl]), rtol=1e-12)
+
+
 # ======================================================================= minimum jerk (KKT)
 def _kkt_min_jerk(x: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Minimise sum_p int_0^{d_p} q_p'''(tau)^2 dtau over the coefficients of the pieces of

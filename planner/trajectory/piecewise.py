@@ -277,10 +277,10 @@ def _knot_states(
     rhs[-1, 1] -= 24.0 * j2[e] * v_last - 3.0 * j1[e] * a_last
     band = ab.reshape(4, b_n * 2 * k_n)
     vec = rhs.transpose(3, 0, 1, 2).reshape(b_n * 2 * k_n, r_n)
-    try:
-        z = solveh_banded(band, vec, lower=True, overwrite_ab=True, check_finite=False)
+    try:  # (band is kept intact for the fallback: no overwrite_ab)
+        z = solveh_banded(band, vec, lower=True, overwrite_b=True, check_finite=False)
     except np.linalg.LinAlgError:  # pragma: no cover - needs a numerically singular candidate
-        z = _solve_one_by_one(band, vec, b_n)
+        z = _solve_one_by_one(band, rhs.transpose(3, 0, 1, 2).reshape(vec.shape), b_n)
     z = z.reshape(b_n, k_n, 2, r_n)
     v = z[:, :, 0, :].transpose(1, 2, 0)  # (K, R, B)
     a = z[:, :, 1, :].transpose(1, 2, 0)
@@ -292,15 +292,14 @@ def _knot_states(
 
 def _solve_one_by_one(band: _Arr, vec: _Arr, b_n: int) -> _Arr:
     """Fallback of :func:`_knot_states`: each candidate's band system alone, NaN where its
-    Cholesky factorisation fails (a matrix not numerically positive definite)."""
+    Cholesky factorisation fails (a matrix not numerically positive definite). ``band``
+    ``(4, B S)`` lower band form of B systems of order S, ``vec`` ``(B S, R)``."""
     size = vec.shape[0] // b_n
     out = np.full(vec.shape, np.nan)
     for b in range(b_n):
         sl = slice(b * size, (b + 1) * size)
-        sub = band[:, sl].copy()
-        sub[1:, -3:] = 0.0  # the (zero) couplings past the last knot
         try:
-            out[sl] = solveh_banded(sub, vec[sl], lower=True, check_finite=False)
+            out[sl] = solveh_banded(band[:, sl], vec[sl], lower=True, check_finite=False)
         except np.linalg.LinAlgError:
             pass
     return out
