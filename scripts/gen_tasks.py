@@ -34,7 +34,18 @@ UR5_LIMITS = {
     "acceleration_rad_s2": [8.0, 8.0, 8.0, 12.0, 12.0, 12.0],
     "jerk_rad_s3": [80.0, 80.0, 80.0, 150.0, 150.0, 150.0],
 }
+#: IRB 2600-12/1.65 (ABB convention): datasheet axis speeds; the accelerations and jerks are the
+#: ASSUMPTIONS of robots/irb2600/abb.dh.toml (ABB publishes none).
+IRB2600_LIMITS = {
+    "velocity_deg_s": [175, 175, 175, 360, 360, 500],
+    "acceleration_deg_s2": [700, 700, 700, 1440, 1440, 2000],
+    "jerk_deg_s3": [7000, 7000, 7000, 14400, 14400, 20000],
+}
 RANGES = {
+    "irb2600": (
+        [-3.1416, -1.6581, -3.1416, -6.9813, -2.0944, -6.9813],
+        [3.1416, 2.7053, 1.309, 6.9813, 2.0944, 6.9813],
+    ),
     "ur5": (
         [-6.283, -6.283, -3.142, -6.283, -6.283, -6.283],
         [6.283, 6.283, 3.142, 6.283, 6.283, 6.283],
@@ -45,6 +56,7 @@ RANGES = {
     ),
 }
 STARTS = {
+    "irb2600": [0.0, 0.5236, -0.8727, 0.0, 0.7854, 0.0],
     "ur5": [0.0, -1.57, 1.57, -1.57, -1.57, 0.0],
     "panda": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785],
 }
@@ -84,11 +96,17 @@ def main() -> None:
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for robot, counts, limits, what in (
-        ("ur5", (3, 6, 10), UR5_LIMITS, "UR5: URDF velocity limits, ASSUMED accelerations/jerks"),
-        ("panda", (3, 6, 10, 20), PANDA_LIMITS, "Panda: Franka's published joint limits"),
+        ("ur5", (3, 4, 6, 10), UR5_LIMITS, "UR5: URDF velocity limits, ASSUMED acc./jerks"),
+        ("panda", (3, 4, 6, 10, 20), PANDA_LIMITS, "Panda: Franka's published joint limits"),
+        (
+            "irb2600",
+            (6, 10),
+            IRB2600_LIMITS,
+            "IRB 2600 (ABB convention): datasheet speeds, ASSUMED accelerations/jerks",
+        ),
     ):
-        for k, n in enumerate(counts):
-            W = walk(robot, n, seed=100 * len(robot) + k)
+        for n in counts:
+            W = walk(robot, n, seed=100 * len(robot) + n)
             name = f"{robot}-{n}"
             text = task_text(name, robot, W, limits, f"{n} joint waypoints. {what}.")
             path = args.out / f"{robot}_{n}.toml"

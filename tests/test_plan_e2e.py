@@ -103,6 +103,63 @@ def test_paper_numbers(paper_run):
     assert rep["toppra"]["same_path_total_s"] <= rep["synchronized_coupled"]["total_s"]
 
 
+#: What may differ from the round-1 report, and by how much (everything else to 1e-12 relative):
+#: the plan now takes the polished / reference timing (the optimum's valley is flat along the
+#: durations, so they move by microseconds while the total moves by 1e-9 s); the reference
+#: solver is new; TOPP-RA's acceleration limits are the plan's own peaks, so it follows them.
+_ROUND1_TOLERANCES = (
+    ("plan_total_s", 0.0, 1e-8),
+    ("reduction_vs_manual_percent", 0.0, 1e-6),
+    ("synchronized_coupled/total_s", 0.0, 1e-8),
+    ("synchronized_coupled/reference_total_s", 0.0, 1e-8),
+    ("synchronized_coupled/gap_to_reference_s", 0.0, 1e-8),
+    ("synchronized_coupled/", 0.0, 5e-6),
+    ("per_joint/reference_", 0.0, 5e-6),
+    ("per_joint/gap_to_reference_s", 0.0, 1e-8),
+    ("toppra/", 1e-4, 0.0),
+    ("checks/", 1e-6, 0.0),
+)
+
+
+def _round1_tolerance(path: str) -> tuple[float, float]:
+    for prefix, rtol, atol in _ROUND1_TOLERANCES:
+        if path.startswith(prefix):
+            return rtol, atol
+    return 1e-12, 0.0
+
+
+def test_report_matches_round_1(paper_run):
+    """N = 4 stays the paper's 3-5-3: report.json agrees with the committed round-1 report
+    (tests/data, written before the N-waypoint layout) key by key."""
+    ref = json.loads((REPO_ROOT / "tests" / "data" / "irb2600_report_round1.json").read_text())
+    ref.pop("_about")
+    _, rep, _, _ = paper_run
+    problems: list[str] = []
+
+    def walk(a, b, path):
+        if isinstance(a, dict):
+            for k, v in a.items():
+                if not isinstance(b, dict) or k not in b:
+                    problems.append(f"{path}{k}: missing")
+                else:
+                    walk(v, b[k], f"{path}{k}/")
+        elif isinstance(a, list):
+            if not isinstance(b, list) or len(a) != len(b):
+                problems.append(f"{path}: {b!r} is not a list of {len(a)}")
+                return
+            for i, (u, v) in enumerate(zip(a, b, strict=True)):
+                walk(u, v, f"{path}{i}/")
+        elif isinstance(a, float) and isinstance(b, (int, float)):
+            rtol, atol = _round1_tolerance(path)
+            if not math.isclose(a, b, rel_tol=rtol, abs_tol=atol):
+                problems.append(f"{path}: {b!r} != round 1 {a!r} (rtol {rtol}, atol {atol})")
+        elif a != b and path.rstrip("/") != "notes":
+            problems.append(f"{path}: {b!r} != round 1 {a!r}")
+
+    walk(ref, rep, "")
+    assert not problems, "\n".join(problems[:20])
+
+
 def test_trajectory_csv_matches_report(paper_run):
     _, rep, header, data = paper_run
     n = 6

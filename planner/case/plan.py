@@ -48,6 +48,7 @@ from planner.timing import DurationProblem, reference_optimum
 from planner.timing.problem import default_box, poly_trajectory
 from planner.timing.reference import polish_timing
 from planner.trajectory.limits import JointLimits
+from planner.trajectory.piecewise import family_name
 
 __all__ = ["OBJECTIVES", "SAMPLE_DT", "case_from_spec", "check_timing", "plan_case"]
 
@@ -502,7 +503,7 @@ def _comparison(res: PlanResult, timings: dict[str, float]) -> list[ComparisonEn
     out = [
         ComparisonEntry(
             key="poly",
-            label=f"{_family(res.case.n_points)} plan (ours)",
+            label=f"{family_name(res.case.n_points)} plan (ours)",
             total_s=res.plan_total_s,
             velocity_ratio=_ratio(pk.qd, lim.velocity),
             acceleration_ratio=_ratio(pk.qdd, lim.acceleration),
@@ -541,13 +542,3 @@ def _comparison(res: PlanResult, timings: dict[str, float]) -> list[ComparisonEn
                 )
             )
     return out
-
-
-def _family(n_points: int) -> str:
-    """``"3-5-3"``, ``"3-5-5-3"``, ``"4-4"``, ``"quintic"``..."""
-    if n_points == 2:
-        return "quintic"
-    if n_points == 3:
-        return "4-4"
-    inner = n_points - 3
-    return "3-" + "-".join(["5"] * inner) + "-3" if inner <= 3 else f"3-5x{inner}-3"

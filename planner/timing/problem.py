@@ -34,6 +34,7 @@ from planner.constraints import (
 )
 from planner.errors import InputError
 from planner.objectives import Objective, make_objective
+from planner.trajectory import piecewise
 from planner.trajectory.batch import PolyBatch
 from planner.trajectory.limits import JointLimits, Peaks
 
@@ -61,23 +62,14 @@ BOX_GROWTH = 5.0
 
 
 def validate_waypoints(waypoints: ArrayLike, name: str = "waypoints") -> _Arr:
-    """``waypoints`` as a finite float ``(N, n)`` array with N >= 2 (a ``(N,)`` array is one
-    joint). Raises :class:`InputError` saying what the family needs."""
-    w = np.asarray(waypoints, dtype=float)
-    if w.ndim == 1:
-        w = w[:, None]
-    if w.ndim != 2 or w.shape[1] < 1:
-        raise InputError(
-            f"{name} must have shape (N, n) (N points x n joints, rad), got shape {w.shape}"
-        )
-    if w.shape[0] < 2:
-        raise InputError(
-            f"{name} must have at least 2 rows (points): a motion needs a start and a goal; "
-            f"got {w.shape[0]}"
-        )
-    if not np.all(np.isfinite(w)):
-        raise InputError(f"{name} must be finite, got {w[~np.isfinite(w)][0]!r}")
-    return w
+    """``waypoints`` as a finite float ``(N, n)`` array with N >= 2; a ``(N,)`` array is one
+    joint (see :func:`planner.trajectory.piecewise.validate_waypoints` for the messages)."""
+    try:
+        one_joint = np.ndim(waypoints) == 1
+    except ValueError:  # ragged rows: let the family's validator say where
+        one_joint = False
+    w = np.asarray(waypoints, dtype=float)[:, None] if one_joint else waypoints
+    return piecewise.validate_waypoints(w, name)
 
 
 def limit_constraints(limits: JointLimits) -> list[Constraint]:
@@ -360,13 +352,11 @@ class DurationProblem:
 
 def poly_trajectory(waypoints: _Arr, durations: _Arr):
     """The polynomial-family trajectory through ``(N, n)`` waypoints with ``(N-1,)`` durations."""
-    if waypoints.shape[0] == 4:
+    if waypoints.shape[0] == 4:  # the paper's closed form: the same numbers as round 1
         from planner.trajectory.poly353 import Trajectory353
 
         return Trajectory353(waypoints, durations)
-    from planner.trajectory.piecewise import PolyTrajectory
-
-    return PolyTrajectory(waypoints, durations)
+    return piecewise.PolyTrajectory(waypoints, durations)
 
 
 class CoupledTimingProblem(DurationProblem):

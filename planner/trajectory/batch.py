@@ -11,15 +11,14 @@ N = 3, a quintic for N = 2): ``m`` duration vectors for the same ``(N, n)`` wayp
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.trajectory.limits import Peaks
-
-if TYPE_CHECKING:
-    from planner.trajectory.samples import PieceSamples
+from planner.trajectory.peaks import Peaks, peaks_353
+from planner.trajectory.piecewise import compute_peaks, sample_pieces
+from planner.trajectory.samples import PieceSamples
 
 __all__ = ["PolyBatch"]
 
@@ -82,8 +81,6 @@ class PolyBatch:
     def piece_samples(self, k: int) -> PieceSamples:
         """``k`` samples per piece, both ends included (cached per ``k``)."""
         if k not in self._samples:
-            from planner.trajectory.piecewise import sample_pieces
-
             self._samples[k] = sample_pieces(self.waypoints, self.durations, k)
         return self._samples[k]
 
@@ -104,11 +101,8 @@ def _poly_peaks(
     pos: Any,
     per_piece: bool = False,
 ) -> Peaks:
-    if x353 is not None:
-        from planner.trajectory.limits import _peaks_batched
-
-        return _peaks_batched(x353, durations[:, None, :], set(which), per_piece, pos)
-    from planner.trajectory.piecewise import compute_peaks
+    if x353 is not None:  # the tuned 3-5-3 kernel, without the validation layer
+        return peaks_353(x353, durations[:, None, :], set(which), per_piece, pos)
 
     return compute_peaks(
         waypoints,
