@@ -399,6 +399,11 @@ def test_bad_input():
         minimize_pareto(func, bounds, pop_size=10, max_fes=100, ref_point=[0.5, -1.0])
     with pytest.raises(InputError, match="dominated by no front point"):
         hypervolume([[1.0, 2.0], [2.0, 1.0]], [1.5, 1.5])
+    # strict=False: a fixed reference point for comparisons, 0 when the front misses it
+    assert hypervolume([[1.0, 2.0], [2.0, 1.0]], [1.5, 1.5], strict=False) == 0.0
+    lax = minimize_pareto(func, bounds, pop_size=10, max_fes=100, ref_point=[0.5, -1.0],
+                          strict=False)
+    assert lax.hypervolume == 0.0 and lax.ref_point_given and lax.n_points > 0
     with pytest.raises(InputError, match="must be finite"):
         non_dominated([[0.0, np.nan]])
 

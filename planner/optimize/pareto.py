@@ -252,7 +252,7 @@ def _check_dominates(F: np.ndarray, ref: np.ndarray) -> None:
     )
 
 
-def hypervolume(F: Any, ref_point: Any) -> float:
+def hypervolume(F: Any, ref_point: Any, strict: bool = True) -> float:
     """Hypervolume (pymoo's indicator, exact) of the region ``F`` dominates, up to ``ref_point``.
 
     Rows that do not strictly dominate ``ref_point`` contribute nothing; dominated rows are
@@ -261,17 +261,21 @@ def hypervolume(F: Any, ref_point: Any) -> float:
     Args:
         F: ``(p, k)`` finite objective values (minimisation).
         ref_point: ``(k,)`` reference point.
+        strict: ``True``: no row strictly dominating ``ref_point`` is an error (a reference
+            point below the front is almost always a mistake); ``False``: the hypervolume is
+            then 0 (comparisons of several fronts at one fixed reference point).
 
     Returns:
         The hypervolume, in the product of the objectives' units.
 
     Raises:
-        planner.errors.InputError: bad shapes or values, or no row strictly dominates
-            ``ref_point`` (every row is worse than it in some objective).
+        planner.errors.InputError: bad shapes or values, or (``strict``) no row strictly
+            dominates ``ref_point`` (every row is worse than it in some objective).
     """
     A = _as_front(F)
     r = _check_ref(ref_point, A.shape[1])
-    _check_dominates(A, r)
+    if strict:
+        _check_dominates(A, r)
     return _hv(A, r)
 
 
@@ -502,13 +506,15 @@ def _result(
     dim: int,
     k: int,
     ref_point: Any,
+    strict: bool,
     fronts: list[np.ndarray],
     nfevs: list[int],
     **fields: Any,
 ) -> ParetoResult:
     if ref_point is not None:
         ref = _check_ref(ref_point, k)
-        _check_dominates(F, ref)
+        if strict:
+            _check_dominates(F, ref)
         given = True
     elif F.shape[0]:
         ref, given = default_ref_point(F), False
@@ -586,6 +592,7 @@ def minimize_pareto(
     constraint: Constraint | None = None,
     ref_point: Any = None,
     n_partitions: int | None = None,
+    strict: bool = True,
 ) -> ParetoResult:
     """Approximate the Pareto front of ``k >= 2`` vectorised objectives inside a box (pymoo).
 
@@ -608,6 +615,8 @@ def minimize_pareto(
         n_partitions: NSGA-III only: the Das-Dennis lattice ``H`` of its reference directions;
             ``None``: the largest lattice with at most ``pop_size`` directions (k = 3: H = 12,
             91 directions for a population of 100).
+        strict: as for :func:`hypervolume`: ``True`` raises when no front point dominates a
+            given ``ref_point``; ``False`` reports hypervolume 0 instead.
 
     Returns:
         :class:`ParetoResult`: the non-dominated feasible set of the final population.
@@ -615,8 +624,8 @@ def minimize_pareto(
     Raises:
         planner.errors.OptimizerError: bad bounds, budget, population, algorithm; objectives
             of the wrong shape or non-finite; fewer than two objectives.
-        planner.errors.InputError: ``ref_point`` of the wrong shape, or dominated by no point
-            of the final front.
+        planner.errors.InputError: ``ref_point`` of the wrong shape, or (``strict``) dominated
+            by no point of the final front.
     """
     lb, ub, fes, seed = _common_args(bounds, max_fes, seed)
     dim = lb.shape[0]
@@ -687,7 +696,7 @@ def minimize_pareto(
         cv = P.get("CV")[:, 0]
         message += f"; no feasible point found (least violation {float(cv.min()):.6g})"
     return _result(
-        X, F, dim, k, ref_point, fronts, nfevs,
+        X, F, dim, k, ref_point, strict, fronts, nfevs,
         nfev=int(ev.nfev), n_gen=len(fronts), algorithm=name, seed=seed, pop_size=pop,
         weights=None, success=success, message=message,
     )
@@ -706,6 +715,7 @@ def weighted_sum_front(
     ref_point: Any = None,
     pop_size: int = 30,
     points: str = "bests",
+    strict: bool = True,
     **options: Any,
 ) -> ParetoResult:
     """Pareto front from weighted sums: one :func:`minimize` run per weight vector.
@@ -720,7 +730,7 @@ def weighted_sum_front(
     ``INFEASIBLE_OFFSET + violation``.
 
     Args:
-        objectives, bounds, constraint, ref_point: as for :func:`minimize_pareto`. A single
+        objectives, bounds, constraint, ref_point, strict: as for :func:`minimize_pareto`. A single
             vector callable is first evaluated once at the box centre to learn ``k`` (one
             evaluation of the budget; the point joins the ``"all"`` archive).
         algorithm: one of ours (:data:`planner.optimize.ALGORITHMS`: ``tfho``, ``pso``, ...).
@@ -881,7 +891,7 @@ def weighted_sum_front(
     if not success:
         message += "; no feasible point found"
     return _result(
-        X, F, dim, k, ref_point, fronts, nfevs,
+        X, F, dim, k, ref_point, strict, fronts, nfevs,
         nfev=int(ev.nfev), n_gen=n_gen, algorithm=f"weighted-sum/{algorithm}", seed=seed,
         pop_size=pop_size, weights=_frozen(W.copy()), success=success, message=message,
     )

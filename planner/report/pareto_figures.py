@@ -84,8 +84,9 @@ def plot_front(
                 ax.scatter(truth[:, a], truth[:, b], s=2, color="0.8", label="true front")
         for i, (lab, res) in enumerate(series):
             ax.scatter(
-                res.F[:, a], res.F[:, b], s=16 if i == 0 else 30, marker=_MARKERS[i % 6],
-                facecolors="none" if i else None, label=lab, zorder=3 + i,
+                res.F[:, a], res.F[:, b], s=16 if i == 0 else 36, marker=_MARKERS[i % 6],
+                facecolors=f"C{i}" if i == 0 else "none", edgecolors=f"C{i}",
+                linewidths=1.3, label=lab, zorder=3 + i,
             )
         if knee and result.n_points:
             q = result.F[result.knee()]
