@@ -117,6 +117,7 @@ _ROUND1_TOLERANCES = (
     ("per_joint/reference_", 0.0, 5e-6),
     ("per_joint/gap_to_reference_s", 0.0, 1e-8),
     ("toppra/", 1e-4, 0.0),
+    ("checks/max_knot_error_rad", 0.0, 1e-12),
     ("checks/", 1e-6, 0.0),
 )
 
@@ -234,10 +235,27 @@ def test_unreachable_cartesian_waypoint_exits_2(tmp_path):
     assert "waypoint 3" in res.stderr and "unreachable" in res.stderr
 
 
+SLOW = "[limits]\nvelocity_deg_s = 1.0\n[search]\nupper_s = 4.0\n"
+
+
 def test_limits_with_no_feasible_timing_exit_2(tmp_path):
-    wp = _write(tmp_path, f"[waypoints]\n{JOINTS}\n[limits]\nvelocity_deg_s = 1.0\n")
+    wp = _write(tmp_path, f"[waypoints]\n{JOINTS}\n{SLOW}")
     res = _bad(tmp_path, "--robot", "ur5", "--waypoints", str(wp))
-    assert "no timing" in res.stderr
+    # the message names the box, the binding joint limit and the smallest violation
+    assert "no timing" in res.stderr and "binding: joint 1 velocity" in res.stderr
+
+
+def test_slow_limits_plan_in_the_default_box(tmp_path):
+    """Without upper_s the box grows with the distance: 1 deg/s plans (about a minute per
+    segment) instead of failing, and the plan is on the limit."""
+    wp = _write(tmp_path, f"[waypoints]\n{JOINTS}\n[limits]\nvelocity_deg_s = 1.0\n")
+    out = tmp_path / "slow"
+    res = _plan("--robot", "ur5", "--waypoints", str(wp), "--runs", "0", "--fes", "1500",
+                "--no-animation", "--out", str(out), cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    rep = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert rep["synchronized_coupled"]["feasible"] and rep["plan_total_s"] > 60.0
+    assert rep["checks"]["max_limit_ratio"]["velocity"] == pytest.approx(1.0, abs=1e-3)
 
 
 def test_any_robot_from_a_file_and_rerun_replaces_the_folder(tmp_path):
@@ -269,7 +287,7 @@ def test_any_robot_from_a_file_and_rerun_replaces_the_folder(tmp_path):
     assert np.max(np.abs(data[:, 13:19]) / np.array(lim["acceleration_rad_s2"])) <= 1 + 1e-9
     np.testing.assert_allclose(data[-1, 1:7], np.array(rep["waypoints_rad"])[3], atol=1e-9)
     # a failing run leaves the previous folder as it was
-    bad = _write(tmp_path, f"[waypoints]\n{JOINTS}\n[limits]\nvelocity_deg_s = 1.0\n")
+    bad = _write(tmp_path, f"[waypoints]\n{JOINTS}\n{SLOW}")
     res2 = _plan("--robot", "ur5", "--waypoints", str(bad), "--out", str(out), cwd=tmp_path)
     assert res2.returncode == 2
     assert (out / "report.json").is_file()

@@ -38,6 +38,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="output folder (default out/irb2600 or out/<robot>); replaced whole",
     )
+    parser.add_argument(
+        "--method",
+        choices=("auto", "353", "jerk-limited"),
+        default=None,
+        help="trajectory family: 353 (the 3-5-...-5-3 polynomials, the paper's), jerk-limited "
+        "(ruckig segments through searched knot states) or auto (default: jerk-limited when "
+        "acceleration and jerk limits are given, else 353; the paper's case: 353)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     parser.add_argument(
         "--limits",
@@ -209,13 +217,15 @@ def run(args: argparse.Namespace) -> int:
         from planner.case.waypoints import load_waypoints
         from planner.commands._common import load_robot
 
+        robot = load_robot(args.robot) if args.robot else None  # a bad name fails first
         spec = load_waypoints(args.waypoints)
-        robot_spec = args.robot or spec.robot
-        if robot_spec is None:
-            raise InputError(
-                f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in {args.waypoints}"
-            )
-        robot = load_robot(robot_spec)
+        if robot is None:
+            if spec.robot is None:
+                raise InputError(
+                    f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in "
+                    f"{args.waypoints}"
+                )
+            robot = load_robot(spec.robot)
         case = case_from_spec(robot, spec, robot_name=robot.name)
         out = args.out or Path("out") / Path(robot.name).stem
     progress = _Progress(

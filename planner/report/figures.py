@@ -63,7 +63,7 @@ def plot_joints(
     if velocity_limits is not None and np.allclose(velocity_limits, velocity_limits[0]):
         for sgn in (1, -1):
             axes[1].axhline(sgn * velocity_limits[0], color="k", ls="--", lw=0.8)
-    axes[0].legend(ncol=min(n, 6), fontsize=8, loc="best")
+    axes[0].legend(ncol=min(n, 6), fontsize=8, loc="upper right")
     axes[2].set_xlabel("time (s)")
     fig.suptitle(title or "Joint trajectories (3-5-3)")
     fig.tight_layout()
@@ -162,8 +162,8 @@ def plot_ablation(
     axz.set_ylabel("best total time t1 + t2 + t3 (s)")
     axz.set_title("mean best-so-far near the optimum")
     if any(curves.values()):
-        ax.legend(fontsize=8)
-        axz.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper right")
+        axz.legend(fontsize=8, loc="upper right")
     else:
         for a in (ax, axz):
             a.text(
@@ -208,7 +208,7 @@ def plot_toppra(
             ax.set_ylabel("velocity (rad/s)")
         if j // cols == rows - 1:
             ax.set_xlabel("time (s)")
-    axes[0][0].legend(fontsize=7)
+    axes[0][0].legend(fontsize=7, loc="upper right")
     fig.suptitle(title or "3-5-3 plan vs TOPP-RA: joint velocities")
     fig.tight_layout()
     return _save(fig, path)
