@@ -1,0 +1,994 @@
+"""The jerk-limited family's timing problem: search the knot states, ruckig does the rest.
+
+Decision vector (``dim = 2 (N - 2) n``): the inner knots' velocities and accelerations
+normalised by the limits, ``x = [V / vmax (N-2, n) row-major, A / amax (N-2, n) row-major]``,
+bounds ``[-1, 1]`` (or a smaller ``box``). Value: the total duration of the chain of ruckig
+segments (:class:`planner.trajectory.jerk_limited.JerkLimitedTrajectory`), or, when the
+candidate is infeasible, a graded penalty::
+
+    f(x) = total(x)                                     feasible
+    f(x) = T_bound + P0 + P1 * min(v(x), 1e6)           otherwise
+
+``v(x)`` is the summed relative violation: knot states that cannot be passed within the limits
+(ruckig would need a brake pre-profile, during which a limit is exceeded, or refuses the target;
+:func:`planner.trajectory.jerk_limited.knot_violation`), position-range excess over the range
+width (checked exactly on ruckig's position extrema), distance outside the box over its width,
+and for rows ruckig refuses although their states are admissible ``1 + mean |x|`` (so that
+the penalty decreases toward the rest states, which are always admissible). Such rows are never
+planned silently. ``T_bound`` (:attr:`KnotStateProblem.upper_bound`) is a proven upper bound of
+every feasible total: per segment and joint, braking from any admissible state takes at most
+``2 amax / jmax + vmax / amax`` and covers at most ``vmax`` times that, a rest-to-rest move of
+``D`` takes at most ``D / vmax + 2 (vmax / amax + amax / jmax)``, and every joint can then wait
+at rest, so every joint can finish the segment in any time above the sum; ruckig's synchronised
+time is at most the largest such sum. Infeasible values are therefore worse than any feasible
+one, and they decrease as the candidate approaches the feasible set.
+
+:func:`plan_jerk_limited` seeds, searches and polishes this problem (see docs/jerk-limited.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from planner.errors import InfeasibleError, InputError
+from planner.trajectory.jerk_limited import (
+    JerkLimitedBatch,
+    JerkLimitedTrajectory,
+    SegmentChain,
+    SegmentRefused,
+    validate_jerk_limits,
+)
+from planner.trajectory.limits import JointLimits
+
+__all__ = [
+    "KnotStateProblem",
+    "JerkLimitedPlan",
+    "StartPoint",
+    "SeedRun",
+    "plan_jerk_limited",
+    "project_states",
+    "START_NAMES",
+    "DEFAULT_MAX_FES",
+    "DEFAULT_POLISH_FES",
+    "DEFAULT_POLISH_EACH",
+    "spline_states",
+]
+
+_Arr = NDArray[np.float64]
+
+#: Relative safety margin kept from the knot-state boundary by projections and the polish, so
+#: that last-bit rounding can never make ruckig add a brake pre-profile.
+MARGIN = 1e-9
+#: Objective value of rows with NaN or inf entries.
+INVALID_VALUE = 1e12
+_VIOLATION_CAP = 1e6
+
+#: Default evaluation budget of the optimizer stage of :func:`plan_jerk_limited`.
+DEFAULT_MAX_FES = 600
+#: Default budget of the polish stage, in ruckig segment calls (one chain = N - 1 calls).
+DEFAULT_POLISH_FES = 14000
+#: Default polish budget per candidate in the polish's first phase (segment calls).
+DEFAULT_POLISH_EACH = 2500
+#: Named start states of :func:`plan_jerk_limited`.
+START_NAMES = ("poly353", "spline", "chord", "zero")
+
+
+def _limits_of(limits: JointLimits, n: int) -> tuple[_Arr, _Arr, _Arr]:
+    if not isinstance(limits, JointLimits):
+        raise InputError(f"limits must be a JointLimits, got {type(limits).__name__}")
+    if limits.n != n:
+        raise InputError(f"limits are for {limits.n} joints but waypoints have {n} joints")
+    return validate_jerk_limits(limits.velocity, limits.acceleration, limits.jerk, n)
+
+
+def project_states(
+    V: ArrayLike, A: ArrayLike, vmax: _Arr, amax: _Arr, jmax: _Arr, margin: float = MARGIN
+) -> tuple[_Arr, _Arr]:
+    """Nearest-by-shrinking admissible knot states: ``(..., n)`` -> ``(..., n)``.
+
+    Accelerations are clipped to ``(1 - margin)`` of what the limits allow
+    (``min(amax, sqrt(2 jmax vmax))``), then velocities shrunk so that ``|v| + a^2/(2 jmax)
+    <= (1 - margin) vmax``. Admissible states (with the margin) are returned unchanged.
+    """
+    V = np.asarray(V, dtype=float)
+    A = np.asarray(A, dtype=float)
+    acap = (1.0 - margin) * np.minimum(amax, np.sqrt(2.0 * jmax * vmax))
+    A2 = np.clip(A, -acap, acap)
+    vcap = np.maximum((1.0 - margin) * vmax - A2 * A2 / (2.0 * jmax), 0.0)
+    V2 = np.clip(V, -vcap, vcap)
+    return V2, A2
+
+
+class KnotStateProblem:
+    """Minimum total time of the jerk-limited family over the inner knot states.
+
+    Parameters
+    ----------
+    waypoints: ``(N, n)`` joint waypoints (rad), ``N >= 2``.
+    limits: :class:`JointLimits` with finite, positive ``velocity``, ``acceleration`` and
+        ``jerk`` (InputError otherwise); ``lower`` / ``upper`` (rad) are checked exactly on
+        every candidate and penalised.
+    box: ``None`` (bounds ``[-1, 1]`` on every normalised coordinate) or a ``(dim, 2)`` array
+        of (lower, upper) inside ``[-1, 1]``: a sub-box, e.g. around a good start.
+    penalty_base, penalty_scale: ``P0``, ``P1`` of the penalty (see the module docstring).
+
+    Callable: ``problem(X (m, dim)) -> (m,)`` values (finite always). ``nfev`` counts rows.
+    """
+
+    def __init__(
+        self,
+        waypoints: ArrayLike,
+        limits: JointLimits,
+        box: ArrayLike | None = None,
+        penalty_base: float = 1e3,
+        penalty_scale: float = 1e3,
+    ) -> None:
+        w = np.asarray(waypoints, dtype=float)
+        if w.ndim != 2 or w.shape[0] < 2:
+            raise InputError(
+                f"waypoints must have shape (N, n) with N >= 2 points (rad), got shape {w.shape}"
+            )
+        N, n = w.shape
+        vmax, amax, jmax = _limits_of(limits, n)
+        self.chain = SegmentChain(w, vmax, amax, jmax)
+        self.waypoints = self.chain.waypoints
+        self.limits = limits
+        self.vmax, self.amax, self.jmax = vmax, amax, jmax
+        self.n_joints = n
+        self.n_waypoints = N
+        dim = 2 * (N - 2) * n
+        self._dim = dim
+        if box is None:
+            b = np.tile([-1.0, 1.0], (dim, 1))
+        else:
+            b = np.asarray(box, dtype=float)
+            if b.shape != (dim, 2):
+                raise InputError(f"box must be None or a ({dim}, 2) array, got shape {b.shape}")
+            if (
+                not np.all(np.isfinite(b))
+                or np.any(b[:, 0] >= b[:, 1])
+                or np.any(b[:, 0] < -1.0)
+                or np.any(b[:, 1] > 1.0)
+            ):
+                raise InputError(
+                    "box rows must satisfy -1 <= lower < upper <= 1 (normalised knot states)"
+                )
+            b = b.copy()
+        self.bounds = b
+        self._width = b[:, 1] - b[:, 0]
+        for name, value in (("penalty_base", penalty_base), ("penalty_scale", penalty_scale)):
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be finite and > 0, got {value!r}")
+        self.penalty_base = float(penalty_base)
+        self.penalty_scale = float(penalty_scale)
+        lo = limits.lower if limits.lower is not None else np.full(n, -np.inf)
+        up = limits.upper if limits.upper is not None else np.full(n, np.inf)
+        self.lower, self.upper = lo, up
+        self.has_position = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(up)))
+        span = up - lo
+        self._span = np.where(np.isfinite(span) & (span > 0), span, 1.0)
+        self.upper_bound = self._bound()
+        self.nfev = 0
+
+    # ---- shape ----------------------------------------------------------------------------
+    @property
+    def dim(self) -> int:
+        """Number of decision variables ``2 (N - 2) n``."""
+        return self._dim
+
+    def _bound(self) -> float:
+        """Proven upper bound of every feasible total (s), see the module docstring."""
+        v, a, j = self.vmax, self.amax, self.jmax
+        c = v / a + a / j
+        t_stop = a / j + c
+        dq = np.abs(np.diff(self.waypoints, axis=0))  # (N-1, n)
+        per = 4.0 * t_stop + dq / v + 2.0 * c
+        return float(per.max(axis=1).sum()) if per.size else 0.0
+
+    def decode(self, x: ArrayLike) -> tuple[_Arr, _Arr]:
+        """``x (dim,)`` -> ``(knot_velocities (N-2, n) rad/s, knot_accelerations (N-2, n)
+        rad/s^2)``."""
+        xa = np.asarray(x, dtype=float).reshape(-1)
+        if xa.shape != (self._dim,):
+            raise InputError(f"x must have {self._dim} entries, got shape {np.shape(x)}")
+        h = self._dim // 2
+        shape = (self.n_waypoints - 2, self.n_joints)
+        return xa[:h].reshape(shape) * self.vmax, xa[h:].reshape(shape) * self.amax
+
+    def encode(self, knot_velocities: ArrayLike, knot_accelerations: ArrayLike) -> _Arr:
+        """Inverse of :meth:`decode`: ``(N-2, n)`` states -> ``x (dim,)``."""
+        shape = (self.n_waypoints - 2, self.n_joints)
+        V = np.asarray(knot_velocities, dtype=float).reshape(shape)
+        A = np.asarray(knot_accelerations, dtype=float).reshape(shape)
+        return np.concatenate([(V / self.vmax).ravel(), (A / self.amax).ravel()])
+
+    def _rows(self, X: ArrayLike) -> tuple[_Arr, NDArray[np.bool_]]:
+        a = np.asarray(X, dtype=float)
+        if a.ndim == 1:
+            a = a[None, :]
+        if a.ndim != 2 or a.shape[1] != self._dim:
+            raise InputError(
+                f"knot-state candidates must have shape (m, {self._dim}), got {a.shape}"
+            )
+        ok = np.all(np.isfinite(a), axis=1)
+        if not ok.all():
+            a = np.where(ok[:, None], a, 0.0)
+        return a, ok
+
+    # ---- evaluation -----------------------------------------------------------------------
+    def evaluate(self, X: ArrayLike) -> tuple[_Arr, _Arr, JerkLimitedBatch]:
+        """``(totals (m,) s (NaN where infeasible), violation (m,), batch)`` of ``(m, dim)``."""
+        a, ok = self._rows(X)
+        m = a.shape[0]
+        h = self._dim // 2
+        shape = (m, self.n_waypoints - 2, self.n_joints)
+        V = a[:, :h].reshape(shape) * self.vmax
+        A = a[:, h:].reshape(shape) * self.amax
+        batch = self.chain.batch(V, A, position_range=self.has_position)
+        self.nfev += m
+        viol = batch.knot_violation.copy()
+        if batch.refused.any():
+            grade = 1.0 + np.abs(a).mean(axis=1) if self._dim else np.ones(m)
+            viol = np.where(batch.refused, viol + grade, viol)
+        if self.has_position and batch.q_min is not None:
+            ex = np.maximum(self.lower - batch.q_min, 0.0) + np.maximum(
+                batch.q_max - self.upper, 0.0
+            )
+            pv = np.where(np.isfinite(ex), ex, 0.0) / self._span
+            viol = viol + pv.sum(axis=1)
+        lb, ub = self.bounds[:, 0], self.bounds[:, 1]
+        out = np.maximum(lb - a, 0.0) + np.maximum(a - ub, 0.0)
+        if out.any():
+            viol = viol + (out / self._width).sum(axis=1)
+        viol = np.where(ok, viol, np.inf)
+        totals = np.where(viol <= 0.0, batch.totals, np.nan)
+        return totals, viol, batch
+
+    def __call__(self, X: ArrayLike) -> _Arr:
+        """Penalised objective: ``(m, dim)`` -> ``(m,)`` (s; see the module docstring)."""
+        totals, viol, _ = self.evaluate(X)
+        pen = self.upper_bound + self.penalty_base + self.penalty_scale * np.minimum(
+            viol, _VIOLATION_CAP
+        )
+        f = np.where(viol <= 0.0, totals, pen)
+        return np.where(np.isfinite(viol), f, INVALID_VALUE)
+
+    def violation(self, X: ArrayLike) -> _Arr:
+        """``(m,)`` summed relative violation; 0 iff feasible, inf for non-finite rows."""
+        return self.evaluate(X)[1]
+
+    def is_feasible(self, X: ArrayLike) -> NDArray[np.bool_]:
+        """``(m,)`` True where the chain is built, admissible, inside the box and the range."""
+        return self.violation(X) <= 0.0
+
+    def totals(self, X: ArrayLike) -> _Arr:
+        """``(m,)`` total times (s), NaN where infeasible."""
+        return self.evaluate(X)[0]
+
+    def trajectory(self, x: ArrayLike) -> JerkLimitedTrajectory:
+        """The :class:`JerkLimitedTrajectory` of one candidate ``x (dim,)``."""
+        V, A = self.decode(x)
+        return JerkLimitedTrajectory(self.waypoints, V, A, self.vmax, self.amax, self.jmax)
+
+    # ---- the admissible reparametrisation used by the polish -----------------------------
+    def _reparam(self) -> tuple[_Arr, _Arr]:
+        """``r = amax^2 / (2 jmax vmax)`` and the acceleration cap ``wcap`` (normalised)."""
+        r = self.amax**2 / (2.0 * self.jmax * self.vmax)
+        wcap = np.minimum(1.0, np.sqrt((1.0 - MARGIN) / r))
+        return r, wcap
+
+    def to_admissible(self, y: ArrayLike) -> _Arr:
+        """Map ``y in [-1, 1]^dim`` onto admissible normalised states ``x`` (smooth, onto).
+
+        ``w = y_w wcap``, ``u = y_u (1 - margin - r w^2)``: every ``y`` in the box gives knot
+        states that ruckig passes without a brake (the polish searches in ``y``).
+        """
+        y = np.clip(np.asarray(y, dtype=float), -1.0, 1.0)
+        h = self._dim // 2
+        r, wcap = self._reparam()
+        k = self.n_waypoints - 2
+        yu = y[..., :h].reshape(*y.shape[:-1], k, self.n_joints)
+        yw = y[..., h:].reshape(*y.shape[:-1], k, self.n_joints)
+        w = yw * wcap
+        u = yu * np.maximum(1.0 - MARGIN - r * w * w, 0.0)
+        return np.concatenate(
+            [u.reshape(*y.shape[:-1], h), w.reshape(*y.shape[:-1], h)], axis=-1
+        )
+
+    def from_admissible(self, x: ArrayLike) -> _Arr:
+        """Inverse of :meth:`to_admissible` for admissible ``x`` (others are projected)."""
+        V, A = self.decode(x)
+        V, A = project_states(V, A, self.vmax, self.amax, self.jmax)
+        u, w = V / self.vmax, A / self.amax
+        r, wcap = self._reparam()
+        den = 1.0 - MARGIN - r * w * w
+        with np.errstate(divide="ignore", invalid="ignore"):
+            yu = np.where(den > 0, u / den, 0.0)
+        yw = w / wcap
+        return np.clip(np.concatenate([yu.ravel(), yw.ravel()]), -1.0, 1.0)
+
+    def __repr__(self) -> str:
+        return (
+            f"KnotStateProblem(N={self.n_waypoints}, n={self.n_joints}, dim={self._dim}, "
+            f"upper_bound={self.upper_bound:.6g} s)"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class StartPoint:
+    """One start state of the search: ``name``, ``x (dim,)``, ``total_s`` (NaN if infeasible)."""
+
+    name: str
+    x: _Arr
+    total_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class SeedRun:
+    """One optimizer + polish run: RNG ``seed``, best ``total_s`` and the ``stage`` that found
+    it, evaluations ``nfev`` (chains) and ``segments`` (ruckig calls), ``compute_s`` (wall)."""
+
+    seed: int
+    total_s: float
+    optimizer_total_s: float
+    stage: str
+    nfev: int
+    segments: int
+    compute_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class JerkLimitedPlan:
+    """Result of :func:`plan_jerk_limited` (SI units).
+
+    Attributes
+    ----------
+    trajectory: the best :class:`JerkLimitedTrajectory`. total_s: its duration (s).
+    x: ``(dim,)`` its normalised decision vector. knot_velocities, knot_accelerations:
+        ``(N-2, n)`` (rad/s, rad/s^2). segment_durations: ``(N-1,)`` s.
+    stop_total_s: ruckig stopping at every waypoint (zero knot states), for comparison.
+    starts: the start states tried and their totals. runs: one :class:`SeedRun` per RNG seed.
+    stage: what found the best (``"start:<name>"``, ``"optimizer"`` or ``"polish"``).
+    best_seed: the RNG seed of the best run. algorithm: optimizer name. nfev: chains evaluated
+    (all stages). segments: ruckig segment calls. compute_s, cpu_s: wall and CPU time (s).
+    """
+
+    trajectory: JerkLimitedTrajectory
+    total_s: float
+    x: _Arr
+    knot_velocities: _Arr
+    knot_accelerations: _Arr
+    segment_durations: _Arr
+    stop_total_s: float
+    starts: tuple[StartPoint, ...]
+    runs: tuple[SeedRun, ...]
+    stage: str
+    best_seed: int
+    algorithm: str
+    nfev: int
+    segments: int
+    compute_s: float
+    cpu_s: float
+    notes: tuple[str, ...] = field(default=())
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready summary (no arrays of samples)."""
+        return {
+            "total_s": self.total_s,
+            "stop_total_s": self.stop_total_s,
+            "segment_durations_s": self.segment_durations.tolist(),
+            "knot_velocities_rad_s": self.knot_velocities.tolist(),
+            "knot_accelerations_rad_s2": self.knot_accelerations.tolist(),
+            "stage": self.stage,
+            "best_seed": self.best_seed,
+            "algorithm": self.algorithm,
+            "starts": [{"name": s.name, "total_s": s.total_s} for s in self.starts],
+            "runs": [
+                {
+                    "seed": r.seed,
+                    "total_s": r.total_s,
+                    "optimizer_total_s": r.optimizer_total_s,
+                    "stage": r.stage,
+                    "nfev": r.nfev,
+                    "segments": r.segments,
+                    "compute_s": r.compute_s,
+                }
+                for r in self.runs
+            ],
+            "nfev": self.nfev,
+            "segments": self.segments,
+            "compute_s": self.compute_s,
+            "cpu_s": self.cpu_s,
+            "notes": list(self.notes),
+        }
+
+
+# --------------------------------------------------------------------------------------------
+# Start states
+# --------------------------------------------------------------------------------------------
+
+
+def _stop_durations(problem: KnotStateProblem) -> _Arr:
+    k = problem.n_waypoints - 2
+    z = np.zeros((k, problem.n_joints))
+    return np.asarray(problem.chain.durations(z, z), dtype=float)
+
+
+def _dwell_mask(w: _Arr) -> NDArray[np.bool_]:
+    """``(N-2, n)`` True at inner knots next to a zero-length move of that joint... any joint
+    whose waypoint repeats on either side keeps rest there (a dwell)."""
+    same = np.all(np.diff(w, axis=0) == 0.0, axis=1)  # (N-1,) segment is a dwell
+    inner = np.zeros(w.shape[0] - 2, dtype=bool)
+    for i in range(1, w.shape[0] - 1):
+        inner[i - 1] = same[i - 1] or same[i]
+    return inner
+
+
+def _start_poly353(problem: KnotStateProblem) -> tuple[_Arr, _Arr] | None:
+    """Knot states of the time-optimal shared-duration 3-5-3 plan (N = 4 only)."""
+    if problem.n_waypoints != 4:
+        return None
+    from planner.trajectory.poly353 import Trajectory353
+    from planner.trajectory.timing import CoupledTimingProblem, reference_optimum
+
+    # a coarse grid is plenty for a start (the polish of reference_optimum still runs)
+    ref = reference_optimum(
+        CoupledTimingProblem(problem.waypoints, problem.limits), grid=12, n_seeds=3
+    )
+    if not ref.feasible:
+        return None
+    tr = Trajectory353(problem.waypoints, ref.durations)
+    k = tr.knots
+    return tr.evaluate(k, 1)[1:-1], tr.evaluate(k, 2)[1:-1]
+
+
+def spline_states(waypoints: _Arr, knot_times: _Arr) -> tuple[_Arr, _Arr]:
+    """Inner knot velocities and accelerations of the clamped C2 cubic spline.
+
+    ``waypoints (N, n)`` rad, ``knot_times (N,)`` s strictly increasing; zero velocity at both
+    ends (clamped). Returns ``(V (N-2, n), A (N-2, n))``: the slopes solve the usual tridiagonal
+    system ``h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1} = 3 (h_i d_{i-1} + h_{i-1}
+    d_i)`` (``h`` the knot spacings, ``d`` the chord slopes); the acceleration at knot ``i`` is
+    ``(6 d_i - 4 m_i - 2 m_{i+1}) / h_i``. Same values as ``scipy.interpolate.CubicSpline(...,
+    bc_type="clamped")``, ~10x cheaper.
+    """
+    from scipy.linalg import solve_banded
+
+    w = np.asarray(waypoints, dtype=float)
+    tk = np.asarray(knot_times, dtype=float)
+    N = w.shape[0]
+    h = np.diff(tk)
+    dl = np.diff(w, axis=0) / h[:, None]
+    hm, hp = h[:-1], h[1:]
+    ab = np.zeros((3, N - 2))
+    ab[1] = 2.0 * (hm + hp)
+    ab[0, 1:] = hm[:-1]
+    ab[2, :-1] = hp[1:]
+    rhs = 3.0 * (hp[:, None] * dl[:-1] + hm[:, None] * dl[1:])
+    m = solve_banded((1, 1), ab, rhs)
+    M = np.concatenate([m, np.zeros((1, w.shape[1]))])
+    acc = (6.0 * dl[1:] - 4.0 * M[:-1] - 2.0 * M[1:]) / hp[:, None]
+    return m, acc
+
+
+#: Time factors of the spline start's first scan (times the stop plan's segment durations).
+SPLINE_ALPHAS = (0.4, 0.5, 0.6, 0.7, 0.8, 1.0)
+
+
+def _start_spline(
+    problem: KnotStateProblem, d_stop: _Arr, dwell: NDArray[np.bool_], budget: int
+) -> tuple[_Arr, float]:
+    """The clamped-spline start with its segment times searched.
+
+    The spline through the waypoints is timed by ``alpha`` x the stop plan's segment durations
+    (a scan over :data:`SPLINE_ALPHAS`), then per-segment factors are refined by Nelder-Mead
+    on their logarithms (``budget`` chains); its knot states, projected onto the admissible
+    set, are the start. Returns ``(x (dim,), total_s)``.
+    """
+    w = problem.waypoints
+    floor = 1e-6 * max(float(d_stop.sum()), 1e-3)
+    base = np.maximum(d_stop, floor)
+
+    def states(logf: _Arr) -> _Arr:
+        d = base * np.exp(logf)
+        V, A = spline_states(w, np.concatenate([[0.0], np.cumsum(d)]))
+        V = np.where(dwell[:, None], 0.0, V)
+        A = np.where(dwell[:, None], 0.0, A)
+        V, A = project_states(V, A, problem.vmax, problem.amax, problem.jmax)
+        return problem.encode(V, A)
+
+    def total(logf: _Arr) -> float:
+        t = problem.totals(states(logf)[None])[0]
+        return float(t) if math.isfinite(t) else math.inf
+
+    nseg = problem.n_waypoints - 1
+    scan = [(total(np.full(nseg, math.log(a))), a) for a in SPLINE_ALPHAS]
+    f0, a0 = min(scan)
+    z0 = np.full(nseg, math.log(a0))
+    if budget > 0 and math.isfinite(f0):
+        z, f, _ = _nelder_mead(total, z0, np.full(nseg, 0.1), budget, lo=-4.0, hi=2.0)
+        if f < f0:
+            z0, f0 = z, f
+    return states(z0), f0
+
+
+def _start_chord(problem: KnotStateProblem, d_stop: _Arr) -> tuple[_Arr, _Arr]:
+    """Velocity along the chord of the neighbours over the stop plan's time, zero acceleration;
+    zero where the joint reverses direction at the knot."""
+    w = problem.waypoints
+    span = (d_stop[1:] + d_stop[:-1])[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        V = np.where(span > 0, (w[2:] - w[:-2]) / span, 0.0)
+    same_sign = np.sign(w[2:] - w[1:-1]) * np.sign(w[1:-1] - w[:-2]) > 0
+    V = np.where(same_sign, V, 0.0)
+    return V, np.zeros_like(V)
+
+
+def _starts(
+    problem: KnotStateProblem, names, spline_fes: int = 0
+) -> tuple[list[StartPoint], _Arr]:
+    d_stop = _stop_durations(problem)
+    dwell = _dwell_mask(problem.waypoints)
+    out: list[tuple[str, _Arr]] = []
+    for item in names:
+        if problem.dim == 0:  # N = 2: nothing to choose, rest-to-rest
+            out = [("zero", np.zeros(0))]
+            break
+        if not isinstance(item, str):
+            x = np.asarray(item, dtype=float).reshape(-1)
+            if x.shape != (problem.dim,):
+                raise InputError(
+                    f"a start given as an array must have {problem.dim} entries (normalised "
+                    f"knot states), got shape {np.shape(item)}"
+                )
+            out.append(("given", x))
+            continue
+        if item not in START_NAMES:
+            raise InputError(f"unknown start {item!r}; expected one of {START_NAMES} or arrays")
+        if item == "zero":
+            out.append(("zero", np.zeros(problem.dim)))
+            continue
+        if item == "poly353":
+            st = _start_poly353(problem)
+            cands = [] if st is None else [("poly353", st)]
+        elif item == "spline":
+            x, _ = _start_spline(problem, d_stop, dwell, spline_fes)
+            out.append(("spline", x))
+            continue
+        else:
+            cands = [("chord", _start_chord(problem, d_stop))]
+        for name, (V, A) in cands:
+            V = np.where(dwell[:, None], 0.0, V)
+            A = np.where(dwell[:, None], 0.0, A)
+            V, A = project_states(V, A, problem.vmax, problem.amax, problem.jmax)
+            out.append((name, problem.encode(V, A)))
+    if not out:
+        raise InputError("starts must name at least one start state")
+    X = np.array([x for _, x in out]).reshape(len(out), problem.dim)
+    totals = problem.totals(X)
+    pts = [StartPoint(name, x, float(t)) for (name, x), t in zip(out, totals, strict=True)]
+    return pts, d_stop
+
+
+def _scales(problem: KnotStateProblem, X: _Arr, d_stop: _Arr) -> _Arr:
+    """Per-coordinate scale ``(dim,)`` of the normalised states (velocity: a characteristic
+    velocity of the joint over vmax; acceleration: 1)."""
+    k, n = problem.n_waypoints - 2, problem.n_joints
+    h = problem.dim // 2
+    if k == 0:
+        return np.zeros(0)
+    dq = np.abs(np.diff(problem.waypoints, axis=0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chord = np.where(d_stop[:, None] > 0, dq / d_stop[:, None], 0.0).max(axis=0)
+    seen = np.abs(X[:, :h]).reshape(X.shape[0], k, n).max(axis=(0, 1)) * problem.vmax
+    vchar = np.maximum(2.0 * chord, seen)
+    su = np.clip(vchar / problem.vmax, 1e-6, 1.0)
+    return np.concatenate([np.tile(su, k), np.ones(h)])
+
+
+# --------------------------------------------------------------------------------------------
+# Polish: block Nelder-Mead in the admissible parametrisation
+# --------------------------------------------------------------------------------------------
+
+
+class _Local:
+    """The current chain in the admissible parametrisation ``y`` and its segment times.
+
+    ``seg`` holds the time of every segment (position-range excess added as a penalty); a
+    block of consecutive inner knots is re-evaluated on the segments it touches only.
+    """
+
+    def __init__(self, problem: KnotStateProblem, y: _Arr) -> None:
+        self.p = problem
+        self.k = problem.n_waypoints - 2
+        self.n = problem.n_joints
+        self.r, self.wcap = problem._reparam()
+        self.y = np.clip(y, -1.0, 1.0).copy()
+        x = problem.to_admissible(self.y)
+        V, A = problem.decode(x)
+        self.V, self.A = problem.chain.states(V, A)
+        seg = self._segments(0, problem.n_waypoints - 1, self.V, self.A)
+        self.seg = seg
+
+    def _segments(self, s0: int, s1: int, V: list, A: list) -> list[float]:
+        """Times of segments ``s0 .. s1 - 1`` for the full state lists ``V``, ``A``."""
+        p = self.p
+        chain = p.chain
+        out = []
+        for s in range(s0, s1):
+            try:
+                d = chain.segment(s, V[s], A[s], V[s + 1], A[s + 1])
+            except SegmentRefused:
+                return [math.inf] * (s1 - s0)
+            if p.has_position:
+                ext = chain.ruckig_trajectory.position_extrema
+                lo = np.array([e.min for e in ext])
+                hi = np.array([e.max for e in ext])
+                ex = np.maximum(p.lower - lo, 0.0) + np.maximum(hi - p.upper, 0.0)
+                if np.any(ex > 0):
+                    d = d + p.upper_bound + 1e3 * float((ex / p._span).sum())
+            out.append(d)
+        return out
+
+    @property
+    def total(self) -> float:
+        return float(sum(self.seg))
+
+    @property
+    def x(self) -> _Arr:
+        return self.p.to_admissible(self.y)
+
+    def block(self, knots: range) -> tuple[_Arr, _Arr, object]:
+        """Start ``yb``, per-coordinate scale index and the cost function of a block of
+        consecutive inner knots (0-based); ``yb`` = the block's velocities then accelerations.
+        """
+        n, h = self.n, self.k * self.n
+        i0, i1 = knots[0], knots[-1] + 1
+        iu = np.arange(i0 * n, i1 * n)
+        idx = np.concatenate([iu, h + iu])
+        nb = iu.size
+        vm = np.tile(self.p.vmax, i1 - i0)
+        am = np.tile(self.p.amax, i1 - i0)
+        r = np.tile(self.r, i1 - i0)
+        wc = np.tile(self.wcap, i1 - i0)
+        V, A = list(self.V), list(self.A)
+        s0, s1 = i0, i1 + 1  # segments touching full knots i0 + 1 .. i1
+        margin = 1.0 - MARGIN
+
+        def cost(yb: _Arr) -> tuple[float, list, list, list]:
+            w = yb[nb:] * wc
+            u = yb[:nb] * np.maximum(margin - r * w * w, 0.0)
+            vv = (u * vm).tolist()
+            aa = (w * am).tolist()
+            for b in range(i1 - i0):
+                V[i0 + 1 + b] = vv[b * n : (b + 1) * n]
+                A[i0 + 1 + b] = aa[b * n : (b + 1) * n]
+            seg = self._segments(s0, s1, V, A)
+            return float(sum(seg)), seg, V[i0 + 1 : i1 + 1], A[i0 + 1 : i1 + 1]
+
+        return self.y[idx].copy(), idx, cost
+
+    def accept(self, knots: range, idx: _Arr, yb: _Arr, seg: list, vb: list, ab: list) -> None:
+        i0, i1 = knots[0], knots[-1] + 1
+        self.y[idx] = yb
+        self.V[i0 + 1 : i1 + 1] = vb
+        self.A[i0 + 1 : i1 + 1] = ab
+        self.seg[i0 : i1 + 1] = seg
+
+
+def _nelder_mead(f, x0: _Arr, step: _Arr, max_fev: int, lo: float = -1.0, hi: float = 1.0):
+    """Adaptive Nelder-Mead (Gao and Han 2012 coefficients) in a box, deterministic.
+
+    ``f(x) -> float``; points are clipped into ``[lo, hi]``. Returns ``(x, fx, nfev)``.
+    """
+    d = x0.size
+    alpha, gamma = 1.0, 1.0 + 2.0 / d
+    rho, sigma = 0.75 - 1.0 / (2.0 * d), 1.0 - 1.0 / d
+    sim = np.empty((d + 1, d))
+    sim[0] = x0
+    for i in range(d):
+        p = x0.copy()
+        s = step[i]
+        p[i] = p[i] + s if p[i] + s <= hi else p[i] - s
+        sim[i + 1] = p
+    fs = [f(p) for p in sim]
+    nfev = d + 1
+    order = sorted(range(d + 1), key=fs.__getitem__)
+    sim = sim[order]
+    fs = [fs[i] for i in order]
+    total = sim.sum(axis=0)
+    while nfev < max_fev:
+        if not math.isfinite(fs[0]):
+            break
+        if fs[-1] - fs[0] <= 1e-13 * max(1.0, abs(fs[0])):
+            break
+        worst = sim[-1]
+        c = (total - worst) / d
+        xr = np.clip(c + alpha * (c - worst), lo, hi)
+        fr = f(xr)
+        nfev += 1
+        if fr < fs[0]:
+            xe = np.clip(c + gamma * (xr - c), lo, hi)
+            fe = f(xe)
+            nfev += 1
+            new, fnew = (xe, fe) if fe < fr else (xr, fr)
+        elif fr < fs[-2]:
+            new, fnew = xr, fr
+        else:
+            xc = np.clip(c + rho * ((xr if fr < fs[-1] else worst) - c), lo, hi)
+            fc = f(xc)
+            nfev += 1
+            if fc < min(fr, fs[-1]):
+                new, fnew = xc, fc
+            else:
+                sim[1:] = sim[0] + sigma * (sim[1:] - sim[0])
+                fs = [fs[0]] + [f(p) for p in sim[1:]]
+                nfev += d
+                order = sorted(range(d + 1), key=fs.__getitem__)
+                sim = sim[order]
+                fs = [fs[i] for i in order]
+                total = sim.sum(axis=0)
+                if np.abs(sim[1:] - sim[0]).max() < 1e-13:
+                    break
+                continue
+        # insert the new point in sorted position, drop the worst
+        total += new - worst
+        pos = d
+        while pos > 0 and fs[pos - 1] > fnew:
+            pos -= 1
+        if pos < d:
+            sim[pos + 1 :] = sim[pos:-1].copy()
+            fs[pos + 1 :] = fs[pos:-1]
+        sim[pos] = new
+        fs[pos] = fnew
+    return sim[0].copy(), float(fs[0]), nfev
+
+
+def _polish(
+    problem: KnotStateProblem, x: _Arr, scale: _Arr, budget: int, step: float = 0.2
+) -> tuple[_Arr, float]:
+    """Block Nelder-Mead on the segments touched by up to two consecutive inner knots at a
+    time, in the admissible parametrisation (every point is brake-free), restarted with
+    smaller simplices while the budget (ruckig segment calls) lasts. Returns the best
+    admissible ``x`` and its total (s)."""
+    k = problem.n_waypoints - 2
+    if k == 0:
+        return x, float(problem.totals(x[None])[0])
+    loc = _Local(problem, problem.from_admissible(x))
+    blocks = [range(0, k)] if k <= 2 else [range(i, i + 2) for i in range(k - 1)]
+    calls0 = problem.chain.calls
+    rel = step
+    while rel > 1e-6:
+        spent = problem.chain.calls - calls0
+        if spent >= budget:
+            break
+        before = loc.total
+        per_round = (budget - spent) if len(blocks) == 1 else max(1, (budget - spent) // 3)
+        for bi, knots in enumerate(blocks):
+            left = budget - (problem.chain.calls - calls0)
+            if left <= 0:
+                break
+            nseg = len(knots) + 1
+            yb, idx, cost = loc.block(knots)
+            stp = rel * np.maximum(np.abs(yb), scale[idx])
+            base = float(sum(loc.seg[knots[0] : knots[-1] + 2]))
+            found: dict = {}
+
+            def f(z, cost=cost, found=found):
+                c, seg, vb, ab = cost(z)
+                if c < found.get("c", math.inf):
+                    found.update(c=c, z=z.copy(), seg=seg, vb=[list(v) for v in vb],
+                                 ab=[list(a) for a in ab])
+                return c
+
+            fev = max(2 * yb.size + 2, per_round // (nseg * (len(blocks) - bi)) if
+                      len(blocks) > 1 else left // nseg)
+            _nelder_mead(f, yb, stp, fev)
+            if found.get("c", math.inf) < base:
+                loc.accept(knots, idx, found["z"], found["seg"], found["vb"], found["ab"])
+        gain = before - loc.total
+        rel *= 0.5 if gain < 1e-9 * max(before, 1.0) else 0.7
+    return loc.x, loc.total
+
+
+# --------------------------------------------------------------------------------------------
+# The planner
+# --------------------------------------------------------------------------------------------
+
+
+def _optimizer_box(
+    problem: KnotStateProblem, X: _Arr, scale: _Arr, radius: float
+) -> _Arr:
+    """``(dim, 2)`` box: the hull of the start states ``X (k, dim)``, widened by ``radius`` x
+    the per-coordinate scale, inside ``[-1, 1]``."""
+    half = radius * scale
+    lo = np.maximum(X.min(axis=0) - half, -1.0)
+    hi = np.minimum(X.max(axis=0) + half, 1.0)
+    hi = np.maximum(hi, np.minimum(lo + 1e-9, 1.0))
+    lo = np.minimum(lo, hi - 1e-9)
+    return np.stack([lo, hi], axis=1)
+
+
+def plan_jerk_limited(
+    waypoints: ArrayLike,
+    limits: JointLimits,
+    algorithm: str = "tfho",
+    max_fes: int = DEFAULT_MAX_FES,
+    seed: int = 0,
+    seeds: list[int] | tuple[int, ...] | None = None,
+    polish: bool = True,
+    pop_size: int = 20,
+    starts=START_NAMES,
+    box_radius: float = 0.05,
+    polish_fes: int = DEFAULT_POLISH_FES,
+    polish_each: int = DEFAULT_POLISH_EACH,
+    polish_starts: int = 4,
+    spline_fes: int | None = None,
+    **options,
+) -> JerkLimitedPlan:
+    """Plan the jerk-limited via-point trajectory of minimum total time.
+
+    Stages (docs/jerk-limited.md has the measurements behind the defaults):
+
+    1. start states (``starts``): names from :data:`START_NAMES` — ``"poly353"`` (N = 4: the
+       knot states of the time-optimal shared-duration 3-5-3 plan under the same limits),
+       ``"spline"`` (a clamped cubic spline through the waypoints with its segment times
+       searched), ``"chord"`` (velocity along the neighbours' chord, zero acceleration),
+       ``"zero"`` (stop at every waypoint) — and/or ``(dim,)`` arrays of normalised states;
+    2. the optimizer (:func:`planner.optimize.minimize`, ``algorithm``, ``pop_size``,
+       ``max_fes`` chains, ``**options``) on a :class:`KnotStateProblem` whose box is the hull
+       of the feasible starts widened by ``box_radius`` x a per-coordinate scale
+       (``max_fes = 0`` skips it);
+    3. the polish (``polish``): block Nelder-Mead in the admissible parametrisation from the
+       optimizer's result and the best ``polish_starts - 1`` starts, ``polish_each`` ruckig
+       segment calls each, then the best one continues until ``polish_fes`` calls in all are
+       spent.
+
+    ``seed`` is the optimizer's RNG seed; ``seeds`` runs stages 2-3 once per seed and keeps
+    the best (the starts' polishes are shared). Deterministic per seed. Raises
+    :class:`InputError` for bad input (limits missing, ...) and :class:`InfeasibleError` when
+    no feasible plan was found (e.g. a position range that every candidate leaves).
+    """
+    from planner.optimize import minimize
+
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    problem = KnotStateProblem(waypoints, limits)
+    for name, value in (("max_fes", max_fes), ("polish_fes", polish_fes),
+                        ("polish_each", polish_each)):
+        if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
+            raise InputError(f"{name} must be an integer >= 0, got {value!r}")
+    if not isinstance(polish_starts, (int, np.integer)) or polish_starts < 1:
+        raise InputError(f"polish_starts must be an integer >= 1, got {polish_starts!r}")
+    if not (isinstance(box_radius, (int, float)) and 0 < box_radius <= 2):
+        raise InputError(f"box_radius must be in (0, 2], got {box_radius!r}")
+    if spline_fes is None:
+        spline_fes = 40 * problem.n_waypoints
+    run_seeds = [int(seed)] if seeds is None else [int(s) for s in seeds]
+    if not run_seeds:
+        raise InputError("seeds must hold at least one integer seed")
+    if isinstance(starts, str):
+        starts = (starts,)
+    pts, d_stop = _starts(problem, list(starts), spline_fes)
+    stop_total = float(d_stop.sum())
+    dim = problem.dim
+    X = np.array([p.x for p in pts]).reshape(len(pts), dim)
+    feas = np.array([math.isfinite(p.total_s) for p in pts])
+    notes: list[str] = []
+    if not feas.any():
+        notes.append("no start state was feasible (position range?); the search starts from "
+                     "the least violating one")
+    ranked = sorted(
+        (i for i in range(len(pts)) if feas[i]), key=lambda i: (pts[i].total_s, i)
+    )
+    scale = _scales(problem, X[feas] if feas.any() else X, d_stop)
+    best_f, best_x, best_stage, best_seed = math.inf, X[0], "none", run_seeds[0]
+    if ranked:
+        i = ranked[0]
+        best_f, best_x, best_stage = pts[i].total_s, pts[i].x, f"start:{pts[i].name}"
+    do_polish = polish and dim > 0 and polish_fes > 0
+    # phase A of the polish from the starts: the same for every seed, done once
+    polished: list[tuple[float, _Arr, str]] = []
+    n_start_polish = max(polish_starts - (1 if max_fes > 0 else 0), 0)
+    calls_starts = problem.chain.calls
+    if do_polish:
+        for i in ranked[:n_start_polish]:
+            px, _ = _polish(problem, pts[i].x, scale, min(polish_each, polish_fes))
+            pf = float(problem.totals(px[None])[0])
+            if math.isfinite(pf) and pf < pts[i].total_s:
+                polished.append((pf, px, f"polish:start:{pts[i].name}"))
+            else:
+                polished.append((pts[i].total_s, pts[i].x, f"start:{pts[i].name}"))
+    calls_starts = problem.chain.calls - calls_starts
+    runs: list[SeedRun] = []
+    box = _optimizer_box(problem, X[feas] if feas.any() else X, scale, box_radius) if dim else None
+    for s in run_seeds:
+        r0 = time.perf_counter()
+        calls0 = problem.chain.calls
+        nfev0 = problem.nfev
+        cands = list(polished)
+        for i in ranked[:1]:
+            cands.append((pts[i].total_s, pts[i].x, f"start:{pts[i].name}"))
+        opt_f = math.nan
+        if dim > 0 and max_fes > 0:
+            sub = KnotStateProblem(problem.waypoints, limits, box=box)
+            sub.chain = problem.chain
+            res = minimize(sub, sub.bounds, algorithm=algorithm, pop_size=pop_size,
+                           max_fes=max_fes, seed=s, **options)
+            problem.nfev += sub.nfev
+            opt_f = float(problem.totals(res.x[None])[0])
+            if math.isfinite(opt_f):
+                ox, of, ostage = res.x.copy(), opt_f, "optimizer"
+                if do_polish:
+                    px, _ = _polish(problem, ox, scale, min(polish_each, polish_fes))
+                    pf = float(problem.totals(px[None])[0])
+                    if math.isfinite(pf) and pf < of:
+                        ox, of, ostage = px, pf, "polish:optimizer"
+                cands.append((of, ox, ostage))
+        if not cands:
+            cands.append((math.inf, X[0], "none"))
+        cands.sort(key=lambda c: c[0])
+        cur_f, cur_x, stage = cands[0]
+        if do_polish and math.isfinite(cur_f):
+            used = calls_starts + (problem.chain.calls - calls0)
+            left = polish_fes - used
+            if left > 0:
+                px, _ = _polish(problem, cur_x, scale, left)
+                pf = float(problem.totals(px[None])[0])
+                if math.isfinite(pf) and pf < cur_f:
+                    origin = stage.split("polish:", 1)[-1]
+                    cur_x, cur_f, stage = px, pf, f"polish:{origin}"
+        runs.append(
+            SeedRun(
+                seed=s,
+                total_s=float(cur_f),
+                optimizer_total_s=opt_f,
+                stage=stage,
+                nfev=problem.nfev - nfev0,
+                segments=problem.chain.calls - calls0,
+                compute_s=time.perf_counter() - r0,
+            )
+        )
+        if cur_f < best_f:
+            best_f, best_x, best_stage, best_seed = cur_f, cur_x, stage, s
+    if not math.isfinite(best_f):
+        v = float(problem.violation(best_x[None])[0])
+        err = InfeasibleError(
+            f"no feasible jerk-limited plan found: smallest relative violation {v:.6g} "
+            f"(position range or knot states)"
+        )
+        err.min_violation = v
+        err.least_violating = best_x.copy()
+        err.binding = []
+        raise err
+    traj = problem.trajectory(best_x)
+    V, A = problem.decode(best_x)
+    return JerkLimitedPlan(
+        trajectory=traj,
+        total_s=float(traj.duration),
+        x=best_x.copy(),
+        knot_velocities=V,
+        knot_accelerations=A,
+        segment_durations=traj.segment_durations,
+        stop_total_s=stop_total,
+        starts=tuple(pts),
+        runs=tuple(runs),
+        stage=best_stage,
+        best_seed=best_seed,
+        algorithm=algorithm,
+        nfev=problem.nfev,
+        segments=problem.chain.calls,
+        compute_s=time.perf_counter() - t0,
+        cpu_s=time.process_time() - c0,
+        notes=tuple(notes),
+    )
