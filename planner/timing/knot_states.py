@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from ruckig import InputParameter, Ruckig, RuckigError
+from ruckig import Trajectory as RuckigTrajectory
 
 from planner.errors import InfeasibleError, InputError
 from planner.trajectory.jerk_limited import (
@@ -71,9 +73,9 @@ _VIOLATION_CAP = 1e6
 #: Default evaluation budget of the optimizer stage of :func:`plan_jerk_limited`.
 DEFAULT_MAX_FES = 600
 #: Default budget of the polish stage, in ruckig segment calls (one chain = N - 1 calls).
-DEFAULT_POLISH_FES = 14000
+DEFAULT_POLISH_FES = 4500
 #: Default polish budget per candidate in the polish's first phase (segment calls).
-DEFAULT_POLISH_EACH = 2500
+DEFAULT_POLISH_EACH = 1500
 #: Named start states of :func:`plan_jerk_limited`.
 START_NAMES = ("poly353", "spline", "chord", "zero")
 
@@ -499,17 +501,24 @@ def _start_spline(
     floor = 1e-6 * max(float(d_stop.sum()), 1e-3)
     base = np.maximum(d_stop, floor)
 
-    def states(logf: _Arr) -> _Arr:
+    def knot_states(logf: _Arr) -> tuple[_Arr, _Arr]:
         d = base * np.exp(logf)
         V, A = spline_states(w, np.concatenate([[0.0], np.cumsum(d)]))
         V = np.where(dwell[:, None], 0.0, V)
         A = np.where(dwell[:, None], 0.0, A)
-        V, A = project_states(V, A, problem.vmax, problem.amax, problem.jmax)
-        return problem.encode(V, A)
+        return project_states(V, A, problem.vmax, problem.amax, problem.jmax)
+
+    def states(logf: _Arr) -> _Arr:
+        return problem.encode(*knot_states(logf))
 
     def total(logf: _Arr) -> float:
-        t = problem.totals(states(logf)[None])[0]
-        return float(t) if math.isfinite(t) else math.inf
+        if problem.has_position:
+            t = problem.totals(states(logf)[None])[0]
+            return float(t) if math.isfinite(t) else math.inf
+        try:  # admissible by construction: the plain chain is the total
+            return float(sum(problem.chain.durations(*knot_states(logf))))
+        except SegmentRefused:
+            return math.inf
 
     nseg = problem.n_waypoints - 1
     scan = [(total(np.full(nseg, math.log(a))), a) for a in SPLINE_ALPHAS]
@@ -806,6 +815,168 @@ def _polish(
 # --------------------------------------------------------------------------------------------
 
 
+class _JointSweep:
+    """Per-joint moves: one joint's knot states searched with the others fixed.
+
+    With the other joints fixed, segment ``k`` cannot end before ``M_k``, the largest of their
+    own minimum times (ruckig's ``independent_min_durations``), so joint ``j`` alone sees
+    ``g_j(s_j) = sum_k max(T_jk(s_j), M_k)``, computed with single-joint ruckig calls (~3x
+    cheaper than a synchronised n-joint segment). A sweep samples ``g_j`` around the current
+    states (seeded Gaussian steps of three sizes), runs Nelder-Mead from the best sample and
+    keeps the move when the true synchronised chain total decreases (blocked intervals of the
+    synchronisation are therefore accounted for). It moves a joint from one basin to another
+    (e.g. the sign of a knot acceleration), which the joint-coupled Nelder-Mead rarely does.
+    """
+
+    def __init__(self, problem: KnotStateProblem, scale: _Arr) -> None:
+        self.p = problem
+        self.k = problem.n_waypoints - 2
+        self.n = problem.n_joints
+        self.r, self.wcap = problem._reparam()
+        self.scale = scale
+        self.calls = 0
+        self._solvers = []
+        for j in range(self.n):
+            otg, inp, out = Ruckig(1), InputParameter(1), RuckigTrajectory(1)
+            inp.max_velocity = [float(problem.vmax[j])]
+            inp.max_acceleration = [float(problem.amax[j])]
+            inp.max_jerk = [float(problem.jmax[j])]
+            self._solvers.append((otg, inp, out))
+        self._w = [[[float(q)] for q in problem.waypoints[:, j]] for j in range(self.n)]
+
+    def _index(self, j: int) -> _Arr:
+        h = self.k * self.n
+        ks = np.arange(self.k) * self.n + j
+        return np.concatenate([ks, h + ks])
+
+    def _times(self, j: int, yj: _Arr) -> list[float] | None:
+        k = self.k
+        wc, r = float(self.wcap[j]), float(self.r[j])
+        vm, am = float(self.p.vmax[j]), float(self.p.amax[j])
+        V, A = [0.0], [0.0]
+        for i in range(k):
+            w = min(max(float(yj[k + i]), -1.0), 1.0) * wc
+            u = min(max(float(yj[i]), -1.0), 1.0) * max(1.0 - MARGIN - r * w * w, 0.0)
+            V.append(u * vm)
+            A.append(w * am)
+        V.append(0.0)
+        A.append(0.0)
+        otg, inp, out = self._solvers[j]
+        pos = self._w[j]
+        res = []
+        for q in range(k + 1):
+            inp.current_position = pos[q]
+            inp.target_position = pos[q + 1]
+            inp.current_velocity = [V[q]]
+            inp.current_acceleration = [A[q]]
+            inp.target_velocity = [V[q + 1]]
+            inp.target_acceleration = [A[q + 1]]
+            self.calls += 1
+            try:
+                otg.calculate(inp, out)
+            except (RuckigError, ValueError):
+                return None
+            res.append(out.duration)
+        return res
+
+    def _chain(self, y: _Arr) -> tuple[float, _Arr]:
+        """True total and the ``(N-1, n)`` independent minimum times of the chain at ``y``."""
+        p = self.p
+        V, A = p.decode(p.to_admissible(y))
+        Vl, Al = p.chain.states(V, A)
+        total = 0.0
+        T = np.zeros((p.n_waypoints - 1, self.n))
+        for q in range(p.n_waypoints - 1):
+            try:
+                total += p.chain.segment(q, Vl[q], Al[q], Vl[q + 1], Al[q + 1])
+            except SegmentRefused:
+                return math.inf, T
+            T[q] = p.chain.ruckig_trajectory.independent_min_durations
+        if p.has_position:
+            total = float(p.totals(p.to_admissible(y)[None])[0])
+            total = total if math.isfinite(total) else math.inf
+        return total, T
+
+    def sweep(self, y: _Arr, rng: np.random.Generator, samples: int = 48, nm_fev: int = 120):
+        """One pass over the joints from ``y``; returns ``(y, total_s)``."""
+        k = self.k
+        cur, T = self._chain(y)
+        if not math.isfinite(cur):
+            return y, cur
+        for j in range(self.n):
+            M = np.delete(T, j, axis=1).max(axis=1) if self.n > 1 else np.zeros(k + 1)
+            Ml = M.tolist()
+            idx = self._index(j)
+
+            def g(yj, j=j, Ml=Ml):
+                t = self._times(j, yj)
+                if t is None:
+                    return math.inf
+                return sum(max(a, b) for a, b in zip(t, Ml, strict=True))
+
+            y0 = y[idx].copy()
+            g0 = g(y0)
+            sj = np.concatenate([np.full(k, self.scale[j]), np.ones(k)])
+            sizes = (0.1, 0.5, 2.0)
+            best_c, best_v = y0, g0
+            for m in range(samples):
+                c = np.clip(y0 + rng.standard_normal(2 * k) * sj * sizes[m % 3], -1.0, 1.0)
+                v = g(c)
+                if v < best_v:
+                    best_c, best_v = c, v
+            zb, fb, _ = _nelder_mead(g, best_c, 0.05 * np.maximum(np.abs(best_c), sj), nm_fev)
+            if fb >= g0 - 1e-12:
+                continue
+            yn = y.copy()
+            yn[idx] = np.clip(zb, -1.0, 1.0)
+            tn, Tn = self._chain(yn)
+            if tn < cur:
+                y, cur, T = yn, tn, Tn
+        return y, cur
+
+
+def _race(
+    problem: KnotStateProblem,
+    cands: list[tuple[float, _Arr, str]],
+    scale: _Arr,
+    budget: int,
+    first: int,
+) -> tuple[float, _Arr, str]:
+    """Successive halving of polishes: every candidate ``(total_s, x, origin)`` is polished
+    with ``first`` segment calls, the better half continues with twice as many, and so on;
+    the last one gets what is left of ``budget``. Returns the best ``(total_s, x, stage)``.
+    """
+    live = [c for c in cands if math.isfinite(c[0])]
+    if not live:
+        return min(cands, key=lambda c: c[0])
+    calls0 = problem.chain.calls
+    each = max(int(first), 1)
+    while True:
+        spent = problem.chain.calls - calls0
+        left = budget - spent
+        if left <= 0:
+            break
+        final = len(live) == 1
+        per = left if final else min(each, left // len(live))
+        if per <= 0:
+            break
+        nxt = []
+        for f, x, origin in live:
+            px, _ = _polish(problem, x, scale, per)
+            pf = float(problem.totals(px[None])[0])
+            if math.isfinite(pf) and pf < f:
+                tag = origin if origin.startswith("polish:") else f"polish:{origin}"
+                nxt.append((pf, px, tag))
+            else:
+                nxt.append((f, x, origin))
+        nxt.sort(key=lambda c: c[0])
+        live = nxt[: max(1, (len(nxt) + 1) // 2)]
+        if final:
+            break
+        each *= 2
+    return live[0]
+
+
 def _optimizer_box(
     problem: KnotStateProblem, X: _Arr, scale: _Arr, radius: float
 ) -> _Arr:
@@ -832,8 +1003,9 @@ def plan_jerk_limited(
     box_radius: float = 0.05,
     polish_fes: int = DEFAULT_POLISH_FES,
     polish_each: int = DEFAULT_POLISH_EACH,
-    polish_starts: int = 4,
+    polish_starts: int = 2,
     spline_fes: int | None = None,
+    sweeps: int = 2,
     **options,
 ) -> JerkLimitedPlan:
     """Plan the jerk-limited via-point trajectory of minimum total time.
@@ -891,34 +1063,23 @@ def plan_jerk_limited(
     ranked = sorted(
         (i for i in range(len(pts)) if feas[i]), key=lambda i: (pts[i].total_s, i)
     )
+    # polished in the order given: a start's value predicts its polished value poorly
+    # (docs/jerk-limited.md), so the priority of the named starts decides
+    in_order = [i for i in range(len(pts)) if feas[i]]
     scale = _scales(problem, X[feas] if feas.any() else X, d_stop)
     best_f, best_x, best_stage, best_seed = math.inf, X[0], "none", run_seeds[0]
     if ranked:
         i = ranked[0]
         best_f, best_x, best_stage = pts[i].total_s, pts[i].x, f"start:{pts[i].name}"
     do_polish = polish and dim > 0 and polish_fes > 0
-    # phase A of the polish from the starts: the same for every seed, done once
-    polished: list[tuple[float, _Arr, str]] = []
-    n_start_polish = max(polish_starts - (1 if max_fes > 0 else 0), 0)
-    calls_starts = problem.chain.calls
-    if do_polish:
-        for i in ranked[:n_start_polish]:
-            px, _ = _polish(problem, pts[i].x, scale, min(polish_each, polish_fes))
-            pf = float(problem.totals(px[None])[0])
-            if math.isfinite(pf) and pf < pts[i].total_s:
-                polished.append((pf, px, f"polish:start:{pts[i].name}"))
-            else:
-                polished.append((pts[i].total_s, pts[i].x, f"start:{pts[i].name}"))
-    calls_starts = problem.chain.calls - calls_starts
     runs: list[SeedRun] = []
+    joint_calls = 0
     box = _optimizer_box(problem, X[feas] if feas.any() else X, scale, box_radius) if dim else None
     for s in run_seeds:
         r0 = time.perf_counter()
         calls0 = problem.chain.calls
         nfev0 = problem.nfev
-        cands = list(polished)
-        for i in ranked[:1]:
-            cands.append((pts[i].total_s, pts[i].x, f"start:{pts[i].name}"))
+        cands = [(pts[i].total_s, pts[i].x, f"start:{pts[i].name}") for i in in_order]
         opt_f = math.nan
         if dim > 0 and max_fes > 0:
             sub = KnotStateProblem(problem.waypoints, limits, box=box)
@@ -928,26 +1089,32 @@ def plan_jerk_limited(
             problem.nfev += sub.nfev
             opt_f = float(problem.totals(res.x[None])[0])
             if math.isfinite(opt_f):
-                ox, of, ostage = res.x.copy(), opt_f, "optimizer"
-                if do_polish:
-                    px, _ = _polish(problem, ox, scale, min(polish_each, polish_fes))
-                    pf = float(problem.totals(px[None])[0])
-                    if math.isfinite(pf) and pf < of:
-                        ox, of, ostage = px, pf, "polish:optimizer"
-                cands.append((of, ox, ostage))
+                cands.insert(0, (opt_f, res.x.copy(), "optimizer"))
         if not cands:
             cands.append((math.inf, X[0], "none"))
-        cands.sort(key=lambda c: c[0])
-        cur_f, cur_x, stage = cands[0]
-        if do_polish and math.isfinite(cur_f):
-            used = calls_starts + (problem.chain.calls - calls0)
-            left = polish_fes - used
-            if left > 0:
-                px, _ = _polish(problem, cur_x, scale, left)
+        if do_polish:
+            racers = cands[:polish_starts]
+            tail = polish_fes // 3 if sweeps > 0 else 0
+            cur_f, cur_x, stage = _race(problem, racers, scale, polish_fes - tail, polish_each)
+            if sweeps > 0 and math.isfinite(cur_f):
+                rng = np.random.default_rng(s)
+                js = _JointSweep(problem, scale)
+                y = problem.from_admissible(cur_x)
+                for _ in range(sweeps):
+                    y, _ = js.sweep(y, rng)
+                    px, _ = _polish(problem, problem.to_admissible(y), scale, tail // sweeps)
+                    y = problem.from_admissible(px)
+                px = problem.to_admissible(y)
                 pf = float(problem.totals(px[None])[0])
                 if math.isfinite(pf) and pf < cur_f:
                     origin = stage.split("polish:", 1)[-1]
-                    cur_x, cur_f, stage = px, pf, f"polish:{origin}"
+                    cur_f, cur_x, stage = pf, px, f"polish:{origin}"
+                joint_calls += js.calls
+            for c in cands:
+                if c[0] < cur_f:
+                    cur_f, cur_x, stage = c
+        else:
+            cur_f, cur_x, stage = min(cands, key=lambda c: c[0])
         runs.append(
             SeedRun(
                 seed=s,
