@@ -43,6 +43,7 @@ from planner.trajectory.jerk_limited import (
     JerkLimitedTrajectory,
     SegmentChain,
     SegmentRefused,
+    profile_position_range,
     validate_jerk_limits,
 )
 from planner.trajectory.limits import JointLimits
@@ -362,7 +363,8 @@ class JerkLimitedPlan:
     starts: the start states tried and their totals. runs: one :class:`SeedRun` per RNG seed.
     stage: what found the best (``"start:<name>"``, ``"optimizer"`` or ``"polish"``).
     best_seed: the RNG seed of the best run. algorithm: optimizer name. nfev: chains evaluated
-    (all stages). segments: ruckig segment calls. compute_s, cpu_s: wall and CPU time (s).
+    (all stages). segments: synchronised ruckig segment calls; joint_calls: single-joint
+    ruckig calls of the sweeps. compute_s, cpu_s: wall and CPU time (s).
     """
 
     trajectory: JerkLimitedTrajectory
@@ -379,6 +381,7 @@ class JerkLimitedPlan:
     algorithm: str
     nfev: int
     segments: int
+    joint_calls: int
     compute_s: float
     cpu_s: float
     notes: tuple[str, ...] = field(default=())
@@ -409,6 +412,7 @@ class JerkLimitedPlan:
             ],
             "nfev": self.nfev,
             "segments": self.segments,
+            "joint_calls": self.joint_calls,
             "compute_s": self.compute_s,
             "cpu_s": self.cpu_s,
             "notes": list(self.notes),
@@ -640,9 +644,7 @@ class _Local:
             except SegmentRefused:
                 return [math.inf] * (s1 - s0)
             if p.has_position:
-                ext = chain.ruckig_trajectory.position_extrema
-                lo = np.array([e.min for e in ext])
-                hi = np.array([e.max for e in ext])
+                lo, hi = profile_position_range(chain.ruckig_trajectory)
                 ex = np.maximum(p.lower - lo, 0.0) + np.maximum(hi - p.upper, 0.0)
                 if np.any(ex > 0):
                     d = d + p.upper_bound + 1e3 * float((ex / p._span).sum())
@@ -1100,7 +1102,7 @@ def plan_jerk_limited(
                 rng = np.random.default_rng(s)
                 js = _JointSweep(problem, scale)
                 y = problem.from_admissible(cur_x)
-                for _ in range(sweeps):
+                for _rep in range(sweeps):
                     y, _ = js.sweep(y, rng)
                     px, _ = _polish(problem, problem.to_admissible(y), scale, tail // sweeps)
                     y = problem.from_admissible(px)
@@ -1155,6 +1157,7 @@ def plan_jerk_limited(
         algorithm=algorithm,
         nfev=problem.nfev,
         segments=problem.chain.calls,
+        joint_calls=joint_calls,
         compute_s=time.perf_counter() - t0,
         cpu_s=time.process_time() - c0,
         notes=tuple(notes),

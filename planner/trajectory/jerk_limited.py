@@ -49,6 +49,8 @@ __all__ = [
     "Samples",
     "SegmentRefused",
     "knot_violation",
+    "phase_extrema",
+    "profile_position_range",
     "validate_jerk_limits",
     "LIMITS_MESSAGE",
     "KNOT_TOLERANCE",
@@ -75,7 +77,11 @@ LIMITS_MESSAGE = (
 _RESULT_CODES = {
     -1: "Error: ruckig found no trajectory",
     -100: "ErrorInvalidInput: the input is invalid",
-    -101: "ErrorTrajectoryDuration: the duration exceeds ruckig's numerical limit (~7.6e3 s)",
+    -101: (
+        "ErrorTrajectoryDuration: the synchronised duration exceeds ruckig's numerical limits "
+        "(a joint needs a very long motion, e.g. a large knot velocity under a tiny "
+        "acceleration limit)"
+    ),
     -102: "ErrorPositionalLimits: a position limit would be exceeded",
     -104: "ErrorZeroLimits: a limit is zero",
     -110: "ErrorExecutionTimeCalculation: no time-optimal profile was found",
@@ -269,7 +275,7 @@ class SegmentChain:
         Rows whose knot states violate the limits (:func:`knot_violation` > 0) are not sent to
         ruckig (``valid`` False, ``knot_violation`` > 0); rows ruckig refuses are ``valid``
         False with ``refused`` True. With ``position_range`` the per-joint position extrema over
-        the whole chain are collected (ruckig's ``position_extrema``, exact).
+        the whole chain are collected (exact, :func:`profile_position_range`).
         """
         n, N = self.n, self.n_waypoints
         Va = np.asarray(V, dtype=float)
@@ -303,9 +309,9 @@ class SegmentChain:
                     hi = np.full(n, -np.inf)
                     for k in range(N - 1):
                         row[k] = self.segment(k, Vl[k], Al[k], Vl[k + 1], Al[k + 1])
-                        ext = out.position_extrema
-                        lo = np.minimum(lo, [e.min for e in ext])
-                        hi = np.maximum(hi, [e.max for e in ext])
+                        plo, phi = profile_position_range(out)
+                        lo = np.minimum(lo, plo)
+                        hi = np.maximum(hi, phi)
                     q_min[i] = lo
                     q_max[i] = hi
                 else:
@@ -439,6 +445,62 @@ def _as_states(value: ArrayLike | None, N: int, n: int, name: str) -> _Arr:
         raise InputError(f"{name} must be finite, got {a[i, j]!r} at inner knot {i + 1}, "
                          f"joint {j + 1}")
     return a.copy()
+
+
+def phase_extrema(
+    p0: _Arr, v0: _Arr, a0: _Arr, j: _Arr, dt: _Arr
+) -> tuple[_Arr, _Arr, _Arr, _Arr, _Arr]:
+    """Exact extrema of constant-jerk phases (closed forms, any common shape).
+
+    Each phase starts at position ``p0``, velocity ``v0``, acceleration ``a0`` and lasts
+    ``dt`` with jerk ``j``. Returns ``(q_min, q_max, |qd| max, |qdd| max, |qddd|)`` per phase:
+    the acceleration is linear (extrema at the ends), the velocity quadratic (ends, and
+    ``v0 - a0^2 / (2 j)`` where the acceleration crosses zero inside), the position cubic (ends
+    and the real roots of the velocity inside, including the linear case ``j = 0`` that ruckig
+    0.19's ``position_extrema`` misses). A zero-length phase has no jerk.
+    """
+    p1 = p0 + dt * (v0 + dt * (0.5 * a0 + dt * j / 6.0))
+    v1 = v0 + dt * (a0 + 0.5 * dt * j)
+    a1 = a0 + dt * j
+    acc = np.maximum(np.abs(a0), np.abs(a1))
+    vel = np.maximum(np.abs(v0), np.abs(v1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tz = np.where(j != 0.0, -a0 / j, -1.0)  # acceleration zero inside the phase
+    inside = (tz > 0.0) & (tz < dt)
+    vz = v0 + tz * (a0 + 0.5 * tz * j)
+    vel = np.where(inside, np.maximum(vel, np.abs(vz)), vel)
+    # velocity roots: 0.5 j tau^2 + a0 tau + v0 = 0 (stable quadratic formula; linear if j = 0)
+    qmin = np.minimum(p0, p1)
+    qmax = np.maximum(p0, p1)
+    qa, qb, qc = 0.5 * j, a0, v0
+    disc = qb * qb - 4.0 * qa * qc
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    qq = -0.5 * (qb + np.copysign(sq, qb))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r1 = np.where(qa != 0.0, qq / qa, np.where(qb != 0.0, -qc / qb, -1.0))
+        r2 = np.where(qq != 0.0, qc / qq, -1.0)
+    for r in (r1, r2):
+        ok = (disc >= 0.0) & np.isfinite(r) & (r > 0.0) & (r < dt)
+        pr = p0 + r * (v0 + r * (0.5 * a0 + r * j / 6.0))
+        qmin = np.where(ok, np.minimum(qmin, pr), qmin)
+        qmax = np.where(ok, np.maximum(qmax, pr), qmax)
+    jerk = np.where(dt > 0.0, np.abs(j), 0.0)
+    return qmin, qmax, vel, acc, jerk
+
+
+def profile_position_range(trajectory: _RuckigTrajectory) -> tuple[_Arr, _Arr]:
+    """Exact ``(q_min (n,), q_max (n,))`` of one ruckig trajectory from its profiles.
+
+    Uses :func:`phase_extrema` on the brake, main and accel phases (ruckig's own
+    ``position_extrema`` misses extrema inside constant-acceleration phases).
+    """
+    rows = [_phase_table(pr, 0.0) for pr in trajectory.profiles[0]]
+    S = np.array([r[0] for r in rows])
+    P0, V0, A0, J = (np.array([r[i] for r in rows]) for i in (1, 2, 3, 4))
+    ends = np.concatenate([S[:, 1:], np.full((S.shape[0], 1), trajectory.duration)], axis=1)
+    dt = np.maximum(ends - S, 0.0)
+    qmin, qmax, _, _, _ = phase_extrema(P0, V0, A0, J, dt)
+    return qmin.min(axis=1), qmax.max(axis=1)
 
 
 class JerkLimitedTrajectory:
@@ -666,34 +728,7 @@ class JerkLimitedTrajectory:
     # ---- peaks ----------------------------------------------------------------------------
     def _phase_extrema(self) -> tuple[_Arr, _Arr, _Arr, _Arr, _Arr]:
         """Per phase ``(n, K)``: position min / max, |velocity|, |acceleration|, |jerk| peaks."""
-        p0, v0, a0, j, dt = self._P0, self._V0, self._A0, self._J, self._dt
-        p1 = p0 + dt * (v0 + dt * (0.5 * a0 + dt * j / 6.0))
-        v1 = v0 + dt * (a0 + 0.5 * dt * j)
-        a1 = a0 + dt * j
-        acc = np.maximum(np.abs(a0), np.abs(a1))
-        vel = np.maximum(np.abs(v0), np.abs(v1))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tz = np.where(j != 0.0, -a0 / j, -1.0)  # acceleration zero inside the phase
-        inside = (tz > 0.0) & (tz < dt)
-        vz = v0 + tz * (a0 + 0.5 * tz * j)
-        vel = np.where(inside, np.maximum(vel, np.abs(vz)), vel)
-        # velocity roots: 0.5 j tau^2 + a0 tau + v0 = 0 (stable quadratic formula)
-        qmin = np.minimum(p0, p1)
-        qmax = np.maximum(p0, p1)
-        qa, qb, qc = 0.5 * j, a0, v0
-        disc = qb * qb - 4.0 * qa * qc
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        qq = -0.5 * (qb + np.copysign(sq, qb))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r1 = np.where(qa != 0.0, qq / qa, np.where(qb != 0.0, -qc / qb, -1.0))
-            r2 = np.where(qq != 0.0, qc / qq, -1.0)
-        for r in (r1, r2):
-            ok = (disc >= 0.0) & np.isfinite(r) & (r > 0.0) & (r < dt)
-            pr = p0 + r * (v0 + r * (0.5 * a0 + r * j / 6.0))
-            qmin = np.where(ok, np.minimum(qmin, pr), qmin)
-            qmax = np.where(ok, np.maximum(qmax, pr), qmax)
-        jerk = np.where(dt > 0.0, np.abs(j), 0.0)
-        return qmin, qmax, vel, acc, jerk
+        return phase_extrema(self._P0, self._V0, self._A0, self._J, self._dt)
 
     def peaks(self) -> Peaks:
         """Exact per-joint peaks over the whole motion: ``Peaks`` of ``(n,)`` arrays.
