@@ -43,7 +43,6 @@ from planner.trajectory.jerk_limited import (
     JerkLimitedTrajectory,
     SegmentChain,
     SegmentRefused,
-    profile_position_range,
     validate_jerk_limits,
 )
 from planner.trajectory.limits import JointLimits
@@ -232,7 +231,9 @@ class KnotStateProblem:
         shape = (m, self.n_waypoints - 2, self.n_joints)
         V = a[:, :h].reshape(shape) * self.vmax
         A = a[:, h:].reshape(shape) * self.amax
-        batch = self.chain.batch(V, A, position_range=self.has_position)
+        batch = self.chain.batch(
+            V, A, position_range=(self.lower, self.upper) if self.has_position else None
+        )
         self.nfev += m
         viol = batch.knot_violation.copy()
         if batch.refused.any():
@@ -644,7 +645,7 @@ class _Local:
             except SegmentRefused:
                 return [math.inf] * (s1 - s0)
             if p.has_position:
-                lo, hi = profile_position_range(chain.ruckig_trajectory)
+                lo, hi = chain.segment_range(s, d, p.lower, p.upper)
                 ex = np.maximum(p.lower - lo, 0.0) + np.maximum(hi - p.upper, 0.0)
                 if np.any(ex > 0):
                     d = d + p.upper_bound + 1e3 * float((ex / p._span).sum())

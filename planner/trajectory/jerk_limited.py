@@ -266,16 +266,40 @@ class SegmentChain:
             for k in range(self.n_waypoints - 1)
         ]
 
+    def segment_range(
+        self, k: int, duration: float, lower: _Arr, upper: _Arr
+    ) -> tuple[_Arr, _Arr]:
+        """Position range ``(lo (n,), hi (n,))`` of the last computed segment ``k``.
+
+        First the bound ``|q(t) - W[k]| <= vmax t`` and ``|q(t) - W[k+1]| <= vmax (T - t)``,
+        i.e. ``q`` within ``(W[k] + W[k+1] -+ vmax T) / 2`` (and the waypoints); where that
+        already lies inside ``[lower, upper]`` for every joint it is returned (a bound that
+        proves the range check passes), otherwise the exact extrema from the profiles
+        (:func:`profile_position_range`). Call right after :meth:`segment`.
+        """
+        w0, w1 = self.waypoints[k], self.waypoints[k + 1]
+        half = 0.5 * self.velocity * duration
+        mid = 0.5 * (w0 + w1)
+        lo = np.minimum(np.minimum(w0, w1), mid - half)
+        hi = np.maximum(np.maximum(w0, w1), mid + half)
+        if np.all(lo >= lower) and np.all(hi <= upper):
+            return lo, hi
+        return profile_position_range(self._out)
+
     def batch(
-        self, V: ArrayLike, A: ArrayLike, position_range: bool = False
+        self,
+        V: ArrayLike,
+        A: ArrayLike,
+        position_range: tuple[ArrayLike, ArrayLike] | None = None,
     ) -> JerkLimitedBatch:
         """Build ``m`` chains at once (the search's hot path).
 
         ``V``, ``A``: ``(m, N-2, n)`` inner knot velocities (rad/s) and accelerations (rad/s^2).
         Rows whose knot states violate the limits (:func:`knot_violation` > 0) are not sent to
         ruckig (``valid`` False, ``knot_violation`` > 0); rows ruckig refuses are ``valid``
-        False with ``refused`` True. With ``position_range`` the per-joint position extrema over
-        the whole chain are collected (exact, :func:`profile_position_range`).
+        False with ``refused`` True. With ``position_range = (lower (n,), upper (n,))`` the
+        per-joint position range over the chain is collected (:meth:`segment_range`: exact
+        wherever the range check could fail, else a bound inside the range).
         """
         n, N = self.n, self.n_waypoints
         Va = np.asarray(V, dtype=float)
@@ -291,25 +315,25 @@ class SegmentChain:
         dur = np.full((m, N - 1), np.nan)
         refused = np.zeros(m, dtype=bool)
         q_min = q_max = None
-        if position_range:
+        if position_range is not None:
+            lower = np.broadcast_to(np.asarray(position_range[0], dtype=float), (n,))
+            upper = np.broadcast_to(np.asarray(position_range[1], dtype=float), (n,))
             q_min = np.full((m, n), np.nan)
             q_max = np.full((m, n), np.nan)
         todo = np.nonzero(kv <= 0.0)[0]
         zero = self._zero
-        out = self._out
         for i in todo:
-            vl = Va[i].tolist()
-            al = Aa[i].tolist()
-            Vl = [zero, *vl, zero]
-            Al = [zero, *al, zero]
+            Vl = [zero, *Va[i].tolist(), zero]
+            Al = [zero, *Aa[i].tolist(), zero]
             row = dur[i]
             try:
-                if position_range:
+                if position_range is not None:
                     lo = np.full(n, np.inf)
                     hi = np.full(n, -np.inf)
                     for k in range(N - 1):
-                        row[k] = self.segment(k, Vl[k], Al[k], Vl[k + 1], Al[k + 1])
-                        plo, phi = profile_position_range(out)
+                        d = self.segment(k, Vl[k], Al[k], Vl[k + 1], Al[k + 1])
+                        row[k] = d
+                        plo, phi = self.segment_range(k, d, lower, upper)
                         lo = np.minimum(lo, plo)
                         hi = np.maximum(hi, phi)
                     q_min[i] = lo
@@ -353,7 +377,8 @@ class JerkLimitedBatch:
     knot_violation: ``(m,)`` summed relative knot-state violation (0 where the states can be
         passed within the limits; see :func:`knot_violation`).
     refused: ``(m,)`` True where ruckig refused a segment although the states were admissible.
-    q_min, q_max: ``(m, n)`` position extrema over the chain (rad), or None when not asked.
+    q_min, q_max: ``(m, n)`` position range over the chain (rad), or None when not asked:
+        exact wherever the range check could fail, else a bound that lies inside the range.
     """
 
     durations: _Arr
