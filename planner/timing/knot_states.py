@@ -73,9 +73,9 @@ _VIOLATION_CAP = 1e6
 #: Default evaluation budget of the optimizer stage of :func:`plan_jerk_limited`.
 DEFAULT_MAX_FES = 600
 #: Default budget of the polish stage, in ruckig segment calls (one chain = N - 1 calls).
-DEFAULT_POLISH_FES = 4500
+DEFAULT_POLISH_FES = 3000
 #: Default polish budget per candidate in the polish's first phase (segment calls).
-DEFAULT_POLISH_EACH = 1500
+DEFAULT_POLISH_EACH = 1000
 #: Named start states of :func:`plan_jerk_limited`.
 START_NAMES = ("poly353", "spline", "chord", "zero")
 
@@ -448,9 +448,10 @@ def _start_poly353(problem: KnotStateProblem) -> tuple[_Arr, _Arr] | None:
     from planner.trajectory.poly353 import Trajectory353
     from planner.trajectory.timing import CoupledTimingProblem, reference_optimum
 
-    # a coarse grid is plenty for a start (the polish of reference_optimum still runs)
+    # a coarse grid and no SLSQP polish are plenty for a start (measured: 9.8807 s on the
+    # paper case either way, 0.09 s instead of 0.18 s)
     ref = reference_optimum(
-        CoupledTimingProblem(problem.waypoints, problem.limits), grid=12, n_seeds=3
+        CoupledTimingProblem(problem.waypoints, problem.limits), grid=6, n_seeds=1, polish=False
     )
     if not ref.feasible:
         return None
@@ -1008,7 +1009,7 @@ def plan_jerk_limited(
     polish_each: int = DEFAULT_POLISH_EACH,
     polish_starts: int = 2,
     spline_fes: int | None = None,
-    sweeps: int = 2,
+    sweeps: int = 4,
     **options,
 ) -> JerkLimitedPlan:
     """Plan the jerk-limited via-point trajectory of minimum total time.
