@@ -12,8 +12,8 @@ candidate is infeasible, a graded penalty::
 ``v(x)`` is the summed relative violation: knot states that cannot be passed within the limits
 (ruckig would need a brake pre-profile, during which a limit is exceeded, or refuses the target;
 :func:`planner.trajectory.jerk_limited.knot_violation`), position-range excess over the range
-width (checked exactly on ruckig's position extrema), distance outside the box over its width,
-and for rows ruckig refuses although their states are admissible ``1 + mean |x|`` (so that
+width (checked exactly on the profiles' position extrema), distance outside the box over its
+width, and for rows ruckig refuses although their states are admissible ``1 + mean |x|`` (so that
 the penalty decreases toward the rest states, which are always admissible). Such rows are never
 planned silently. ``T_bound`` (:attr:`KnotStateProblem.upper_bound`) is a proven upper bound of
 every feasible total: per segment and joint, braking from any admissible state takes at most
@@ -432,8 +432,8 @@ def _stop_durations(problem: KnotStateProblem) -> _Arr:
 
 
 def _dwell_mask(w: _Arr) -> NDArray[np.bool_]:
-    """``(N-2, n)`` True at inner knots next to a zero-length move of that joint... any joint
-    whose waypoint repeats on either side keeps rest there (a dwell)."""
+    """``(N-2,)`` True at the inner knots next to a dwell (two equal consecutive waypoints);
+    the starts keep rest there."""
     same = np.all(np.diff(w, axis=0) == 0.0, axis=1)  # (N-1,) segment is a dwell
     inner = np.zeros(w.shape[0] - 2, dtype=bool)
     for i in range(1, w.shape[0] - 1):

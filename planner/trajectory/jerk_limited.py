@@ -247,7 +247,7 @@ class SegmentChain:
         except ValueError as exc:  # a result code the binding does not know
             code = _code_of(exc)
             raise SegmentRefused(k, _RESULT_CODES.get(code, f"ruckig result {code}")) from None
-        if res is not Result.Working and res is not Result.Finished:
+        if res != Result.Working and res != Result.Finished:
             code = int(res.value) if hasattr(res, "value") else res
             raise SegmentRefused(k, _RESULT_CODES.get(code, f"ruckig result {res}"))
         return self._out.duration
