@@ -401,3 +401,24 @@ def test_dwell_plans():
     # two points, and two equal points
     assert plan_jerk_limited(W[:2], lim).total_s == pytest.approx(traj.segment_durations[0])
     assert plan_jerk_limited(W[1:3], lim).total_s == 0.0
+
+
+def test_several_seeds_keep_the_best():
+    W = np.array([[0.0, 0.0], [0.6, -0.3], [1.2, 0.4], [0.5, 0.9]])
+    lim = JointLimits.uniform(2, velocity=1.0, acceleration=2.0, jerk=10.0)
+    plan = plan_jerk_limited(W, lim, seeds=[0, 1, 2], max_fes=100, polish_fes=600)
+    assert [r.seed for r in plan.runs] == [0, 1, 2]
+    assert plan.total_s == pytest.approx(min(r.total_s for r in plan.runs))
+    assert plan.best_seed in (0, 1, 2)
+    single = plan_jerk_limited(W, lim, seed=plan.best_seed, max_fes=100, polish_fes=600)
+    assert single.total_s == plan.total_s
+
+
+def test_unreachable_range_is_infeasible():
+    from planner.errors import InfeasibleError
+
+    W = np.array([[0.0], [0.5], [1.0]])
+    lim = JointLimits(lower=-1.0, upper=0.9, velocity=1.0, acceleration=2.0, jerk=10.0, n=1)
+    with pytest.raises(InfeasibleError, match="no feasible jerk-limited plan") as info:
+        plan_jerk_limited(W, lim, max_fes=40, polish_fes=200)
+    assert info.value.min_violation > 0
