@@ -32,10 +32,10 @@ from planner._machine import cpu_model, nproc
 
 
 def _paper_limits():
-    from planner.case.pipeline import load_paper_case
-    from planner.trajectory.limits import JointLimits
+    from planner.case import load_paper_case
+    from planner.constraints.limits import JointLimits
+    from planner.timing import CoupledTimingProblem, reference_optimum
     from planner.trajectory.poly353 import Trajectory353
-    from planner.trajectory.timing import CoupledTimingProblem, reference_optimum
 
     t0 = time.perf_counter()
     case = load_paper_case()
@@ -147,8 +147,8 @@ UR5_WAYPOINTS_DEG = [
 
 
 def ur5(seeds: list[int]) -> None:
+    from planner.constraints.limits import JointLimits
     from planner.kinematics.robot import Robot
-    from planner.trajectory.limits import JointLimits
 
     robot = Robot.load("ur5")
     W = np.radians(np.array(UR5_WAYPOINTS_DEG, dtype=float))

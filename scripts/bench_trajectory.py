@@ -40,13 +40,14 @@ from scipy.interpolate import PPoly
 
 from planner._io import REPO_ROOT, robots_dir, write_text_atomic
 from planner._machine import cpu_model, nproc
+from planner.constraints.limits import JointLimits, check_feasibility
 from planner.objectives.time_penalty import VIOLATION_CAP as _VIOLATION_CAP
 from planner.timing import (
     CoupledTimingProblem,
     JointTimingProblem,
     reference_optimum,
 )
-from planner.trajectory.limits import JointLimits, _cubic_candidates, check_feasibility
+from planner.trajectory.peaks import _cubic_candidates
 from planner.trajectory.poly353 import coefficients, solve_353_linear
 
 try:

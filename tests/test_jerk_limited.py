@@ -14,9 +14,11 @@ import pytest
 from ruckig import InputParameter, Ruckig, Trajectory
 
 from planner.baseline.ruckig_stop import ruckig_stop
-from planner.case.pipeline import load_paper_case
+from planner.case import load_paper_case
+from planner.constraints.limits import JointLimits
 from planner.errors import InputError
 from planner.optimize import ALGORITHMS, minimize
+from planner.timing import CoupledTimingProblem, reference_optimum
 from planner.timing.knot_states import (
     KnotStateProblem,
     plan_jerk_limited,
@@ -24,9 +26,7 @@ from planner.timing.knot_states import (
     spline_states,
 )
 from planner.trajectory.jerk_limited import JerkLimitedTrajectory, knot_violation
-from planner.trajectory.limits import JointLimits
 from planner.trajectory.poly353 import Trajectory353
-from planner.trajectory.timing import CoupledTimingProblem, reference_optimum
 
 REL = 1e-9
 

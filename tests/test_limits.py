@@ -8,13 +8,10 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
+from planner.constraints.limits import JointLimits, check_feasibility
 from planner.errors import InputError
-from planner.trajectory.limits import (
-    JointLimits,
-    _cubic_candidates,
-    check_feasibility,
-    compute_peaks,
-)
+from planner.trajectory.peaks import _cubic_candidates
+from planner.trajectory.piecewise import compute_peaks
 from planner.trajectory.poly353 import Trajectory353
 
 NAMES = ("q", "qd", "qdd", "qddd")

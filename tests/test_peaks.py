@@ -20,7 +20,7 @@ from numpy.polynomial import polynomial as npoly
 from scipy.optimize import minimize_scalar
 
 from planner.errors import InputError
-from planner.trajectory import limits, peaks, piecewise
+from planner.trajectory import peaks, piecewise
 from planner.trajectory.peaks import Peaks, peaks_353, piece_peaks
 
 FIELDS = ("q_min", "q_max", "qd", "qdd", "qddd")
@@ -133,12 +133,6 @@ def test_piece_peaks_bad_input():
         piece_peaks(np.zeros((2, 3, 6)), np.ones((2, 4)))
     with pytest.raises(InputError, match=r"among \('q', 'qd', 'qdd', 'qddd'\), got 'jerk'"):
         piece_peaks(np.zeros((1, 6)), np.ones(1), which=("jerk",))
-
-
-def test_peaks_moved_but_reexported_from_limits():
-    assert limits.Peaks is peaks.Peaks
-    assert limits._peaks_batched is peaks.peaks_353
-    assert limits._cubic_candidates is peaks._cubic_candidates
 
 
 # ======================================================================= against dense samples
@@ -263,7 +257,7 @@ def test_compute_peaks_dispatches_n4_to_the_fast_kernel():
     w = rng.uniform(-2, 2, (4, 3))
     d = rng.uniform(0.1, 4.0, (30, 3))
     ours = piecewise.compute_peaks(w, d)
-    ref = limits.compute_peaks(w, d)
+    ref = peaks_353(w.T, d[:, None, :], set(peaks.QUANTITIES), False)
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(ours, f), getattr(ref, f))
 

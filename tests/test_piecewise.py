@@ -431,7 +431,7 @@ def test_sample_pieces_matches_evaluate():
         ([[0.0, 1.0]], r"at least 2 rows \(points.*got 1"),
         ([[0.0, 1.0], [2.0]], r"row 1 has 1 values, expected 2 \(one per joint"),
         ([[0.0, 1.0], 2.0], r"row 1 has a single value, expected 2"),
-        ([0.0, 1.0, 2.0], r"2-D array \(N points x n joints.*got shape \(3,\)"),
+        ([[[0.0]], [[1.0]]], r"2-D array \(N points x n joints.*got shape \(2, 1, 1\)"),
         ([[0.0], [np.nan]], r"finite.*nan at row 1 \(point\), column 0"),
         ([[0.0], [np.inf]], r"finite.*inf at row 1"),
         (np.zeros((3, 0)), r"at least 1 column"),

@@ -297,8 +297,8 @@ def test_any_robot_from_a_file_and_rerun_replaces_the_folder(tmp_path):
 
 
 def test_scaled_objective_lands_on_the_limit_and_matches_the_penalty_form():
+    from planner.constraints.limits import JointLimits, check_feasibility
     from planner.timing import DurationProblem, JointTimingProblem
-    from planner.trajectory.limits import JointLimits, check_feasibility
 
     W = np.array(
         [

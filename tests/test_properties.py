@@ -1,6 +1,6 @@
 """Property-based tests (hypothesis) across the engine.
 
-* Feasibility (:mod:`planner.trajectory.limits`, :mod:`planner.timing`): a candidate
+* Feasibility (:mod:`planner.constraints.limits`, :mod:`planner.timing`): a candidate
   called feasible never violates a limit on a dense sample of the trajectory, and the exact
   peaks bound the sampled ones from above without overestimating them.
 * Optimizers (:func:`planner.optimize.minimize`, every algorithm of the registry): the objective
@@ -77,7 +77,8 @@ def _case(draw):
 @settings(max_examples=150, **SETTINGS)
 @given(case=_case())
 def test_feasible_means_dense_samples_within_limits(case):
-    from planner.trajectory import JointLimits, Trajectory353, check_feasibility
+    from planner.constraints import JointLimits, check_feasibility
+    from planner.trajectory import Trajectory353
 
     w, d, factors, margin, use, open_side = case
     traj = Trajectory353(w, d)
@@ -150,8 +151,9 @@ def test_feasible_means_dense_samples_within_limits(case):
 def test_timing_problem_feasible_means_dense_samples_within_limits(w, t, vfac, afac):
     """The objective the optimizers see: ``is_feasible`` and a total-only value agree with
     dense sampling."""
+    from planner.constraints import JointLimits
     from planner.timing import JointTimingProblem
-    from planner.trajectory import JointLimits, Trajectory353
+    from planner.trajectory import Trajectory353
 
     wj = np.array(w)
     assume(np.ptp(wj) > 1e-6)
@@ -181,8 +183,9 @@ def test_scaled_objective_values_are_feasible_timings(w, t, rates, use):
     """The ``scaled`` objective (planner.objectives.ScaledTime): a value below the penalty is
     the total of a timing ``k t`` that dense sampling shows feasible, and a slightly faster
     timing on the same ray violates a limit (unless the box bound binds)."""
+    from planner.constraints import JointLimits
     from planner.timing import DurationProblem
-    from planner.trajectory import JointLimits, Trajectory353
+    from planner.trajectory import Trajectory353
 
     W = np.array(w).reshape(4, 2)
     assume(np.ptp(W, axis=0).max() > 1e-3)

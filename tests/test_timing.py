@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from planner._io import robots_dir
+from planner.constraints.limits import JointLimits, check_feasibility
 from planner.errors import InfeasibleError, InputError
 from planner.timing import (
     INVALID_VALUE,
@@ -17,7 +18,6 @@ from planner.timing import (
     solve_or_raise,
     synchronize_max,
 )
-from planner.trajectory.limits import JointLimits, check_feasibility
 from planner.trajectory.poly353 import Trajectory353
 
 try:

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.constraints.limits import JointLimits
 from planner.errors import InputError
 from planner.trajectory.jerk_limited import JerkLimitedTrajectory
-from planner.trajectory.limits import JointLimits
 
 __all__ = ["RuckigStopResult", "ruckig_stop"]
 

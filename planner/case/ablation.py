@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from planner.case.results import AblationResult, AblationRow, Case
+from planner.constraints.limits import JointLimits
 from planner.timing import DurationProblem
-from planner.trajectory.limits import JointLimits
 
 __all__ = [
     "ABLATION_ALGORITHMS",

@@ -17,8 +17,8 @@ import numpy as np
 
 from planner._io import read_toml, robots_dir
 from planner.case.results import Case, IKSummary, PaperReference
+from planner.constraints.limits import JointLimits
 from planner.errors import IKError, InfeasibleError, InputError
-from planner.trajectory.limits import JointLimits
 
 __all__ = ["PAPER_ROBOTS", "load_paper_case", "solve_ik_chain"]
 

@@ -42,12 +42,12 @@ from planner.case.results import (
     ToppraComparison,
 )
 from planner.case.waypoints import WaypointSpec
+from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError, PlannerError
 from planner.objectives import OBJECTIVES
 from planner.timing import DurationProblem, reference_optimum
 from planner.timing.problem import default_box, poly_trajectory
 from planner.timing.reference import polish_timing
-from planner.trajectory.limits import JointLimits
 from planner.trajectory.piecewise import family_name
 
 __all__ = ["OBJECTIVES", "SAMPLE_DT", "case_from_spec", "check_timing", "plan_case"]

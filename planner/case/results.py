@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.trajectory.limits import JointLimits
+from planner.constraints.limits import JointLimits
 
 __all__ = [
     "AblationResult",

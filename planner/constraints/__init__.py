@@ -12,8 +12,15 @@ Kinds: :class:`PositionLimit` (joint ranges), :class:`VelocityLimit`,
 from __future__ import annotations
 
 from planner.constraints.acceleration import AccelerationLimit
-from planner.constraints.base import Constraint, ConstraintSet, DerivativeLimit
+from planner.constraints.base import (
+    Constraint,
+    ConstraintSet,
+    DerivativeLimit,
+    FeasibilityReport,
+    PeaksBatch,
+)
 from planner.constraints.jerk import JerkLimit
+from planner.constraints.limits import JointLimits, check_feasibility
 from planner.constraints.position import PositionLimit
 from planner.constraints.velocity import VelocityLimit
 
@@ -21,6 +28,10 @@ __all__ = [
     "Constraint",
     "ConstraintSet",
     "DerivativeLimit",
+    "FeasibilityReport",
+    "JointLimits",
+    "PeaksBatch",
+    "check_feasibility",
     "PositionLimit",
     "VelocityLimit",
     "AccelerationLimit",

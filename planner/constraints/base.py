@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -28,7 +29,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.errors import InputError
 
-__all__ = ["Constraint", "ConstraintSet", "DerivativeLimit", "as_joint_array"]
+__all__ = [
+    "Constraint",
+    "ConstraintSet",
+    "DerivativeLimit",
+    "FeasibilityReport",
+    "PeaksBatch",
+    "as_joint_array",
+]
 
 _Arr = NDArray[np.float64]
 
@@ -48,6 +56,67 @@ def as_joint_array(value: ArrayLike, n: int | None, name: str, positive: bool) -
             f"{name} limits must be > 0 (use inf for no limit), got {float(a[a <= 0][0])!r}"
         )
     return a.copy()
+
+
+@dataclass(frozen=True, eq=False)
+class FeasibilityReport:
+    """Every constraint checked on ``m`` candidates, per joint.
+
+    ``feasible`` ``(m,)`` (all constraints, and the box when the problem checks it),
+    ``violation`` ``(m,)`` summed relative violation, ``excess`` kind -> ``(m, n)`` absolute
+    excess, ``ratio`` kind -> ``(m, n)`` peak / limit, ``peaks`` the exact peaks ``(m, n)`` (a
+    :class:`planner.trajectory.peaks.Peaks`), ``binding`` per candidate the joint limits at (or
+    beyond) their limit, worst first. ``excess_position``, ``excess_velocity``,
+    ``excess_acceleration``, ``excess_jerk`` are ``(m, n)`` (zeros where not limited).
+    """
+
+    feasible: NDArray[np.bool_]
+    violation: _Arr
+    excess: dict[str, _Arr]
+    ratio: dict[str, _Arr]
+    peaks: Any
+    binding: list[list[str]]
+
+    def _ex(self, kind: str) -> _Arr:
+        e = self.excess.get(kind)
+        if e is not None:
+            return e
+        shape = next((a.shape for a in self.excess.values()), (self.feasible.shape[0], 0))
+        return np.zeros(shape)
+
+    @property
+    def excess_position(self) -> _Arr:
+        """``(m, n)`` rad outside the joint ranges."""
+        return self._ex("position")
+
+    @property
+    def excess_velocity(self) -> _Arr:
+        """``(m, n)`` rad/s above the velocity limit."""
+        return self._ex("velocity")
+
+    @property
+    def excess_acceleration(self) -> _Arr:
+        """``(m, n)`` rad/s^2 above the acceleration limit."""
+        return self._ex("acceleration")
+
+    @property
+    def excess_jerk(self) -> _Arr:
+        """``(m, n)`` rad/s^3 above the jerk limit."""
+        return self._ex("jerk")
+
+
+class PeaksBatch:
+    """A batch whose exact peaks are already known (``Peaks`` of ``(m, n)`` arrays): lets the
+    constraints check peaks computed elsewhere (per-joint durations, another family)."""
+
+    def __init__(self, peaks: Any) -> None:
+        self._peaks = peaks
+        first = next(a for a in (peaks.qd, peaks.qdd, peaks.qddd, peaks.q_min) if a is not None)
+        self.m, self.n = (int(v) for v in np.shape(first))
+
+    def peaks(self, which: frozenset[str], pos_bounds: Any = None) -> Any:
+        """The known peaks (every quantity computed up front)."""
+        return self._peaks
 
 
 class Constraint(ABC):
@@ -248,6 +317,19 @@ class ConstraintSet:
         """``(m, s)`` all members' :meth:`Constraint.slacks`, side by side."""
         parts = [c.slacks(batch) for c in self.members]
         return np.concatenate(parts, axis=1) if parts else np.ones((batch.m, 1))
+
+    def report(self, batch: Any, extra_violation: Any = 0.0) -> FeasibilityReport:
+        """Every member checked on ``batch`` (``extra_violation`` ``(m,)``, e.g. the box, is
+        added to the violation and to ``feasible``)."""
+        v = self.violation(batch) + extra_violation
+        return FeasibilityReport(
+            feasible=v <= 0.0,
+            violation=v,
+            excess={c.kind: c.excess(batch) for c in self.members},
+            ratio={c.kind: c.ratio(batch) for c in self.members},
+            peaks=batch.peaks(frozenset({"q", "qd", "qdd", "qddd"}), self.pos_bounds),
+            binding=[self.binding(batch, i) for i in range(batch.m)],
+        )
 
     def subset(self, joints: Sequence[int] | NDArray[np.int_]) -> ConstraintSet:
         """The set restricted to some joints."""

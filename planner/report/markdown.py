@@ -12,7 +12,7 @@ import numpy as np
 
 from planner.case.ablation import ABLATION_ALGORITHMS, TABLE9_ROWS
 from planner.case.results import PlanResult, TimingCheck
-from planner.trajectory.limits import compute_peaks
+from planner.trajectory.piecewise import compute_peaks
 
 __all__ = ["SECTIONS", "md_table", "report_md"]
 

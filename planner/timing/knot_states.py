@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ruckig import InputParameter, Ruckig, RuckigError
 from ruckig import Trajectory as RuckigTrajectory
 
+from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError
 from planner.trajectory.jerk_limited import (
     JerkLimitedBatch,
@@ -45,7 +46,6 @@ from planner.trajectory.jerk_limited import (
     SegmentRefused,
     validate_jerk_limits,
 )
-from planner.trajectory.limits import JointLimits
 
 __all__ = [
     "KnotStateProblem",
@@ -442,20 +442,21 @@ def _dwell_mask(w: _Arr) -> NDArray[np.bool_]:
 
 
 def _start_poly353(problem: KnotStateProblem) -> tuple[_Arr, _Arr] | None:
-    """Knot states of the time-optimal shared-duration 3-5-3 plan (N = 4 only)."""
-    if problem.n_waypoints != 4:
+    """Knot states of a time-optimal shared-duration polynomial plan (3-5-...-5-3, or 4-4 for
+    N = 3) under the same limits: the reference solver's deterministic starts and a short
+    pattern search (no global stage, no polish: a start needs no more)."""
+    if problem.n_waypoints < 3:
         return None
-    from planner.trajectory.poly353 import Trajectory353
-    from planner.trajectory.timing import CoupledTimingProblem, reference_optimum
+    from planner.timing import DurationProblem, reference_optimum
+    from planner.timing.problem import poly_trajectory
 
-    # a coarse grid and no SLSQP polish are plenty for a start (measured: 9.8807 s on the
-    # paper case either way, 0.09 s instead of 0.18 s)
+    dp = DurationProblem(problem.waypoints, problem.limits, box=None, objective="scaled")
     ref = reference_optimum(
-        CoupledTimingProblem(problem.waypoints, problem.limits), grid=6, n_seeds=1, polish=False
+        dp, n_sobol=0, global_search=False, polish=False, n_local=1, local_iter=80
     )
     if not ref.feasible:
         return None
-    tr = Trajectory353(problem.waypoints, ref.durations)
+    tr = poly_trajectory(problem.waypoints, ref.durations)
     k = tr.knots
     return tr.evaluate(k, 1)[1:-1], tr.evaluate(k, 2)[1:-1]
 

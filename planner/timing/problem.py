@@ -19,24 +19,17 @@ clearance). Rows with NaN, inf or non-positive durations get :data:`INVALID_VALU
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planner.constraints import (
-    AccelerationLimit,
-    Constraint,
-    ConstraintSet,
-    JerkLimit,
-    PositionLimit,
-    VelocityLimit,
-)
+from planner.constraints import Constraint, ConstraintSet, FeasibilityReport
+from planner.constraints.limits import JointLimits
 from planner.errors import InputError
 from planner.objectives import Objective, make_objective
 from planner.trajectory import piecewise
 from planner.trajectory.batch import PolyBatch
-from planner.trajectory.limits import JointLimits, Peaks
+from planner.trajectory.piecewise import validate_waypoints
 
 __all__ = [
     "DEFAULT_BOX",
@@ -61,33 +54,9 @@ INVALID_VALUE = 1e12
 BOX_GROWTH = 5.0
 
 
-def validate_waypoints(waypoints: ArrayLike, name: str = "waypoints") -> _Arr:
-    """``waypoints`` as a finite float ``(N, n)`` array with N >= 2; a ``(N,)`` array is one
-    joint (see :func:`planner.trajectory.piecewise.validate_waypoints` for the messages)."""
-    try:
-        one_joint = np.ndim(waypoints) == 1
-    except ValueError:  # ragged rows: let the family's validator say where
-        one_joint = False
-    w = np.asarray(waypoints, dtype=float)[:, None] if one_joint else waypoints
-    return piecewise.validate_waypoints(w, name)
-
-
 def limit_constraints(limits: JointLimits) -> list[Constraint]:
-    """The kinematic constraints of ``limits``: velocity, acceleration, jerk, position (the
-    order the violations are summed in)."""
-    out: list[Constraint] = []
-    if limits.velocity is not None:
-        out.append(VelocityLimit(limits.velocity))
-    if limits.acceleration is not None:
-        out.append(AccelerationLimit(limits.acceleration))
-    if limits.jerk is not None:
-        out.append(JerkLimit(limits.jerk))
-    if limits.has_position:
-        n = limits.n
-        lo = limits.lower if limits.lower is not None else np.full(n, -np.inf)
-        up = limits.upper if limits.upper is not None else np.full(n, np.inf)
-        out.append(PositionLimit(lo, up))
-    return out
+    """The kinematic constraints of ``limits`` (:meth:`JointLimits.constraints`)."""
+    return limits.constraints()
 
 
 def default_box(
@@ -125,54 +94,6 @@ def _validate_box(box: ArrayLike, n_seg: int) -> _Arr:
     if not np.all(np.isfinite(b)) or np.any(b[:, 0] <= 0) or np.any(b[:, 0] >= b[:, 1]):
         raise InputError(f"box must satisfy 0 < lower < upper < inf (s), got {b.tolist()}")
     return b
-
-
-@dataclass(frozen=True, eq=False)
-class FeasibilityReport:
-    """Every constraint of a problem checked on ``m`` timings.
-
-    ``feasible`` ``(m,)`` (all constraints and the box), ``violation`` ``(m,)`` summed relative
-    violation, ``excess`` kind -> ``(m, n)`` absolute excess, ``ratio`` kind -> ``(m, n)`` peak /
-    limit, ``peaks`` the exact :class:`Peaks` ``(m, n)``, ``binding`` per timing the joint limits
-    at (or beyond) their limit, worst first.
-    """
-
-    feasible: NDArray[np.bool_]
-    violation: _Arr
-    excess: dict[str, _Arr]
-    ratio: dict[str, _Arr]
-    peaks: Peaks
-    binding: list[list[str]]
-
-    def _ex(self, kind: str) -> _Arr:
-        e = self.excess.get(kind)
-        return e if e is not None else np.zeros_like(self.peaks_shape_zeros())
-
-    def peaks_shape_zeros(self) -> _Arr:
-        any_ex = next(iter(self.excess.values()), None)
-        if any_ex is not None:
-            return np.zeros_like(any_ex)
-        return np.zeros((self.feasible.shape[0], 0))
-
-    @property
-    def excess_position(self) -> _Arr:
-        """``(m, n)`` rad outside the joint ranges."""
-        return self._ex("position")
-
-    @property
-    def excess_velocity(self) -> _Arr:
-        """``(m, n)`` rad/s above the velocity limit."""
-        return self._ex("velocity")
-
-    @property
-    def excess_acceleration(self) -> _Arr:
-        """``(m, n)`` rad/s^2 above the acceleration limit."""
-        return self._ex("acceleration")
-
-    @property
-    def excess_jerk(self) -> _Arr:
-        """``(m, n)`` rad/s^3 above the jerk limit."""
-        return self._ex("jerk")
 
 
 class DurationProblem:
@@ -313,17 +234,8 @@ class DurationProblem:
         dd, ok, _ = self._split(d)
         if not ok.all():
             raise InputError(f"durations must be finite and > 0 s, got {d.tolist()}")
-        b = self.batch(dd)
-        cs = self.constraints
-        v = cs.violation(b) + (self.box_violation(dd) if include_box else 0.0)
-        pk = b.peaks(frozenset({"q", "qd", "qdd", "qddd"}))
-        return FeasibilityReport(
-            feasible=v <= 0.0,
-            violation=v,
-            excess={c.kind: c.excess(b) for c in cs},
-            ratio={c.kind: c.ratio(b) for c in cs},
-            peaks=pk,
-            binding=[cs.binding(b, i) for i in range(b.m)],
+        return self.constraints.report(
+            self.batch(dd), self.box_violation(dd) if include_box else 0.0
         )
 
     def trajectory(self, x: ArrayLike, decode: bool = True):

@@ -233,6 +233,7 @@ def reference_optimum(
     global_search: bool | None = None,
     de_maxiter: int | None = None,
     polish: bool = True,
+    local_iter: int = 400,
 ) -> ReferenceResult:
     """Deterministic global minimum of a duration problem over its box (module docstring).
 
@@ -247,6 +248,7 @@ def reference_optimum(
     global_search: run differential evolution (default: when ``dim <= GLOBAL_MAX_DIM``).
     de_maxiter: generations of differential evolution (default ``100 + 40 dim``).
     polish: run the SLSQP polish.
+    local_iter: iterations of the pattern search.
     """
     t0 = time.perf_counter()
     for label, v, lo in (("seed", seed, 0), ("n_local", n_local, 1)):
@@ -297,7 +299,7 @@ def reference_optimum(
     f = np.concatenate(pool_f)
     best = _distinct(U, f, n_local, 1e-3)
     # batched pattern search on the scaled log view from each distinct point
-    refined = _pattern_search(ev, best, llo, lhi, seed)
+    refined = _pattern_search(ev, best, llo, lhi, seed, max_iter=local_iter)
     R = np.vstack([best, refined])
     fr = ev.scaled(R)
     order = np.argsort(fr, kind="stable")

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.constraints.limits import JointLimits
 from planner.errors import InputError
 from planner.timing.problem import (
     DEFAULT_BOX,
@@ -25,7 +26,6 @@ from planner.timing.problem import (
     JointTimingProblem,
     validate_waypoints,
 )
-from planner.trajectory.limits import JointLimits
 
 __all__ = ["SyncResult", "check_timing", "manual_baseline", "per_joint_optima", "synchronize_max"]
 

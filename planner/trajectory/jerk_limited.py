@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,7 +39,8 @@ from ruckig import InputParameter, Result, Ruckig, RuckigError
 from ruckig import Trajectory as _RuckigTrajectory
 
 from planner.errors import InputError
-from planner.trajectory.limits import Peaks
+from planner.trajectory.peaks import Peaks
+from planner.trajectory.samples import Samples
 
 __all__ = [
     "JerkLimitedTrajectory",
@@ -87,19 +87,6 @@ _RESULT_CODES = {
     -110: "ErrorExecutionTimeCalculation: no time-optimal profile was found",
     -111: "ErrorSynchronizationCalculation: the joints could not be synchronised",
 }
-
-
-class Samples(NamedTuple):
-    """Sampled trajectory: ``t (T,)`` s and ``q, qd, qdd, qddd (T, n)``.
-
-    (Same fields as the round-2 ``planner.trajectory.samples.Samples``.)
-    """
-
-    t: _Arr
-    q: _Arr
-    qd: _Arr
-    qdd: _Arr
-    qddd: _Arr
 
 
 class SegmentRefused(Exception):

@@ -130,7 +130,7 @@ def _row_lengths(rows) -> list[int | None] | None:
 
 def validate_waypoints(waypoints: ArrayLike, name: str = "waypoints") -> _Arr:
     """Return ``waypoints`` as a float array of shape ``(N, n)`` (rad): ``N >= 2`` points
-    (rows) of ``n >= 1`` joints (columns), all finite.
+    (rows) of ``n >= 1`` joints (columns), all finite; a ``(N,)`` array is one joint.
 
     Raises :class:`planner.errors.InputError` naming the bad value otherwise (a ragged row, a
     wrong number of dimensions, fewer than 2 points, NaN or inf).
@@ -151,10 +151,11 @@ def validate_waypoints(waypoints: ArrayLike, name: str = "waypoints") -> _Arr:
             f"{name} must be an (N, n) array of numbers (N points x n joints, rad), got "
             f"{waypoints!r:.80}"
         ) from None
+    if w.ndim == 1:
+        w = w[:, None]
     if w.ndim != 2:
         raise InputError(
-            f"{name} must be a 2-D array (N points x n joints, rad), got shape {w.shape}; "
-            "for a single joint use shape (N, 1)"
+            f"{name} must be a 2-D array (N points x n joints, rad), got shape {w.shape}"
         )
     if w.shape[0] < 2:
         raise InputError(

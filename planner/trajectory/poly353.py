@@ -461,13 +461,13 @@ class Trajectory353:
                 c[:, i, j] = shifted[::-1]
         return PPoly(c, bps)
 
-    def peaks(self):  # -> planner.trajectory.limits.Peaks
+    def peaks(self):  # -> planner.trajectory.peaks.Peaks
         """Exact per-joint peaks over the whole motion (see :func:`limits.compute_peaks`).
 
-        Returns a :class:`planner.trajectory.limits.Peaks` with ``(n,)`` arrays ``q_min``,
+        Returns a :class:`planner.trajectory.peaks.Peaks` with ``(n,)`` arrays ``q_min``,
         ``q_max`` (rad), ``qd`` (rad/s), ``qdd`` (rad/s^2), ``qddd`` (rad/s^3) of absolute values.
         """
-        from planner.trajectory.limits import compute_peaks
+        from planner.trajectory.piecewise import compute_peaks
 
         p = compute_peaks(self._waypoints, self._durations[None, :, :])
         return p.squeeze_batch()
