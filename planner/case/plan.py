@@ -41,7 +41,7 @@ from planner.case.results import (
     TimingCheck,
     ToppraComparison,
 )
-from planner.case.waypoints import WaypointSpec
+from planner.case.waypoints import METHODS, WaypointSpec
 from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError, PlannerError
 from planner.objectives import OBJECTIVES
@@ -50,7 +50,7 @@ from planner.timing.problem import default_box, poly_trajectory
 from planner.timing.reference import polish_timing
 from planner.trajectory.piecewise import family_name
 
-__all__ = ["OBJECTIVES", "SAMPLE_DT", "case_from_spec", "check_timing", "plan_case"]
+__all__ = ["METHODS", "OBJECTIVES", "SAMPLE_DT", "case_from_spec", "check_timing", "plan_case"]
 
 #: Sample step of the written trajectory (s); the knots are added.
 SAMPLE_DT = 0.01
@@ -249,6 +249,8 @@ def plan_case(
     toppra: bool = True,
     defer_ablation: bool = False,
     ablation_objective: str = "penalty",
+    method: str | None = None,
+    jerk_limited: bool = True,
 ) -> PlanResult:
     """Run the stages of the module docstring on ``case``.
 
@@ -267,6 +269,13 @@ def plan_case(
         :meth:`PlanResult.finish_ablation` waits for it (:func:`planner.report.write_outputs`
         does). Call :meth:`PlanResult.close` if the result is abandoned.
     ablation_objective: objective of the ablation (``"penalty"``: the paper's Table 9 setting).
+    method: the plan's family: ``"353"`` (the polynomial 3-5-...-5-3 family), ``"jerk-limited"``
+        (ruckig segments through searched knot states; needs acceleration and jerk limits) or
+        ``"auto"`` (jerk-limited when the case has acceleration and jerk limits, else 353);
+        default ``case.method``.
+    jerk_limited: also plan the jerk-limited family and ruckig stopping at every waypoint for
+        the comparison (with the polynomial plan's own peak accelerations and jerks as limits
+        when the case has none).
 
     Raises
     ------
@@ -280,6 +289,19 @@ def plan_case(
     for label, value in (("objective", objective), ("ablation_objective", ablation_objective)):
         if value not in OBJECTIVES:
             raise InputError(f"{label} must be one of {OBJECTIVES}, got {value!r}")
+    method = case.method if method is None else method
+    if method not in METHODS:
+        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    lim = case.limits
+    has_aj = lim.acceleration is not None and lim.jerk is not None
+    if method == "jerk-limited" and not has_aj:
+        given = (("acceleration", lim.acceleration), ("jerk", lim.jerk))
+        missing = [k for k, v in given if v is None]
+        raise InputError(
+            f"the jerk-limited planner needs acceleration and jerk limits per joint; "
+            f"{' and '.join(missing)} not given (add [limits] acceleration_deg_s2 / jerk_deg_s3 "
+            "or _rad_s2 / _rad_s3 to the task file, or use --method 353)"
+        )
     timings = dict(case.timings)
     notes: list[str] = []
     W, lim, box = case.waypoints, case.limits, case.bounds
@@ -319,6 +341,7 @@ def plan_case(
             case, algorithm, max_fes, pop_size, seed, objective, progress, toppra, timings,
             notes, coupled_problem, coupled_ref, joint_problems, refs, runner,
         )  # fmt: skip
+        _jerk_limited_phase(res, method, has_aj, jerk_limited, algorithm, seed, progress)
         res.pending_ablation = runner
         if not defer_ablation:
             res.finish_ablation(progress)
@@ -405,16 +428,7 @@ def _plan_phases(
     # ---- the plan, sampled ----------------------------------------------------------------
     t0 = time.perf_counter()
     traj = poly_trajectory(W, dc)
-    t, q, qd, qdd, qddd = traj.sample(SAMPLE_DT)
-    samples = PlanSamples(
-        t=t,
-        q=q,
-        qd=qd,
-        qdd=qdd,
-        qddd=qddd,
-        ee=case.robot.fk_batch(q)[:, :3, 3],
-        ee_knots=case.robot.fk_batch(W)[:, :3, 3],
-    )
+    samples = _samples(case, traj)
     timings["sample"] = time.perf_counter() - t0
 
     # ---- TOPP-RA ------------------------------------------------------------------------------
@@ -439,9 +453,100 @@ def _plan_phases(
         samples=samples,
         timings=timings,
         notes=notes,
+        poly_trajectory=traj,
     )
-    res.comparison = _comparison(res, timings)
     return res
+
+
+def _samples(case: Case, traj: Any) -> PlanSamples:
+    t, q, qd, qdd, qddd = traj.sample(SAMPLE_DT)
+    return PlanSamples(
+        t=t,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+        qddd=qddd,
+        ee=case.robot.fk_batch(q)[:, :3, 3],
+        ee_knots=case.robot.fk_batch(case.waypoints)[:, :3, 3],
+    )
+
+
+def _jerk_limits(res: PlanResult) -> tuple[JointLimits, str]:
+    """The limits of the jerk-limited plan: the case's own when it has acceleration and jerk
+    limits, else the polynomial plan's own peak accelerations and jerks per joint (a joint that
+    does not move gets 1 rad/s^2 and 1 rad/s^3: harmless, it stays at rest)."""
+    lim = res.case.limits
+    if lim.acceleration is not None and lim.jerk is not None:
+        return lim, "the case's acceleration and jerk limits"
+    pk = res.poly_trajectory.peaks()
+    acc = np.where(pk.qdd > 1e-12, pk.qdd, 1.0) if lim.acceleration is None else lim.acceleration
+    jerk = np.where(pk.qddd > 1e-12, pk.qddd, 1.0) if lim.jerk is None else lim.jerk
+    jl = JointLimits(
+        lower=lim.lower, upper=lim.upper, velocity=lim.velocity, acceleration=acc, jerk=jerk,
+        n=lim.n,
+    )  # fmt: skip
+    return jl, (
+        "the polynomial plan's own peak acceleration and jerk per joint (the case gives "
+        f"{'no acceleration' if lim.acceleration is None else 'an acceleration'} and "
+        f"{'no jerk' if lim.jerk is None else 'a jerk'} limit), velocity limits as above"
+    )
+
+
+def _jerk_limited_phase(
+    res: PlanResult,
+    method: str,
+    has_aj: bool,
+    enabled: bool,
+    algorithm: str,
+    seed: int,
+    progress: Progress | None,
+) -> None:
+    """Plan the jerk-limited family and the stop-at-every-waypoint baseline, choose the plan,
+    fill the comparison."""
+    case = res.case
+    want_jl = method == "jerk-limited" or (method == "auto" and has_aj)
+    if enabled or want_jl:
+        from planner.baseline.ruckig_stop import ruckig_stop
+        from planner.timing.knot_states import plan_jerk_limited
+
+        t0 = time.perf_counter()
+        jl_lim, source = _jerk_limits(res)
+        res.jerk_limits, res.jerk_limits_source = jl_lim, source
+        try:
+            res.jerk_limited = plan_jerk_limited(
+                case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3)
+            )
+        except PlannerError as exc:
+            if want_jl:
+                raise
+            res.notes.append(f"The jerk-limited plan was skipped: {exc}")
+        res.timings["jerk_limited"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        try:
+            res.ruckig_stop = ruckig_stop(case.waypoints, jl_lim)
+        except PlannerError as exc:
+            res.notes.append(f"ruckig stopping at every waypoint was skipped: {exc}")
+        res.timings["ruckig_stop"] = time.perf_counter() - t0
+        if progress:
+            progress("jerk_limited", 1)
+    if want_jl and res.jerk_limited is not None:
+        res.trajectory = res.jerk_limited.trajectory
+        res.samples = _samples(case, res.trajectory)
+        res.plan_name = "jerk_limited"
+        res.method_reason = (
+            "--method jerk-limited"
+            if method == "jerk-limited"
+            else "auto: the case gives acceleration and jerk limits, so the jerk-limited family "
+            "(bounded jerk, continuous acceleration, shorter) plans"
+        )
+    else:
+        res.method_reason = (
+            "--method 353"
+            if method == "353"
+            else "auto: the case gives no acceleration and jerk limits (the jerk-limited family "
+            "needs both), so the polynomial family plans"
+        )
+    res.comparison = _comparison(res, res.timings)
 
 
 def _toppra(case: Case, traj: Any) -> ToppraComparison:
@@ -497,14 +602,15 @@ def _ratio(peaks: np.ndarray | None, limit: np.ndarray | None) -> float | None:
 
 
 def _comparison(res: PlanResult, timings: dict[str, float]) -> list[ComparisonEntry]:
-    """The methods of the comparison on this case (those that ran)."""
-    lim = res.case.limits
-    pk = res.trajectory.peaks()
+    """The methods of the comparison on this case (those that ran), ratios to the limits of the
+    comparison (the jerk-limited plan's when it ran, else the case's)."""
+    lim = res.jerk_limits if res.jerk_limits is not None else res.case.limits
+    pk = res.poly_trajectory.peaks()
     out = [
         ComparisonEntry(
             key="poly",
             label=f"{family_name(res.case.n_points)} plan (ours)",
-            total_s=res.plan_total_s,
+            total_s=float(res.poly_trajectory.duration),
             velocity_ratio=_ratio(pk.qd, lim.velocity),
             acceleration_ratio=_ratio(pk.qdd, lim.acceleration),
             jerk_ratio=_ratio(pk.qddd, lim.jerk),
@@ -514,6 +620,28 @@ def _comparison(res: PlanResult, timings: dict[str, float]) -> list[ComparisonEn
             feasible=res.coupled.feasible,
         )
     ]
+    for key, label, plan, compute in (
+        ("jerk_limited", "jerk-limited plan (ours: ruckig segments, knot states searched)",
+         res.jerk_limited, timings.get("jerk_limited", 0.0)),
+        ("ruckig_stop", "ruckig, stopping at every waypoint", res.ruckig_stop,
+         timings.get("ruckig_stop", 0.0)),
+    ):  # fmt: skip
+        if plan is None:
+            continue
+        jp = plan.trajectory.peaks()
+        out.append(
+            ComparisonEntry(
+                key=key,
+                label=label,
+                total_s=float(plan.total_s),
+                velocity_ratio=_ratio(jp.qd, lim.velocity),
+                acceleration_ratio=_ratio(jp.qdd, lim.acceleration),
+                jerk_ratio=_ratio(jp.qddd, lim.jerk),
+                max_acceleration_jump=_acc_jump(plan.trajectory),
+                jerk_bounded=True,
+                compute_s=float(compute),
+            )
+        )
     tp = res.toppra
     if tp is not None:
         for key, label, r, cs in (
@@ -542,3 +670,15 @@ def _comparison(res: PlanResult, timings: dict[str, float]) -> list[ComparisonEn
                 )
             )
     return out
+
+
+def _acc_jump(traj: Any) -> float:
+    """Largest jump of joint acceleration at the knots (rad/s^2): left and right limits."""
+    kn = np.asarray(traj.knots, dtype=float)
+    if kn.size < 3:
+        return 0.0
+    eps = 1e-9 * max(float(kn[-1]), 1.0)
+    inner = kn[1:-1]
+    left = traj.evaluate(inner - eps, 2)
+    right = traj.evaluate(inner + eps, 2)
+    return float(np.max(np.abs(right - left))) if inner.size else 0.0

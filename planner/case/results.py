@@ -320,7 +320,16 @@ class PlanSamples:
 
 @dataclass(eq=False)
 class PlanResult:
-    """Everything the report, the figures and trajectory.csv are made of (SI units)."""
+    """Everything the report, the figures and trajectory.csv are made of (SI units).
+
+    ``trajectory`` is the PLAN (``plan_name`` says which family: ``"synchronized_coupled"``,
+    the polynomial family, or ``"jerk_limited"``) and ``samples`` its samples;
+    ``poly_trajectory`` is always the polynomial plan (the paper's form); ``jerk_limited`` the
+    :class:`planner.timing.knot_states.JerkLimitedPlan` (or ``None``), ``ruckig_stop`` ruckig
+    stopping at every waypoint, both under ``jerk_limits`` (``jerk_limits_source`` says where
+    their acceleration and jerk limits came from); ``method_reason`` why the plan's family was
+    chosen.
+    """
 
     case: Case
     algorithm: str
@@ -341,6 +350,11 @@ class PlanResult:
     method_reason: str = ""
     comparison: list[ComparisonEntry] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    poly_trajectory: Any = None
+    jerk_limited: Any = None
+    ruckig_stop: Any = None
+    jerk_limits: JointLimits | None = None
+    jerk_limits_source: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
     #: the ablation still running (``plan_case(..., defer_ablation=True)``), else ``None``
     pending_ablation: Any = field(default=None, repr=False)

@@ -245,6 +245,7 @@ def run(args: argparse.Namespace) -> int:
             runs=args.runs,
             seed=args.seed,
             objective=args.objective,
+            method=args.method,
             ablation_objective=args.ablation_objective,
             n_jobs=args.jobs,
             progress=progress,

@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 
 from planner._io import atomic_path  # noqa: E402
 
-__all__ = ["plot_ablation", "plot_ee_path", "plot_joints", "plot_toppra"]
+__all__ = ["plot_ablation", "plot_ee_path", "plot_joints", "plot_profiles", "plot_toppra"]
 
 _DPI = 110
 
@@ -185,10 +185,28 @@ def plot_toppra(
     velocity_limits: np.ndarray,
     title: str = "",
 ) -> Path:
-    """Velocity profiles of the 3-5-3 plan and the TOPP-RA retimings, one panel per joint.
+    """Velocity profiles of the plans and the TOPP-RA retimings, one panel per joint.
 
     ``profiles[label] = (times (T,), qd (T, n))`` in s and rad/s; ``velocity_limits``: ``(n,)``.
     """
+    return plot_profiles(
+        path, profiles, velocity_limits, "velocity (rad/s)",
+        title or "3-5-3 plan vs TOPP-RA: joint velocities",
+    )  # fmt: skip
+
+
+def plot_profiles(
+    path: str | Path,
+    profiles: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    limits: np.ndarray,
+    ylabel: str,
+    title: str,
+) -> Path:
+    """One quantity of several motions, one panel per joint, with the limit as dashed lines.
+
+    ``profiles[label] = (times (T,), values (T, n))``; ``limits`` ``(n,)`` (``inf`` draws none).
+    """
+    velocity_limits = np.asarray(limits, dtype=float)
     n = len(velocity_limits)
     cols = 3 if n > 3 else n
     rows = int(np.ceil(n / cols))
@@ -200,15 +218,16 @@ def plot_toppra(
             continue
         for label, (t, qd) in profiles.items():
             ax.plot(t, qd[:, j], lw=1.3, label=label)
-        for sgn in (1, -1):
-            ax.axhline(sgn * velocity_limits[j], color="k", ls="--", lw=0.7)
+        if np.isfinite(velocity_limits[j]):
+            for sgn in (1, -1):
+                ax.axhline(sgn * velocity_limits[j], color="k", ls="--", lw=0.7)
         ax.set_title(f"joint {j + 1}", fontsize=10)
         ax.grid(alpha=0.3)
         if j % cols == 0:
-            ax.set_ylabel("velocity (rad/s)")
+            ax.set_ylabel(ylabel)
         if j // cols == rows - 1:
             ax.set_xlabel("time (s)")
     axes[0][0].legend(fontsize=7, loc="upper right")
-    fig.suptitle(title or "3-5-3 plan vs TOPP-RA: joint velocities")
+    fig.suptitle(title)
     fig.tight_layout()
     return _save(fig, path)

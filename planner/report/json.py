@@ -136,6 +136,27 @@ def _ablation(res: PlanResult) -> dict[str, Any]:
     return d
 
 
+def _jerk_limited(res: PlanResult) -> dict[str, Any] | None:
+    if res.jerk_limited is None:
+        return None
+    jl = res.jerk_limits
+    d = res.jerk_limited.to_dict()
+    pk = res.jerk_limited.trajectory.peaks()
+    d["limits"] = {
+        "velocity_rad_s": _list(jl.velocity),
+        "acceleration_rad_s2": _list(jl.acceleration),
+        "jerk_rad_s3": _list(jl.jerk),
+        "source": res.jerk_limits_source,
+    }
+    d["peak_velocity_rad_s"] = _list(pk.qd)
+    d["peak_acceleration_rad_s2"] = _list(pk.qdd)
+    d["peak_jerk_rad_s3"] = _list(pk.qddd)
+    d["q_min_rad"] = _list(pk.q_min)
+    d["q_max_rad"] = _list(pk.q_max)
+    d["knot_times_s"] = np.asarray(res.jerk_limited.trajectory.knots).tolist()
+    return d
+
+
 def report_dict(res: PlanResult) -> dict[str, Any]:
     """The content of report.json (SI units)."""
     case = res.case
@@ -196,6 +217,16 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
         "timings_s": {k: float(v) for k, v in res.timings.items()},
         "notes": list(case.notes) + list(res.notes),
     }
+    d["method_reason"] = res.method_reason
+    d["jerk_limited"] = _jerk_limited(res)
+    d["ruckig_stop"] = (
+        None
+        if res.ruckig_stop is None
+        else {
+            "total_s": float(res.ruckig_stop.total_s),
+            "segment_durations_s": res.ruckig_stop.segment_durations.tolist(),
+        }
+    )
     for key, value in res.extras.items():
         d[key] = value
     if case.waypoints_paper_convention is not None:

@@ -12,7 +12,7 @@ import numpy as np
 
 from planner.case.ablation import ABLATION_ALGORITHMS, TABLE9_ROWS
 from planner.case.results import PlanResult, TimingCheck
-from planner.trajectory.piecewise import compute_peaks
+from planner.trajectory.piecewise import compute_peaks, family_name
 
 __all__ = ["SECTIONS", "md_table", "report_md"]
 
@@ -92,6 +92,38 @@ def section_header(res: PlanResult, rd: dict[str, Any], command: str) -> list[st
         ]
     for note in list(case.notes) + list(res.notes):
         L += ["", f"Note: {note}"]
+    return L
+
+
+def section_plan(res: PlanResult, rd: dict[str, Any]) -> list[str]:
+    """Which family planned, why, and how long the plan is."""
+    L = ["", "## The plan", ""]
+    fam = "jerk-limited" if res.plan_name == "jerk_limited" else family_name(res.case.n_points)
+    L.append(
+        f"**{fam} plan, {res.plan_total_s:.4f} s** (`report.json` -> `plan` = "
+        f"`{res.plan_name}`; trajectory.csv, the figures and animation.html show it). Why: "
+        f"{res.method_reason}."
+    )
+    jl = res.jerk_limited
+    if jl is not None:
+        stop = res.ruckig_stop.total_s if res.ruckig_stop is not None else jl.stop_total_s
+        poly = float(res.poly_trajectory.duration)
+        L += [
+            "",
+            f"Jerk-limited family (ruckig segments between waypoint states, the inner knots' "
+            f"velocities and accelerations searched by `{jl.algorithm}` and polished): "
+            f"{jl.total_s:.4f} s = {jl.total_s / poly:.3f} x the {family_name(res.case.n_points)} "
+            f"plan ({poly:.4f} s) and {jl.total_s / stop:.3f} x ruckig stopping at every "
+            f"waypoint ({stop:.4f} s); found by {jl.stage} in {jl.compute_s:.2f} s "
+            f"({jl.nfev} chains, {jl.segments} ruckig segments). Its limits: "
+            f"{res.jerk_limits_source}.",
+            "",
+            "Starts tried: "
+            + ", ".join(f"{st.name} {_f(st.total_s, 4)} s" for st in jl.starts)
+            + ".",
+        ]
+        for note in jl.notes:
+            L += ["", f"Note: {note}"]
     return L
 
 
@@ -499,7 +531,7 @@ def section_toppra(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     rows = [
         [
             f"{rd['comparison'][0]['label']} (coupled)" if rd.get("comparison") else "plan",
-            f"{res.trajectory.duration:.4f}",
+            f"{res.poly_trajectory.duration:.4f}",
             f"{tp.plan_peak_velocity.max():.4f}",
             f"{tp.plan_peak_acceleration.max():.4f}",
             f"{tp.plan_peak_jerk.max():.4g}",
@@ -529,7 +561,7 @@ def section_toppra(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     )  # fmt: skip
     sp = tp.same_path
     if sp is not None:
-        dur = res.trajectory.duration
+        dur = res.poly_trajectory.duration
         spl = tp.spline_path
         spline_txt = (
             ""
@@ -558,6 +590,16 @@ def section_comparison(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         return []
     L = ["", "## Comparison of methods", ""]
     base = res.comparison[0].total_s
+    lim_src = res.jerk_limits_source or "the case's limits"
+    L += [
+        "Every method on the same waypoints; ratios are peak / limit, max over joints, with "
+        f"the limits of the comparison ({lim_src}). TOPP-RA's acceleration limits: "
+        + (res.toppra.acceleration_source if res.toppra is not None else "n/a")
+        + ". A constant-acceleration TOPP-RA retiming has unbounded jerk and jumps in "
+        "acceleration at its grid points; the polynomial and jerk-limited plans have "
+        "continuous acceleration.",
+        "",
+    ]
 
     def r(x: float | None) -> str:
         return "n/a" if x is None else f"{x:.3f}"
@@ -597,6 +639,7 @@ def section_timings(res: PlanResult, rd: dict[str, Any]) -> list[str]:
 
 #: The sections of report.md, in order (each ``(result, report_dict) -> lines``).
 SECTIONS: tuple[Callable[[PlanResult, dict[str, Any]], list[str]], ...] = (
+    section_plan,
     section_ik,
     section_per_joint,
     section_sync,

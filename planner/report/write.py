@@ -33,6 +33,7 @@ REPORT_FILES = (
     "figures/ee_path.png",
     "figures/ablation.png",
     "figures/toppra.png",
+    "figures/methods.png",
 )
 
 
@@ -89,21 +90,53 @@ def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
         title=f"{case.name}: end-effector path",
         targets=case.targets,
     )
-    label = res.comparison[0].label if res.comparison else "plan"
-    profiles = {label: (s.t, s.qd)}
+    vel_profiles, acc_profiles = _profiles(res)
+    figures.plot_toppra(
+        fig_dir / "toppra.png",
+        vel_profiles,
+        vel if vel is not None else np.full(case.n, np.inf),
+        title="Joint velocities: the plans vs TOPP-RA",
+    )
+    lim = res.jerk_limits if res.jerk_limits is not None else case.limits
+    acc = lim.acceleration if lim.acceleration is not None else np.full(case.n, np.inf)
+    figures.plot_profiles(
+        fig_dir / "methods.png",
+        acc_profiles,
+        acc,
+        "acceleration (rad/s^2)",
+        "Joint accelerations: continuous for the polynomial and jerk-limited plans, jumps for "
+        "TOPP-RA",
+    )
+
+
+def _profiles(res: PlanResult) -> tuple[dict, dict]:
+    """Velocity and acceleration samples of every motion of the comparison."""
+    vel: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    acc: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    poly = res.poly_trajectory
+    label = res.comparison[0].label if res.comparison else "polynomial plan"
+    t, _, qd, qdd, _ = (
+        (res.samples.t, None, res.samples.qd, res.samples.qdd, None)
+        if res.trajectory is poly
+        else poly.sample(0.01)
+    )
+    vel[f"{label} ({poly.duration:.2f} s)"] = (t, qd)
+    acc[f"{label} ({poly.duration:.2f} s)"] = (t, qdd)
+    if res.jerk_limited is not None:
+        jt = res.jerk_limited.trajectory
+        t, _, qd, qdd, _ = jt.sample(0.01)
+        vel[f"jerk-limited plan ({jt.duration:.2f} s)"] = (t, qd)
+        acc[f"jerk-limited plan ({jt.duration:.2f} s)"] = (t, qdd)
     if res.toppra is not None:
         for name, r in (
             ("TOPP-RA same path", res.toppra.same_path),
             ("TOPP-RA cubic spline", res.toppra.spline_path),
         ):
             if r is not None:
-                profiles[f"{name} ({r.duration:.2f} s)"] = (r.times, r.qd)
-    figures.plot_toppra(
-        fig_dir / "toppra.png",
-        profiles,
-        vel if vel is not None else np.full(case.n, np.inf),
-        title="Joint velocities: the plan vs TOPP-RA",
-    )
+                vel[f"{name} ({r.duration:.2f} s)"] = (r.times, r.qd)
+                if name.endswith("same path"):
+                    acc[f"{name} ({r.duration:.2f} s)"] = (r.times, r.qdd)
+    return vel, acc
 
 
 def write_outputs(
