@@ -20,6 +20,21 @@ A DH file describes a serial chain of revolute joints (see ``docs/kinematics.md`
     velocity = 175.0             # angle_unit per second
     acceleration = 700.0         # optional, angle_unit per second^2
     jerk = 7000.0                # optional, angle_unit per second^3
+    effort = 1500.0              # optional, N m (always SI): the joint's torque limit
+    [joints.inertial]            # optional: the link this joint moves (URDF link_i)
+    mass = 40.0                  # kg
+    com = [350.0, 0.0, 0.0]      # centre of mass in the link frame (length_unit)
+    inertia = { ixx = 0.2, iyy = 2.0, izz = 2.0, ixy = 0.0, ixz = 0.0, iyz = 0.0 }  # kg m^2
+
+    [base_inertial]              # optional: the fixed base link (counts in the total mass)
+    mass = 60.0
+    com = [0.0, 0.0, 200.0]
+    inertia = { ixx = 1.0, iyy = 1.0, izz = 1.0 }   # off-diagonal entries default to 0
+
+    [payload]                    # optional: the rated payload, in the tool frame; not in the
+    mass = 12.0                  # URDF (Robot.load(name, payload_kg=...) adds it)
+    com = [0.0, 0.0, 100.0]
+    inertia = { ixx = 0.01, iyy = 0.01, izz = 0.01 }  # optional here (default: a point mass)
 
 Link transforms (``theta = q + theta_offset``):
 
@@ -27,7 +42,10 @@ Link transforms (``theta = q + theta_offset``):
 * standard: ``A_i = Rot_z(theta_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i)``
 
 The tool pose is ``A_1 A_2 ... A_n`` (DH frame n in DH frame 0). Everything is converted to SI
-(m, rad, s) when the file is read.
+(m, rad, s) when the file is read. Inertial data are optional but all-or-none over the joints
+(like acceleration, jerk and effort); the link frame of ``link_i`` is the frame of joint i in the
+generated URDF (modified DH: DH frame i). Inertia tensors are always in kg m^2 about the centre
+of mass, whatever ``length_unit`` says; masses in kg.
 """
 
 from __future__ import annotations
@@ -42,6 +60,7 @@ import numpy as np
 
 from planner._io import read_text_capped
 from planner.errors import FileFormatError, InputError
+from planner.kinematics.inertia import INERTIA_KEYS, Inertial, validate_inertial
 
 try:  # Python >= 3.11
     import tomllib
@@ -69,8 +88,12 @@ ANGLE_UNITS = {"rad": 1.0, "deg": 180.0 / math.pi}
 
 _TOP_REQUIRED = ("name", "convention", "length_unit", "angle_unit", "base_link", "tool_frame")
 _TOP_OPTIONAL = ("description",)
+_TOP_TABLES = ("base_inertial", "payload")
 _JOINT_REQUIRED = ("name", "alpha", "a", "d", "theta_offset", "lower", "upper", "velocity")
-_JOINT_OPTIONAL = ("acceleration", "jerk")
+_JOINT_OPTIONAL = ("acceleration", "jerk", "effort", "inertial")
+_INERTIAL_FIELDS = ("mass", "com", "inertia")
+#: Largest joint torque limit accepted (N m).
+MAX_EFFORT_NM = 1.0e6
 
 
 @dataclass(frozen=True)
@@ -80,7 +103,8 @@ class DHJoint:
     For the modified convention ``alpha`` and ``a`` are alpha_{i-1} and a_{i-1} (rad, m); for the
     standard convention alpha_i and a_i. ``d`` (m) is d_i, ``theta_offset`` (rad) is added to the
     joint value. ``lower``/``upper`` (rad), ``velocity`` (rad/s), optional ``acceleration``
-    (rad/s^2) and ``jerk`` (rad/s^3).
+    (rad/s^2) and ``jerk`` (rad/s^3). Optional ``effort`` (N m, the torque limit) and
+    ``inertial`` (the link the joint moves, ``link_i`` of the generated URDF).
     """
 
     name: str
@@ -93,6 +117,8 @@ class DHJoint:
     velocity: float
     acceleration: float | None = None
     jerk: float | None = None
+    effort: float | None = None
+    inertial: Inertial | None = None
 
 
 @dataclass(frozen=True)
@@ -107,6 +133,8 @@ class DHTable:
         joints: the joints, base to tool.
         source: the file it was read from, if any.
         description: optional free text.
+        base_inertial: inertial of the fixed base link (kg, m, kg m^2), if given.
+        payload: the rated payload in the tool frame (not part of the URDF), if given.
     """
 
     name: str
@@ -116,6 +144,8 @@ class DHTable:
     joints: tuple[DHJoint, ...]
     source: Path | None = None
     description: str = ""
+    base_inertial: Inertial | None = None
+    payload: Inertial | None = None
     _rows: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -167,6 +197,26 @@ class DHTable:
         if self.joints[0].jerk is None:
             return None
         return np.array([j.jerk for j in self.joints], dtype=float)
+
+    @property
+    def effort(self) -> np.ndarray | None:
+        """Joint torque limits (N m), shape ``(n,)``, or ``None`` when the file has none."""
+        if self.joints[0].effort is None:
+            return None
+        return np.array([j.effort for j in self.joints], dtype=float)
+
+    @property
+    def has_inertias(self) -> bool:
+        """True when every moving link has inertial data."""
+        return all(j.inertial is not None for j in self.joints)
+
+    @property
+    def total_mass(self) -> float | None:
+        """Mass of the base and all moving links (kg), without payload; ``None`` without data."""
+        if not self.has_inertias:
+            return None
+        base = self.base_inertial.mass if self.base_inertial is not None else 0.0
+        return base + sum(j.inertial.mass for j in self.joints)  # type: ignore[union-attr]
 
     # ---------------------------------------------------------------- kinematics
     def link_transforms(self, q: np.ndarray) -> np.ndarray:
@@ -258,11 +308,13 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
     except RecursionError:  # thousands of nested inline tables
         raise FileFormatError(f"{where}not valid TOML: nested too deeply") from None
 
-    unknown = sorted(set(doc) - set(_TOP_REQUIRED) - set(_TOP_OPTIONAL) - {"joints"})
+    unknown = sorted(
+        set(doc) - set(_TOP_REQUIRED) - set(_TOP_OPTIONAL) - set(_TOP_TABLES) - {"joints"}
+    )
     if unknown:
         raise FileFormatError(
             f"{where}unknown top-level field(s) {unknown}; expected "
-            f"{list(_TOP_REQUIRED) + list(_TOP_OPTIONAL) + ['joints']}"
+            f"{list(_TOP_REQUIRED) + list(_TOP_OPTIONAL) + list(_TOP_TABLES) + ['joints']}"
         )
     for key in _TOP_REQUIRED:
         if key not in doc:
@@ -357,6 +409,21 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
             if x <= 0.0:
                 raise FileFormatError(f"{where}{label}: {key} = {jr[key]!r} must be > 0")
             rates[key] = x
+        effort = None
+        if "effort" in jr:
+            v = jr["effort"]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise FileFormatError(f"{where}{label}: effort must be a number, got {v!r}")
+            if not (math.isfinite(float(v)) and 0.0 < float(v) <= MAX_EFFORT_NM):
+                raise FileFormatError(
+                    f"{where}{label}: effort = {v!r} N m; expected 0 < effort <= {MAX_EFFORT_NM:g}"
+                )
+            effort = float(v)
+        inertial = None
+        if "inertial" in jr:
+            inertial = _parse_inertial(
+                jr["inertial"], f"{where}{label} (link_{idx})", lu, point_mass=False
+            )
         joints.append(
             DHJoint(
                 name,
@@ -369,6 +436,8 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
                 rates["velocity"],  # type: ignore[arg-type]
                 rates["acceleration"],
                 rates["jerk"],
+                effort,
+                inertial,
             )
         )
 
@@ -387,6 +456,13 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
             f"{where}base_link {doc['base_link']!r} and tool_frame {doc['tool_frame']!r} must "
             "differ from each other and from the joint names"
         )
+    base_inertial = payload = None
+    if "base_inertial" in doc:
+        base_inertial = _parse_inertial(
+            doc["base_inertial"], f"{where}[base_inertial] (link {doc['base_link']!r})", lu, False
+        )
+    if "payload" in doc:
+        payload = _parse_inertial(doc["payload"], f"{where}[payload]", lu, point_mass=True)
     return DHTable(
         name=doc["name"],
         convention=convention,
@@ -395,7 +471,66 @@ def parse_dh(text: str, source: str | os.PathLike[str] | None = None) -> DHTable
         joints=tuple(joints),
         source=Path(source) if source is not None else None,
         description=description,
+        base_inertial=base_inertial,
+        payload=payload,
     )
 
 
-__all__ = ["DHJoint", "DHTable", "load_dh", "parse_dh", "CONVENTIONS"]
+def _parse_inertial(raw: Any, label: str, length_unit: str, point_mass: bool) -> Inertial:
+    """Read an inertial table ``{mass, com, inertia = {ixx, ...}}`` (com in ``length_unit``).
+
+    ``point_mass``: ``inertia`` may be omitted (zero tensor) and may be semi-definite.
+    """
+    if not isinstance(raw, dict):
+        raise FileFormatError(f"{label}: inertial must be a table {{mass, com, inertia}}")
+    unknown = sorted(set(raw) - set(_INERTIAL_FIELDS))
+    if unknown:
+        raise FileFormatError(
+            f"{label}: unknown inertial field(s) {unknown}; expected {list(_INERTIAL_FIELDS)}"
+        )
+    required = ("mass", "com") if point_mass else _INERTIAL_FIELDS
+    for key in required:
+        if key not in raw:
+            raise FileFormatError(f"{label}: missing inertial field {key!r}")
+    mass = raw["mass"]
+    if isinstance(mass, bool) or not isinstance(mass, (int, float)):
+        raise FileFormatError(f"{label}: mass must be a number (kg), got {mass!r}")
+    com = raw["com"]
+    if (
+        not isinstance(com, list)
+        or len(com) != 3
+        or any(isinstance(c, bool) or not isinstance(c, (int, float)) for c in com)
+    ):
+        raise FileFormatError(f"{label}: com must be 3 numbers ({length_unit}), got {com!r}")
+    inertia = raw.get("inertia", {})
+    if not isinstance(inertia, dict):
+        raise FileFormatError(
+            f"{label}: inertia must be a table {{ixx, iyy, izz, ixy, ixz, iyz}} (kg m^2), got "
+            f"{inertia!r}"
+        )
+    bad = sorted(set(inertia) - set(INERTIA_KEYS))
+    if bad:
+        raise FileFormatError(
+            f"{label}: unknown inertia entries {bad}; expected {list(INERTIA_KEYS)}"
+        )
+    for key in ("ixx", "iyy", "izz"):
+        if key not in inertia and not point_mass:
+            raise FileFormatError(f"{label}: inertia misses {key!r} (kg m^2)")
+    six = []
+    for key in INERTIA_KEYS:
+        v = inertia.get(key, 0.0)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise FileFormatError(f"{label}: inertia {key} must be a number (kg m^2), got {v!r}")
+        six.append(float(v))
+    scale = LENGTH_UNITS[length_unit]
+    try:
+        return validate_inertial(
+            float(mass), [float(c) / scale for c in com], six, label, allow_point_mass=point_mass
+        )
+    except FileFormatError:
+        raise
+    except InputError as exc:
+        raise FileFormatError(str(exc)) from None
+
+
+__all__ = ["DHJoint", "DHTable", "Inertial", "load_dh", "parse_dh", "CONVENTIONS"]

@@ -432,17 +432,23 @@ class Robot:
         )
 
     @classmethod
-    def load(cls, name: str) -> Robot:
-        """Load a robot by name.
+    def load(cls, name: str, payload_kg: float | None = None) -> Robot:
+        """Load a robot by name (optionally carrying a payload, see :meth:`with_payload`).
 
         ``"irb2600-paper"`` (``robots/irb2600/irb2600_paper.urdf``, paper convention, 80 deg/s),
         ``"irb2600"`` (``robots/irb2600/irb2600.urdf``, ABB convention, datasheet limits and the
         assumed acceleration/jerk limits of ``abb.dh.toml``), or a fixed-base arm of
         example-robot-data (see :data:`EXAMPLE_ROBOT_DATA_ARMS`; the Panda's fingers are locked).
+        ``payload_kg`` (kg) adds a payload at the tool frame, at the centre of mass of the DH
+        table's rated ``[payload]`` when it has one (IRB 2600: 0.1 m along the flange axis,
+        ASSUMPTION), else at the tool frame's origin as a point mass.
 
         Raises:
             RobotNotFoundError: unknown name (the message lists the valid ones).
+            InputError: a negative or non-finite ``payload_kg``.
         """
+        if payload_kg is not None:
+            return cls.load(name).with_payload(payload_kg)
         if name in BUILTIN_ROBOTS:
             urdf, dh = BUILTIN_ROBOTS[name]
             root = robots_dir()
@@ -787,6 +793,215 @@ class Robot:
     def ik_closest(self, target: Any, q0: Any, **kwargs: Any) -> IKResult:
         """IK solution nearest ``q0`` among all starts (``ik(..., closest=True)``)."""
         return self.ik(target, q0=q0, closest=True, **kwargs)
+
+    # ------------------------------------------------------------------ dynamics
+    #: Payload (kg) added by :meth:`with_payload` (0: none).
+    payload_kg: float = 0.0
+
+    @property
+    def effort_limits(self) -> np.ndarray | None:
+        """Joint torque (force) limits (N m or N), ``(nq,)``, from the URDF ``<limit effort>``.
+
+        ``None`` when the URDF gives no positive effort; a joint whose effort is 0 or missing
+        while others have one gets ``inf`` (unlimited).
+        """
+        e = np.array(self.model.effortLimit, dtype=float)
+        if e.shape != (self.nq,) or not np.any(np.isfinite(e) & (e > 0)):
+            return None
+        return np.where(np.isfinite(e) & (e > 0), e, np.inf)
+
+    @property
+    def link_names(self) -> list[str]:
+        """Name of the link each moving joint carries (its first body frame), ``nq`` names."""
+        names = []
+        for jid in range(1, self.model.njoints):
+            body = [
+                f.name
+                for f in self.model.frames
+                if f.type == pin.FrameType.BODY and f.parentJoint == jid
+            ]
+            names.append(str(body[0]) if body else self.joint_names[jid - 1])
+        return names
+
+    @property
+    def link_masses(self) -> np.ndarray:
+        """Mass carried by each moving joint (kg), ``(nq,)`` (merged fixed links included)."""
+        return np.array([self.model.inertias[j].mass for j in range(1, self.model.njoints)])
+
+    @property
+    def has_inertias(self) -> bool:
+        """True when every moving link has a positive mass (dynamics can be computed)."""
+        return bool(np.all(self.link_masses > 0))
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the whole model (kg): base and links (and the payload, if any)."""
+        return float(sum(self.model.inertias[j].mass for j in range(self.model.njoints)))
+
+    def massless_links(self) -> list[str]:
+        """Names of the moving links without mass (empty when :attr:`has_inertias`)."""
+        return [n for n, m in zip(self.link_names, self.link_masses, strict=True) if not m > 0]
+
+    def require_inertias(self, what: str = "dynamics") -> None:
+        """Raise :class:`InputError` naming the massless links unless :attr:`has_inertias`."""
+        missing = self.massless_links()
+        if missing:
+            raise InputError(
+                f"robot {self.name!r} has no inertial data for links {missing} (mass 0), so "
+                f"{what} cannot be computed; give every moving link an <inertial> (a DH table: "
+                "[joints.inertial])"
+            )
+
+    def _states(self, what: str, *arrays: Any) -> tuple[list[np.ndarray], bool]:
+        """Validate joint arrays ``(nq,)`` or ``(m, nq)`` (broadcast together) -> 2-D copies."""
+        self.require_inertias(what)
+        out = []
+        for name, a in zip(("q", "qd", "qdd/tau")[: len(arrays)], arrays, strict=False):
+            x = np.asarray(a, dtype=float)
+            if x.ndim not in (1, 2) or x.shape[-1] != self.nq:
+                raise InputError(
+                    f"{what}: {name} must have shape ({self.nq},) or (m, {self.nq}), got {x.shape}"
+                )
+            if not np.isfinite(x).all():
+                raise InputError(f"{what}: {name} contains NaN or infinite values")
+            out.append(x)
+        single = all(x.ndim == 1 for x in out)
+        try:
+            b = np.broadcast_arrays(*[np.atleast_2d(x) for x in out])
+        except ValueError:
+            shapes = [x.shape for x in out]
+            raise InputError(f"{what}: shapes {shapes} do not match") from None
+        return [np.ascontiguousarray(x) for x in b], single
+
+    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        """Joint torques ``tau = M(q) qdd + C(q, qd) qd + g(q)`` (N m) by RNEA (Pinocchio).
+
+        Args:
+            q, qd, qdd: rad, rad/s, rad/s^2; each ``(nq,)`` or ``(m, nq)`` (broadcast).
+
+        Returns:
+            ``(nq,)`` or ``(m, nq)`` torques (N m; N for prismatic joints).
+
+        Raises:
+            InputError: wrong shapes, NaN, or a robot without inertias (names the links).
+        """
+        (Q, V, A), single = self._states("inverse dynamics", q, qd, qdd)
+        model, data = self.model, self.data
+        out = np.empty_like(Q)
+        for k in range(Q.shape[0]):
+            out[k] = pin.rnea(model, data, Q[k], V[k], A[k])
+        return out[0] if single else out
+
+    def gravity(self, q: Any) -> np.ndarray:
+        """Gravity torques ``g(q)`` (N m): q ``(nq,)`` or ``(m, nq)`` -> the same shape."""
+        (Q,), single = self._states("gravity torque", q)
+        model, data = self.model, self.data
+        out = np.empty_like(Q)
+        for k in range(Q.shape[0]):
+            out[k] = pin.computeGeneralizedGravity(model, data, Q[k])
+        return out[0] if single else out
+
+    def nonlinear_effects(self, q: Any, qd: Any) -> np.ndarray:
+        """Coriolis, centrifugal and gravity torques ``C(q, qd) qd + g(q)`` (N m).
+
+        q, qd ``(nq,)`` or ``(m, nq)`` -> the same shape.
+        """
+        (Q, V), single = self._states("nonlinear effects", q, qd)
+        model, data = self.model, self.data
+        out = np.empty_like(Q)
+        for k in range(Q.shape[0]):
+            out[k] = pin.nonLinearEffects(model, data, Q[k], V[k])
+        return out[0] if single else out
+
+    def mass_matrix(self, q: Any) -> np.ndarray:
+        """Joint-space mass matrix ``M(q)`` (kg m^2) by CRBA, symmetric.
+
+        q ``(nq,)`` -> ``(nq, nq)``; q ``(m, nq)`` -> ``(m, nq, nq)``.
+        """
+        (Q,), single = self._states("mass matrix", q)
+        model, data = self.model, self.data
+        out = np.empty((Q.shape[0], self.nq, self.nq))
+        for k in range(Q.shape[0]):
+            M = np.triu(pin.crba(model, data, Q[k]))  # symmetric from the upper triangle
+            out[k] = M + np.triu(M, 1).T
+        return out[0] if single else out
+
+    def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
+        """Joint accelerations ``qdd = M(q)^-1 (tau - C(q, qd) qd - g(q))`` (rad/s^2) by ABA.
+
+        q, qd, tau ``(nq,)`` or ``(m, nq)`` (rad, rad/s, N m) -> the same shape.
+        """
+        (Q, V, T), single = self._states("forward dynamics", q, qd, tau)
+        model, data = self.model, self.data
+        out = np.empty_like(Q)
+        for k in range(Q.shape[0]):
+            out[k] = pin.aba(model, data, Q[k], V[k], T[k])
+        return out[0] if single else out
+
+    def with_payload(
+        self,
+        mass_kg: float,
+        com: Any = None,
+        inertia: Any = None,
+    ) -> Robot:
+        """A copy of this robot carrying a rigid payload fixed to the tool frame.
+
+        Args:
+            mass_kg: payload mass (kg), >= 0 (0 returns an unchanged copy).
+            com: payload centre of mass in the tool frame (m), ``(3,)``; default: the DH table's
+                rated ``[payload]`` com when the robot has one, else the tool frame's origin.
+            inertia: ``(3, 3)`` tensor about the com (kg m^2) in tool-frame axes; default: the
+                DH table's rated payload tensor scaled by ``mass_kg / rated mass``, else zero (a
+                point mass).
+
+        Returns:
+            A new :class:`Robot` (same name, :attr:`payload_kg` set) whose last joint carries the
+            payload; the original robot is unchanged.
+
+        Raises:
+            InputError: negative or non-finite mass, bad com or tensor shapes or values.
+        """
+        from planner.kinematics.inertia import validate_inertial
+
+        m = float(mass_kg) if isinstance(mass_kg, (int, float, np.floating)) else math.nan
+        if not (math.isfinite(m) and 0.0 <= m <= 1.0e5):
+            raise InputError(f"payload mass = {mass_kg!r} kg; expected a finite value 0..1e5 kg")
+        rated = load_dh(self.dh_path).payload if self.dh_path is not None else None
+        if com is None:
+            com = rated.com if rated is not None else (0.0, 0.0, 0.0)
+        if inertia is None:
+            if rated is not None and rated.mass > 0:
+                inertia = rated.matrix * (m / rated.mass)
+            else:
+                inertia = np.zeros((3, 3))
+        c = np.asarray(com, dtype=float)
+        II = np.asarray(inertia, dtype=float)
+        if c.shape != (3,) or II.shape != (3, 3):
+            raise InputError(
+                f"payload com must be (3,) m and inertia (3, 3) kg m^2, got {c.shape}, {II.shape}"
+            )
+        if not np.allclose(II, II.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(II).max()))):
+            raise InputError(f"payload inertia must be symmetric, got {II.tolist()}")
+        model = self.model.copy()
+        if m > 0:
+            six = (II[0, 0], II[1, 1], II[2, 2], II[0, 1], II[0, 2], II[1, 2])
+            validate_inertial(m, c.tolist(), six, "payload", allow_point_mass=True)
+            frame = model.frames[self._fid]
+            body = frame.placement.act(pin.Inertia(m, c, II))  # expressed in the joint frame
+            model.appendBodyToJoint(frame.parentJoint, body, pin.SE3.Identity())
+        robot = Robot(
+            name=self.name,
+            model=model,
+            visual_model=self.visual_model,
+            tool_frame=self.tool_frame,
+            urdf_path=self.urdf_path,
+            package_dirs=self.package_dirs,
+            acceleration_limits=self.acceleration_limits,
+            jerk_limits=self.jerk_limits,
+            dh_path=self.dh_path,
+        )
+        robot.payload_kg = self.payload_kg + m
+        return robot
 
 
 def _opt_limits(x: np.ndarray | None, nq: int, what: str) -> np.ndarray | None:

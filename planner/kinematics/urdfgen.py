@@ -17,7 +17,10 @@ Joint origins (``theta = q + theta_offset``):
 
 Rotations are converted to URDF rpy (extrinsic x-y-z, ``R = Rz(yaw) Ry(pitch) Rx(roll)``) by
 yourdfpy. Visual geometry is primitive: a cylinder along each leg of every link offset and a
-cylinder on each joint axis. The output is deterministic (same table -> same bytes).
+cylinder on each joint axis. Inertial data of the table (if any) become ``<inertial>`` elements
+(``link_i`` gets joint i's, the base link the table's ``base_inertial``; the payload is not
+written), effort limits become ``<limit effort>`` (0 when the table has none). The output is
+deterministic (same table -> same bytes).
 """
 
 from __future__ import annotations
@@ -136,11 +139,22 @@ def _r(x: float) -> float:
     return float(f"{x:.6g}")
 
 
+def _link_inertial(table: DHTable, i: int) -> yourdfpy.Inertial | None:
+    """The ``<inertial>`` of link i (0 = base link) from the table, or None when it has none."""
+    inertial = table.base_inertial if i == 0 else table.joints[i - 1].inertial
+    if inertial is None:
+        return None
+    origin = np.eye(4)
+    origin[:3, 3] = inertial.com
+    return yourdfpy.Inertial(origin=_snap(origin), mass=inertial.mass, inertia=inertial.matrix)
+
+
 def dh_to_urdf(table: DHTable) -> str:
     """Build the URDF of a DH table with yourdfpy and return it as a string.
 
-    Joint limits, velocities (rad/s) come from the table (effort is not modelled and written as
-    0). The text is deterministic: regenerating it from the same table gives the same bytes.
+    Joint limits, velocities (rad/s) and efforts (N m; 0 when the table has none) come from the
+    table, and so do the links' ``<inertial>`` elements when it has inertial data. The text is
+    deterministic: regenerating it from the same table gives the same bytes.
     """
     n = table.n
     size = _scale(table)
@@ -191,7 +205,7 @@ def dh_to_urdf(table: DHTable) -> str:
                     material=mat_link,
                 )
             )
-        links.append(yourdfpy.Link(name=lname, visuals=visuals))
+        links.append(yourdfpy.Link(name=lname, visuals=visuals, inertial=_link_inertial(table, i)))
     links.append(yourdfpy.Link(name=table.tool_frame))
 
     joints: list[yourdfpy.Joint] = []
@@ -204,7 +218,9 @@ def dh_to_urdf(table: DHTable) -> str:
                 child=link_names[i + 1],
                 origin=origins[i],
                 axis=np.array([0.0, 0.0, 1.0]),
-                limit=yourdfpy.Limit(effort=0.0, velocity=j.velocity, lower=j.lower, upper=j.upper),
+                limit=yourdfpy.Limit(
+                    effort=j.effort or 0.0, velocity=j.velocity, lower=j.lower, upper=j.upper
+                ),
             )
         )
     joints.append(
