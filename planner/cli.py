@@ -20,6 +20,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "urdf": ("urdf", "generate a URDF from a DH table (TOML)"),
     "plan": ("plan", "plan a time-optimal 3-5-3 trajectory for a robot"),
     "animate": ("animate", "export a planned trajectory as a self-contained Meshcat HTML file"),
+    "simulate": ("simulate", "simulate a trajectory CSV under computed-torque control"),
 }
 
 
