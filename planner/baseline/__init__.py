@@ -2,22 +2,30 @@
 
 from planner.baseline.toppra import (
     DEFAULT_GRIDS,
+    DEFAULT_TORQUE_GRIDS,
     LIMIT_TOLERANCE,
     PPolyPath,
     Straightened353Path,
     ToppraResult,
+    ToppraTorqueResult,
     retime_path,
+    retime_path_torque,
     retime_ppoly,
+    retime_ppoly_torque,
     retime_spline,
 )
 
 __all__ = [
     "DEFAULT_GRIDS",
+    "DEFAULT_TORQUE_GRIDS",
     "LIMIT_TOLERANCE",
     "PPolyPath",
     "Straightened353Path",
     "ToppraResult",
+    "ToppraTorqueResult",
     "retime_path",
+    "retime_path_torque",
     "retime_ppoly",
+    "retime_ppoly_torque",
     "retime_spline",
 ]

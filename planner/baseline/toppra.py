@@ -433,3 +433,192 @@ def retime_spline(
     path = toppra.SplineInterpolator(np.asarray(ss_waypoints, dtype=float), wp, bc_type=bc_type)
     kwargs.setdefault("name", "spline_path")
     return retime_path(path, velocity, acceleration, **kwargs)
+
+
+# ------------------------------------------------------------------------------------------
+# Torque limits (JointTorqueConstraint with Pinocchio's RNEA)
+# ------------------------------------------------------------------------------------------
+#: Grid sizes tried in turn for a torque-limited retiming (the first that passes the check).
+DEFAULT_TORQUE_GRIDS = (1000, 1500, 800, 2000, 600)
+
+
+@dataclass
+class ToppraTorqueResult(ToppraResult):
+    """A TOPP-RA retiming under joint torque limits, sampled (see :class:`ToppraResult`).
+
+    Extra attributes
+    ----------------
+    tau: RNEA torques of the sampled motion ``(T, dof)`` (N m), recomputed from the samples
+        (not the constraint's own numbers).
+    torque_limits: ``(dof,)`` N m (symmetric).
+    peak_torque: ``(dof,)`` max ``|tau|`` over the samples (N m).
+    torque_ratio: max over joints and samples of ``|tau| / limit``.
+    """
+
+    tau: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    torque_limits: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    peak_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    torque_ratio: float = 0.0
+
+    def summary(self) -> dict:
+        """JSON-friendly summary (SI units), with the torque figures."""
+        out = super().summary()
+        out.update(
+            {
+                "peak_torque_Nm": self.peak_torque.tolist(),
+                "torque_limits_Nm": self.torque_limits.tolist(),
+                "torque_ratio": float(self.torque_ratio),
+            }
+        )
+        return out
+
+
+def retime_path_torque(
+    path: toppra.interpolator.AbstractGeometricPath,
+    robot,
+    torque: float | np.ndarray | None = None,
+    velocity: float | np.ndarray | None = None,
+    acceleration: float | np.ndarray | None = None,
+    *,
+    name: str = "path",
+    n_grid: int | tuple[int, ...] = DEFAULT_TORQUE_GRIDS,
+    dt: float = 5e-4,
+    check: bool = True,
+    discretization: str = "interpolation",
+) -> ToppraTorqueResult:
+    """Time-optimal retiming of ``path`` under joint torque (and velocity/acceleration) limits.
+
+    The torque constraint is toppra's ``JointTorqueConstraint`` with the inverse dynamics of
+    ``robot`` (Pinocchio RNEA, the same model as :meth:`Robot.inverse_dynamics`); no friction.
+    The retimed motion is sampled every ``dt`` and its torques recomputed by RNEA from the
+    samples: with ``check`` a grid whose sampled torques (or velocities, accelerations) exceed
+    their limits by more than :data:`LIMIT_TOLERANCE` is replaced by the next grid, and
+    :class:`InfeasibleError` is raised when none passes. (Measured: the ``"interpolation"``
+    discretisation keeps the torques at the limits; ``"collocation"`` overshot by 41 % between
+    grid points.)
+
+    Parameters
+    ----------
+    path: a toppra path (``__call__(s, order)``, ``dof``, ``path_interval``).
+    robot: a :class:`planner.kinematics.robot.Robot` with inertias, ``robot.nq == path.dof``.
+    torque: symmetric torque limits (N m), scalar or ``(dof,)``; default ``robot.effort_limits``.
+    velocity: joint velocity limits (rad/s); default ``robot.velocity_limits``.
+    acceleration: joint acceleration limits (rad/s^2), or ``None`` for none.
+    name, n_grid, check: as in :func:`retime_path`.
+    dt: sample step of the returned arrays and of the torque check (s).
+    discretization: ``"interpolation"`` or ``"collocation"`` (for the torque constraint).
+
+    Returns
+    -------
+    ToppraTorqueResult.
+    """
+    import pinocchio as pin
+
+    dof = int(path.dof)
+    if robot.nq != dof:
+        raise InputError(f"the path has {dof} joints, robot {robot.name!r} has {robot.nq}")
+    robot.require_inertias("a torque-limited retiming")
+    if torque is None:
+        torque = robot.effort_limits
+        if torque is None:
+            raise InputError(
+                f"robot {robot.name!r} has no effort limits; give the torque limits (N m)"
+            )
+    tlim = np.broadcast_to(np.asarray(torque, dtype=float), (dof,)).copy()
+    if np.isnan(tlim).any() or np.any(tlim <= 0):
+        raise InputError(f"torque limits must be > 0 for every joint (N m), got {tlim.tolist()}")
+    tlim = np.where(np.isfinite(tlim), tlim, 1e12)
+    vlim = _as_limits(robot.velocity_limits if velocity is None else velocity, dof, "velocity")
+    alim = None if acceleration is None else _as_limits(acceleration, dof, "acceleration")
+    schemes = {
+        "interpolation": tconstraint.DiscretizationType.Interpolation,
+        "collocation": tconstraint.DiscretizationType.Collocation,
+    }
+    if discretization not in schemes:
+        raise InputError(f"discretization = {discretization!r}; expected one of {list(schemes)}")
+    grids = (n_grid,) if isinstance(n_grid, int) else tuple(n_grid)
+    if not grids or any(int(n) < 2 for n in grids):
+        raise InputError(f"n_grid must be >= 2 grid points, got {n_grid}")
+
+    model = robot.model
+    data = model.createData()
+
+    def inv_dyn(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        return np.array(pin.rnea(model, data, q, qd, qdd))
+
+    constraints = [
+        tconstraint.JointVelocityConstraint(np.column_stack([-vlim, vlim])),
+        tconstraint.JointTorqueConstraint(
+            inv_dyn,
+            np.column_stack([-tlim, tlim]),
+            np.zeros(dof),
+            discretization_scheme=schemes[discretization],
+        ),
+    ]
+    if alim is not None:
+        constraints.append(
+            tconstraint.JointAccelerationConstraint(
+                np.column_stack([-alim, alim]),
+                discretization_scheme=tconstraint.DiscretizationType.Interpolation,
+            )
+        )
+    a_check = alim if alim is not None else np.full(dof, np.inf)
+    errors: list[str] = []
+    for n in grids:
+        grid = _grid(path, int(n))
+        instance = talgo.TOPPRA(
+            constraints, path, gridpoints=grid, parametrizer="ParametrizeConstAccel"
+        )
+        traj = instance.compute_trajectory(0.0, 0.0)
+        if traj is None:
+            errors.append(f"grid {n}: toppra return code {instance.problem_data.return_code}")
+            continue
+        ss = np.asarray(instance.problem_data.gridpoints, dtype=float)
+        sd = np.asarray(instance.problem_data.sd_vec, dtype=float)
+        try:
+            res = _sample(path, ss, sd, vlim, a_check, name=name, dt=dt, check=check)
+        except InfeasibleError as exc:
+            errors.append(f"grid {n}: {exc}")
+            continue
+        tau = robot.inverse_dynamics(res.q, res.qd, res.qdd)
+        peak = np.abs(tau).max(axis=0)
+        ratio = float(np.max(peak / tlim))
+        if check and ratio > 1 + LIMIT_TOLERANCE:
+            j = int(np.argmax(peak / tlim))
+            errors.append(
+                f"grid {n}: sampled torque of joint {j + 1} is {peak[j]:.4g} N m, "
+                f"{ratio:.4f} x its limit {tlim[j]:.4g} N m"
+            )
+            continue
+        fields = {k: getattr(res, k) for k in ToppraResult.__dataclass_fields__}
+        return ToppraTorqueResult(
+            **fields, tau=tau, torque_limits=tlim, peak_torque=peak, torque_ratio=ratio
+        )
+    raise InfeasibleError(
+        f"TOPP-RA could not retime the {name} under torque limits: " + "; ".join(errors)
+    )
+
+
+def retime_ppoly_torque(
+    ppoly: PPoly,
+    robot,
+    torque: float | np.ndarray | None = None,
+    velocity: float | np.ndarray | None = None,
+    acceleration: float | np.ndarray | None = None,
+    **kwargs,
+) -> ToppraTorqueResult:
+    """:func:`retime_path_torque` of a vector-valued PPoly's path (as :func:`retime_ppoly`)."""
+    kwargs.setdefault("name", "same_path")
+    try:
+        path: toppra.interpolator.AbstractGeometricPath = Straightened353Path(ppoly)
+    except InputError:
+        path = PPolyPath(ppoly)
+    return retime_path_torque(path, robot, torque, velocity, acceleration, **kwargs)
+
+
+__all__ += [
+    "DEFAULT_TORQUE_GRIDS",
+    "ToppraTorqueResult",
+    "retime_path_torque",
+    "retime_ppoly_torque",
+]

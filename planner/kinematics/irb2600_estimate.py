@@ -66,6 +66,9 @@ OFFSET_RADII: dict[int, float] = {1: 0.14, 2: 0.075, 3: 0.09, 4: 0.06, 5: 0.05}
 TORQUE_FACTOR = 1.5
 #: Configurations sampled (seed 0) for the torque limits.
 TORQUE_SAMPLES = 4096
+#: The stretched horizontal arm in the ABB convention (rad): lower arm horizontal (A2 = 90 deg),
+#: forearm in line with it (A3 = -90 deg + atan(115 / 795)), wrist straight.
+STRETCHED_ABB = np.radians([0.0, 90.0, -90.0 + math.degrees(math.atan2(115.0, 795.0)), 0, 0, 0])
 #: The ABB axis ranges used for the sample (rad); axes 4 and 6 limited to one turn.
 ABB_SAMPLE_LOWER = np.radians([-180.0, -95.0, -180.0, -180.0, -120.0, -180.0])
 ABB_SAMPLE_UPPER = np.radians([180.0, 155.0, 75.0, 180.0, 120.0, 180.0])
@@ -185,7 +188,7 @@ def derive_effort_limits(abb_table: DHTable) -> np.ndarray:
     robot = robot.with_payload(RATED_PAYLOAD_KG, com=WORST_PAYLOAD_COM_M, inertia=payload.matrix)
     rng = np.random.default_rng(0)
     Q = rng.uniform(ABB_SAMPLE_LOWER, ABB_SAMPLE_UPPER, (TORQUE_SAMPLES, table.n))
-    stretched = np.radians([0.0, 90.0, -math.degrees(math.atan2(115.0, 795.0)), 0.0, 0.0, 0.0])
+    stretched = STRETCHED_ABB
     Q = np.vstack([stretched, Q])
     worst = holding_torques(robot, acc, Q).max(axis=0)
     return np.array([_round_up(TORQUE_FACTOR * w) for w in worst])
@@ -266,6 +269,7 @@ __all__ = [
     "PAYLOAD_COM_M",
     "PAYLOAD_RADIUS_M",
     "RATED_PAYLOAD_KG",
+    "STRETCHED_ABB",
     "TORQUE_FACTOR",
     "WORST_PAYLOAD_COM_M",
     "density",

@@ -12,8 +12,11 @@ from planner.simulate.simulate import (
     SimulationMetrics,
     SimulationResult,
     SimulationSettings,
+    passive_motion,
     scaled_model,
     simulate,
+    step_euler,
+    step_rk4,
 )
 
 __all__ = [
@@ -26,6 +29,9 @@ __all__ = [
     "SimulationSettings",
     "as_reference",
     "read_trajectory_samples",
+    "passive_motion",
     "scaled_model",
     "simulate",
+    "step_euler",
+    "step_rk4",
 ]

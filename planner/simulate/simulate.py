@@ -48,8 +48,11 @@ __all__ = [
     "SimulationMetrics",
     "SimulationResult",
     "SimulationSettings",
+    "passive_motion",
     "scaled_model",
     "simulate",
+    "step_euler",
+    "step_rk4",
 ]
 
 #: Integration methods.
@@ -222,6 +225,88 @@ def scaled_model(model: Any, factor: float) -> Any:
     return m
 
 
+def step_rk4(
+    model: Any,
+    data: Any,
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    dt: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One classical Runge-Kutta step of ``q' = v``, ``v' = ABA(q, v, tau)``, tau held.
+
+    Args:
+        model, data: Pinocchio model and its data.
+        q, v, tau: ``(nq,)`` rad, rad/s, N m.
+        dt: step (s).
+
+    Returns:
+        ``(q, v)`` after ``dt``.
+    """
+    aba = pin.aba
+    h2 = 0.5 * dt
+    a1 = aba(model, data, q, v, tau)
+    v2 = v + h2 * a1
+    a2 = aba(model, data, q + h2 * v, v2, tau)
+    v3 = v + h2 * a2
+    a3 = aba(model, data, q + h2 * v2, v3, tau)
+    v4 = v + dt * a3
+    a4 = aba(model, data, q + dt * v3, v4, tau)
+    h6 = dt / 6.0
+    return q + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+
+
+def step_euler(
+    model: Any,
+    data: Any,
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    dt: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """One semi-implicit (symplectic) Euler step: ``v += dt ABA(q, v, tau)``, ``q += dt v``."""
+    v = v + dt * pin.aba(model, data, q, v, tau)
+    return q + dt * v, v
+
+
+STEPPERS = {"rk4": step_rk4, "euler": step_euler}
+
+
+def passive_motion(
+    robot: Any,
+    q0: ArrayLike,
+    qd0: ArrayLike | None = None,
+    duration: float = 2.0,
+    dt: float = 1e-3,
+    method: str = "rk4",
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The robot moving under gravity alone (zero joint torque, no damping, no joint limits).
+
+    Returns ``(t (K+1,), q, qd (K+1, n))``; used to verify the integrators (total mechanical
+    energy is conserved by the exact motion).
+    """
+    robot.require_inertias("a passive simulation")
+    if method not in STEPPERS:
+        raise InputError(f"method = {method!r}; expected one of {list(METHODS)}")
+    dt = _number(dt, "dt", 0.0, 0.1, lo_open=True)
+    duration = _number(duration, "duration", 0.0, 3600.0, lo_open=True)
+    q = robot.check_q(q0).copy()
+    v = np.zeros(robot.nq) if qd0 is None else robot.check_q(qd0).copy()
+    steps = int(math.ceil(duration / dt - 1e-9))
+    if steps > MAX_STEPS:
+        raise InputError(f"{duration:g} s at dt = {dt:g} s is {steps} steps; at most {MAX_STEPS}")
+    model, data = robot.model, robot.model.createData()
+    tau = np.zeros(robot.nq)
+    step = STEPPERS[method]
+    Q = np.empty((steps + 1, robot.nq))
+    V = np.empty((steps + 1, robot.nq))
+    Q[0], V[0] = q, v
+    for k in range(steps):
+        q, v = step(model, data, q, v, tau, dt)
+        Q[k + 1], V[k + 1] = q, v
+    return np.arange(steps + 1) * dt, Q, V
+
+
 def _number(value: Any, name: str, lo: float, hi: float = math.inf, lo_open: bool = False) -> float:
     ok = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
     x = float(value) if ok else math.nan
@@ -355,9 +440,9 @@ def simulate(
     SAT = np.zeros((steps + 1, n), dtype=bool)
     q = q_ref[0].copy()
     v = qd_ref[0].copy()
-    aba, rnea = pin.aba, pin.rnea
-    h2, h6 = 0.5 * dt, dt / 6.0
-    rk4 = method == "rk4"
+    rnea = pin.rnea
+    h2 = 0.5 * dt
+    step = STEPPERS[method]
     for k in range(steps + 1):
         Q[k], V[k] = q, v
         qm = q if noise_q is None else q + noise_q[k]
@@ -374,19 +459,7 @@ def simulate(
         TAU[k] = tau
         if k == steps:
             break
-        a1 = aba(plant, pdata, q, v, tau)
-        if rk4:
-            v2 = v + h2 * a1
-            a2 = aba(plant, pdata, q + h2 * v, v2, tau)
-            v3 = v + h2 * a2
-            a3 = aba(plant, pdata, q + h2 * v2, v3, tau)
-            v4 = v + dt * a3
-            a4 = aba(plant, pdata, q + dt * v3, v4, tau)
-            q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
-            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-        else:
-            v = v + dt * a1
-            q = q + dt * v
+        q, v = step(plant, pdata, q, v, tau, dt)
         if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise InputError(
                 f"the simulation diverged at t = {t[k + 1]:.4g} s (step dt = {dt:g} s too "
@@ -410,9 +483,7 @@ def simulate(
         duration=duration,
         zoh_compensation=bool(zoh_compensation),
     )
-    tool_err = np.linalg.norm(
-        robot.fk_batch(Q)[:, :3, 3] - robot.fk_batch(q_ref)[:, :3, 3], axis=1
-    )
+    tool_err = np.linalg.norm(robot.fk_batch(Q)[:, :3, 3] - robot.fk_batch(q_ref)[:, :3, 3], axis=1)
     metrics = _metrics(t, q_ref, Q, V, TAU, SAT, tool_err, limits, duration, tol, dt)
     return SimulationResult(
         t=t,
