@@ -139,7 +139,7 @@ def as_reference(reference: Any, n: int) -> TrajectoryLike:
         raise InputError(f"reference duration = {duration!r} s; expected > 0")
     q0 = np.asarray(traj.evaluate(np.array([0.0]), 0))
     if q0.shape != (1, n):
-        raise InputError(f"reference has {q0.shape[-1]} joints, the robot {n}")
+        raise InputError(f"the reference has {q0.shape[-1]} joints, the robot has {n} joints")
     return traj
 
 
