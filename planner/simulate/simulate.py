@@ -443,28 +443,37 @@ def simulate(
     rnea = pin.rnea
     h2 = 0.5 * dt
     step = STEPPERS[method]
+    # a_cmd = qdd_ff + Kd (qd_ref - qd_m) + Kp (q_ref - q_m) = base - (Kd qd_m + Kp q_m)
+    base = qdd_ff + kd * qd_ref + kp * q_ref
     for k in range(steps + 1):
-        Q[k], V[k] = q, v
+        Q[k] = q
+        V[k] = v
         qm = q if noise_q is None else q + noise_q[k]
         vm = v if noise_v is None else v + noise_v[k]
-        a_cmd = qdd_ff[k] + kd * (qd_ref[k] - vm) + kp * (q_ref[k] - qm)
+        a_cmd = base[k] - (kd * vm + kp * qm)
         if zoh_compensation:
             tau = rnea(cmodel, cdata, qm + h2 * vm, vm + h2 * a_cmd, a_cmd)
         else:
             tau = rnea(cmodel, cdata, qm, vm, a_cmd)
-        if lo is not None:
-            clipped = np.minimum(np.maximum(tau, lo), hi)
-            SAT[k] = clipped != tau
-            tau = clipped
+        if hi is not None:
+            over = np.abs(tau) > hi
+            if over.any():
+                SAT[k] = over
+                tau = np.minimum(np.maximum(tau, lo), hi)
         TAU[k] = tau
         if k == steps:
             break
         q, v = step(plant, pdata, q, v, tau, dt)
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        if k % 128 == 0 and not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise InputError(
                 f"the simulation diverged at t = {t[k + 1]:.4g} s (step dt = {dt:g} s too "
                 f"large for wn = {wn:g} rad/s, or an unstable controller)"
             )
+    if not (np.isfinite(Q).all() and np.isfinite(V).all()):
+        raise InputError(
+            f"the simulation diverged (step dt = {dt:g} s too large for wn = {wn:g} rad/s, or an "
+            "unstable controller)"
+        )
 
     settings = SimulationSettings(
         robot=str(robot.name),
