@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -274,3 +275,18 @@ def test_cli_robot_without_inertias_and_bad_csv(tmp_path, capsys):
     missing = str(tmp_path / "missing.csv")
     code, err = _cli_inprocess(capsys, "--robot", "ur5", "--trajectory", missing, "-o", out)
     assert code == 2 and "not found" in err
+
+
+def test_bench_script_runs():
+    """scripts/bench_dynamics.py (a short run): every figure it prints is produced."""
+    p = subprocess.run(
+        [sys.executable, "scripts/bench_dynamics.py", "--seconds", "0.2", "--reps", "1"],
+        capture_output=True,
+        text=True,
+        cwd=REPO_ROOT,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(REPO_ROOT)},
+    )
+    assert p.returncode == 0, p.stderr
+    for words in ("simulate(method='rk4')", "RNEA", "samples/s", "min_time_scale_for_torque"):
+        assert words in p.stdout
