@@ -4,7 +4,8 @@ The data flow is visible in the package layout:
 
 ``kinematics`` (DH table -> URDF -> Pinocchio model, FK/IK) -> ``trajectory`` (3-5-3 polynomials,
 exact limits, the timing problem) -> ``optimize`` (FHO, TFHO, PSO, GWO, WOA) -> ``baseline``
-(TOPP-RA reference) -> ``case`` (the IRB 2600 pipeline, reports, figures) -> ``viz`` (Meshcat).
+(TOPP-RA reference) -> ``case`` (the IRB 2600 pipeline, reports, figures) -> ``viz`` (Meshcat)
+-> ``simulate`` (closed-loop computed-torque simulation).
 """
 
 from __future__ import annotations
