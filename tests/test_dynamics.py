@@ -156,10 +156,15 @@ def test_dh_files_hold_the_estimate_and_every_estimated_line_says_assumption():
         path = robots_dir() / "irb2600" / rel
         assert est.check_table(load_dh(path), effort) == []
         text = path.read_text(encoding="utf-8")
-        for line in text.splitlines():
-            if line.startswith(("effort", "[joints.inertial]", "[base_inertial]")):
+        lines = text.splitlines()
+        for k, line in enumerate(lines):
+            if line.startswith(
+                ("effort", "[joints.inertial]", "[base_inertial]", "com", "inertia")
+            ):
                 assert "ASSUMPTION" in line, line
-        assert text.count("ASSUMPTION") >= 13
+            if line.startswith("mass"):  # only the rated payload's mass is the datasheet's
+                assert "ASSUMPTION" in line or lines[k - 1].startswith("[payload]"), line
+        assert text.count("ASSUMPTION") >= 6 * 5 + 4
 
 
 def test_gravity_torque_is_the_moment_of_the_weights_and_the_limits_hold_it():

@@ -198,8 +198,11 @@ def _fmt(x: float) -> str:
     return repr(float(f"{x:.9g}")) if abs(x) >= 1e-12 else "0.0"
 
 
-def inertial_toml(header: str, inertial: Inertial, frame: str = "link frame") -> str:
-    """One inertial as a TOML table (com in mm, as in the IRB files), marked ASSUMPTION.
+def inertial_toml(
+    header: str, inertial: Inertial, frame: str = "link frame", assumed_mass: bool = True
+) -> str:
+    """One inertial as a TOML table (com in mm, as in the IRB files), every number marked
+    ASSUMPTION (the mass too unless ``assumed_mass`` is False).
 
     Zero off-diagonal tensor entries are left out (they default to 0).
     """
@@ -209,11 +212,12 @@ def inertial_toml(header: str, inertial: Inertial, frame: str = "link frame") ->
         for k, v in zip(("ixx", "iyy", "izz", "ixy", "ixz", "iyz"), inertial.inertia, strict=True)
         if k in ("ixx", "iyy", "izz") or abs(v) >= 1e-12
     )
+    mass_note = "kg, ASSUMPTION" if assumed_mass else "kg, ABB datasheet"
     return (
         f"{header}  # ASSUMPTION: estimated, see docs/dynamics.md\n"
-        f"mass = {_fmt(inertial.mass)}  # kg\n"
-        f"com = [{com}]  # mm, {frame}\n"
-        f"inertia = {{ {six} }}  # kg m^2 about the com\n"
+        f"mass = {_fmt(inertial.mass)}  # {mass_note}\n"
+        f"com = [{com}]  # mm, {frame}, ASSUMPTION\n"
+        f"inertia = {{ {six} }}  # kg m^2 at the com, ASSUMPTION\n"
     )
 
 
@@ -227,9 +231,9 @@ def toml_fragments(table: DHTable, effort: np.ndarray) -> dict[str, str]:
             "[joints.inertial]", links[k]
         )
     out["base"] = inertial_toml("[base_inertial]", base)
-    out["payload"] = inertial_toml("[payload]", rated_payload(), frame="tool frame").replace(
-        "ASSUMPTION: estimated", "ABB datasheet mass (rated payload); com and tensor ASSUMED"
-    )
+    out["payload"] = inertial_toml(
+        "[payload]", rated_payload(), frame="tool frame", assumed_mass=False
+    ).replace("ASSUMPTION: estimated", "rated payload: ABB datasheet mass; com and tensor ASSUMED")
     return out
 
 
