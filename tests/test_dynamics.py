@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from rnea_oracle import BatchRNEA
 
 from planner import Robot
 from planner._io import robots_dir
@@ -70,6 +71,39 @@ def test_rnea_equals_mass_matrix_times_qdd_plus_nonlinear_effects(robots, name):
     # single states give single results
     assert r.inverse_dynamics(q[0], qd[0], qdd[0]).shape == (r.nq,)
     assert r.mass_matrix(q[0]).shape == (r.nq, r.nq)
+
+
+PRISMATIC_URDF = """<robot name="slide_arm">
+  <link name="base"/>
+  <link name="carriage"><inertial><origin xyz="0.1 0 0.05"/><mass value="4"/>
+    <inertia ixx="0.05" iyy="0.06" izz="0.07" ixy="0.01" ixz="0" iyz="0"/></inertial></link>
+  <link name="arm"><inertial><origin xyz="0.3 0 0" rpy="0 0.3 0"/><mass value="2"/>
+    <inertia ixx="0.01" iyy="0.08" izz="0.08" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool0"/>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="carriage"/>
+    <origin xyz="0 0 0.2" rpy="0.2 0 0"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-1" upper="1" effort="100" velocity="1"/></joint>
+  <joint name="turn" type="revolute"><parent link="carriage"/><child link="arm"/>
+    <origin xyz="0.1 0.05 0" rpy="0 0.4 0.1"/><axis xyz="0.36 0 0.48"/>
+    <limit lower="-3" upper="3" effort="50" velocity="2"/></joint>
+  <joint name="fix" type="fixed"><parent link="arm"/><child link="tool0"/>
+    <origin xyz="0.6 0 0"/></joint>
+</robot>"""
+
+
+@pytest.mark.parametrize("name", [*ROBOTS, "ur5+payload", "prismatic"])
+def test_rnea_against_an_independent_newton_euler(robots, name):
+    """Pinocchio's RNEA against Newton-Euler written out in numpy (tests/rnea_oracle.py)."""
+    if name == "ur5+payload":
+        r = Robot.load("ur5", payload_kg=3.0)
+    elif name == "prismatic":
+        r = Robot.from_urdf_string(PRISMATIC_URDF)
+    else:
+        r = robots[name]
+    q, qd, qdd = _states(r, 50, seed=21)
+    oracle = BatchRNEA(r.model)
+    np.testing.assert_allclose(r.inverse_dynamics(q, qd, qdd), oracle(q, qd, qdd), atol=1e-9)
+    np.testing.assert_allclose(r.gravity(q), oracle.gravity(q), atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
