@@ -922,8 +922,9 @@ class Robot:
         model, data = self.model, self.data
         out = np.empty((Q.shape[0], self.nq, self.nq))
         for k in range(Q.shape[0]):
-            M = np.triu(pin.crba(model, data, Q[k]))  # symmetric from the upper triangle
-            out[k] = M + np.triu(M, 1).T
+            out[k] = pin.crba(model, data, Q[k])
+        # older Pinocchio bindings fill only the upper triangle: symmetric from it, always
+        out = np.triu(out) + np.swapaxes(np.triu(out, 1), -1, -2)
         return out[0] if single else out
 
     def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
