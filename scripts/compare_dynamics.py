@@ -30,7 +30,7 @@ import numpy as np
 
 from planner import Robot
 from planner.baseline import retime_ppoly, retime_ppoly_torque
-from planner.case.pipeline import load_paper_case
+from planner.case import load_paper_case
 from planner.kinematics.dynamics import (
     energy_metrics,
     gravity_torques,
@@ -39,7 +39,7 @@ from planner.kinematics.dynamics import (
 )
 from planner.simulate import simulate
 from planner.trajectory.poly353 import Trajectory353
-from planner.trajectory.timing import CoupledTimingProblem, reference_optimum
+from planner.timing import CoupledTimingProblem, reference_optimum
 
 
 def _row(name, robot, t, q, qd, qdd, reference, limits):
