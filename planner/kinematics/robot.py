@@ -231,6 +231,9 @@ class Robot:
         data: ``pinocchio.Data`` of ``model`` (used by :meth:`fk` and :meth:`ik`; not thread
             safe: use one Robot per thread).
         visual_model: ``pinocchio.GeometryModel`` of the visual geometry.
+        collision_model: ``pinocchio.GeometryModel`` of the collision geometry (the URDF's
+            ``<collision>`` elements; empty when it has none), used by
+            :class:`planner.kinematics.collision.CollisionChecker`.
         urdf_path: the URDF file (``None`` if built from text).
         package_dirs: folders used to resolve ``package://`` mesh paths.
         nq: number of joint coordinates.
@@ -257,6 +260,7 @@ class Robot:
         acceleration_limits: np.ndarray | None = None,
         jerk_limits: np.ndarray | None = None,
         dh_path: str | os.PathLike[str] | None = None,
+        collision_model: Any = None,
     ) -> None:
         if model.nq != model.nv:
             raise InputError(
@@ -286,6 +290,7 @@ class Robot:
         self.model = model
         self.data = model.createData()
         self.visual_model = visual_model
+        self.collision_model = pin.GeometryModel() if collision_model is None else collision_model
         self.urdf_path = Path(urdf_path) if urdf_path is not None else None
         self.package_dirs = [str(p) for p in package_dirs] if package_dirs else []
         self.nq = int(model.nq)
@@ -394,6 +399,9 @@ class Robot:
                 visual = pin.buildGeomFromUrdfString(
                     model, text, pin.GeometryType.VISUAL, package_dirs=dirs
                 )
+                collision = pin.buildGeomFromUrdfString(
+                    model, text, pin.GeometryType.COLLISION, package_dirs=dirs
+                )
         except (RuntimeError, ValueError) as exc:
             lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
             # Pinocchio's messages start with a C++ location ("From file: ..."); skip it
@@ -409,7 +417,7 @@ class Robot:
         if captured and captured[0].strip():
             sys.stderr.write(captured[0])  # warnings of a successful parse stay visible
         if lock_joints:
-            model, visual = _lock(model, visual, lock_joints, where)
+            model, (visual, collision) = _lock(model, [visual, collision], lock_joints, where)
         acc = jerk = None
         if dh_path is not None:
             table = load_dh(dh_path)
@@ -429,6 +437,7 @@ class Robot:
             acceleration_limits=acc,
             jerk_limits=jerk,
             dh_path=dh_path,
+            collision_model=collision,
         )
 
     @classmethod
@@ -460,8 +469,11 @@ class Robot:
             loader = robots_loader.loader(name)
             wrapper = loader.robot
             model, visual = wrapper.model, wrapper.visual_model
+            collision = wrapper.collision_model
             if locked:
-                model, visual = _lock(model, visual, dict.fromkeys(locked, 0.0), name)
+                model, (visual, collision) = _lock(
+                    model, [visual, collision], dict.fromkeys(locked, 0.0), name
+                )
             return cls(
                 name=name,
                 model=model,
@@ -469,6 +481,7 @@ class Robot:
                 tool_frame=tool,
                 urdf_path=loader.df_path,
                 package_dirs=[loader.model_path],
+                collision_model=collision,
             )
         raise RobotNotFoundError(f"unknown robot {name!r}; valid names: {', '.join(robot_names())}")
 
@@ -798,8 +811,10 @@ def _opt_limits(x: np.ndarray | None, nq: int, what: str) -> np.ndarray | None:
     return x
 
 
-def _lock(model: Any, visual: Any, joints: dict[str, float], where: str) -> tuple[Any, Any]:
-    """Remove joints from a model, locked at the given values."""
+def _lock(
+    model: Any, geoms: list[Any], joints: dict[str, float], where: str
+) -> tuple[Any, list[Any]]:
+    """Remove joints from a model, locked at the given values; reduce its geometry models too."""
     q_ref = pin.neutral(model)
     ids = []
     for jname, val in joints.items():
@@ -810,8 +825,8 @@ def _lock(model: Any, visual: Any, joints: dict[str, float], where: str) -> tupl
         jid = model.getJointId(jname)
         ids.append(jid)
         q_ref[model.joints[jid].idx_q] = float(val)
-    reduced, geoms = pin.buildReducedModel(model, [visual], ids, q_ref)
-    return reduced, geoms[0]
+    reduced, reduced_geoms = pin.buildReducedModel(model, geoms, ids, q_ref)
+    return reduced, list(reduced_geoms)
 
 
 __all__ = ["Robot", "IKResult", "robot_names", "BUILTIN_ROBOTS", "EXAMPLE_ROBOT_DATA_ARMS"]

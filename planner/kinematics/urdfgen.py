@@ -17,7 +17,9 @@ Joint origins (``theta = q + theta_offset``):
 
 Rotations are converted to URDF rpy (extrinsic x-y-z, ``R = Rz(yaw) Ry(pitch) Rx(roll)``) by
 yourdfpy. Visual geometry is primitive: a cylinder along each leg of every link offset and a
-cylinder on each joint axis. The output is deterministic (same table -> same bytes).
+cylinder on each joint axis. Collision geometry is the visual primitives grown by
+``COLLISION_PAD`` of the characteristic size on every side (11.45 mm for the IRB 2600), see
+docs/collisions.md. The output is deterministic (same table -> same bytes).
 """
 
 from __future__ import annotations
@@ -136,6 +138,40 @@ def _r(x: float) -> float:
     return float(f"{x:.6g}")
 
 
+#: Collision geometry pad, as a fraction of the characteristic size: every visual primitive is
+#: copied as a collision primitive grown by this much on every side (radius, half-length, box
+#: half-sides); 0.005 x 2.29 m = 11.45 mm for the IRB 2600.
+COLLISION_PAD = 0.005
+
+
+def _collisions(visuals: list[yourdfpy.Visual], pad: float) -> list[yourdfpy.Collision]:
+    """Collision primitives of a link: its visual primitives, each grown by ``pad`` (m).
+
+    A cylinder gets radius + pad and length + 2 pad, a box every edge + 2 pad, a sphere radius
+    + pad; same origin and name. The grown copy contains the visual shape with ``pad`` to spare
+    everywhere (URDF has no capsule, so cylinders stay cylinders).
+    """
+    out = []
+    for v in visuals:
+        g = v.geometry
+        if g.cylinder is not None:
+            geom = yourdfpy.Geometry(
+                cylinder=yourdfpy.Cylinder(
+                    radius=_r(g.cylinder.radius + pad), length=_r(g.cylinder.length + 2 * pad)
+                )
+            )
+        elif g.box is not None:
+            geom = yourdfpy.Geometry(
+                box=yourdfpy.Box(size=np.array([_r(s + 2 * pad) for s in g.box.size]))
+            )
+        elif g.sphere is not None:
+            geom = yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=_r(g.sphere.radius + pad)))
+        else:  # pragma: no cover - the generator draws primitives only
+            continue
+        out.append(yourdfpy.Collision(name=v.name, origin=v.origin, geometry=geom))
+    return out
+
+
 def dh_to_urdf(table: DHTable) -> str:
     """Build the URDF of a DH table with yourdfpy and return it as a string.
 
@@ -193,6 +229,8 @@ def dh_to_urdf(table: DHTable) -> str:
             )
         links.append(yourdfpy.Link(name=lname, visuals=visuals))
     links.append(yourdfpy.Link(name=table.tool_frame))
+    for link in links[: n + 1]:
+        link.collisions.extend(_collisions(link.visuals, _r(COLLISION_PAD * size)))
 
     joints: list[yourdfpy.Joint] = []
     for i, j in enumerate(table.joints):

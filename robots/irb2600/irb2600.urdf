@@ -20,6 +20,18 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="base_link_pedestal">
+      <geometry>
+        <box size="0.4809 0.4809 0.1603"/>
+      </geometry>
+      <origin xyz="0.0 0.0 -0.0687" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="base_link_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.4679"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.2225" rpy="0.0 -0.0 -1.5707963267948966"/>
+    </collision>
   </link>
   <link name="link_1">
     <visual name="link_1_axis">
@@ -40,6 +52,18 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_1_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="link_1_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.1729"/>
+      </geometry>
+      <origin xyz="0.075 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
   </link>
   <link name="link_2">
     <visual name="link_2_axis">
@@ -60,6 +84,18 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_2_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="link_2_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.7229"/>
+      </geometry>
+      <origin xyz="0.35 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
   </link>
   <link name="link_3">
     <visual name="link_3_axis">
@@ -89,6 +125,24 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_3_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="link_3_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.1379"/>
+      </geometry>
+      <origin xyz="0.0575 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
+    <collision name="link_3_segment_2">
+      <geometry>
+        <cylinder radius="0.0687" length="0.8179"/>
+      </geometry>
+      <origin xyz="0.115 0.3975 0.0" rpy="-1.5707963267948966 -1.5707963267948966 0.0"/>
+    </collision>
   </link>
   <link name="link_4">
     <visual name="link_4_axis">
@@ -100,6 +154,12 @@
         <color rgba="0.25 0.25 0.28 1.0"/>
       </material>
     </visual>
+    <collision name="link_4_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
   </link>
   <link name="link_5">
     <visual name="link_5_axis">
@@ -120,6 +180,18 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_5_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="link_5_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.1079"/>
+      </geometry>
+      <origin xyz="0.0 0.0425 0.0" rpy="-1.5707963267948966 -1.5707963267948966 0.0"/>
+    </collision>
   </link>
   <link name="link_6">
     <visual name="link_6_axis">
@@ -131,6 +203,12 @@
         <color rgba="0.25 0.25 0.28 1.0"/>
       </material>
     </visual>
+    <collision name="link_6_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
   </link>
   <link name="tool0"/>
   <joint name="joint_1" type="revolute">
