@@ -31,6 +31,10 @@ class InfeasibleError(PlannerError):
     """No timing inside the search box satisfies the limits."""
 
 
+class CollisionError(InputError):
+    """A configuration given by the user (a waypoint) collides or breaks the clearance margin."""
+
+
 class OptimizerError(InputError):
     """An optimizer was called with invalid settings (unknown algorithm, bad budget, bounds)."""
 
@@ -43,4 +47,5 @@ __all__ = [
     "IKError",
     "InfeasibleError",
     "OptimizerError",
+    "CollisionError",
 ]
