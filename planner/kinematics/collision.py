@@ -206,9 +206,8 @@ class Obstacle:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Obstacle):
             return NotImplemented
-        return (
-            (self.name, self.shape, self.size) == (other.name, other.shape, other.size)
-            and bool(np.array_equal(self.pose, other.pose))
+        return (self.name, self.shape, self.size) == (other.name, other.shape, other.size) and bool(
+            np.array_equal(self.pose, other.pose)
         )
 
     def __hash__(self) -> int:
@@ -397,8 +396,10 @@ class ClearanceResult:
 
     def summary(self) -> str:
         """One line for reports."""
-        state = "clear (certified)" if self.clear else (
-            "VIOLATED" if self.violated else "not certified"
+        state = (
+            "clear (certified)"
+            if self.clear
+            else ("VIOLATED" if self.violated else "not certified")
         )
         return (
             f"clearance {state}: closest {self.min_distance * 1e3:.1f} mm "
@@ -538,9 +539,7 @@ class CollisionChecker:
             names = (body[a], body[b])
             geoms = (str(gm.geometryObjects[a].name), str(gm.geometryObjects[b].name))
             key = (*names, reason if not per_geometry else reason + "|".join(geoms))
-            skipped.setdefault(
-                key, SkippedPair(names, reason, geoms if per_geometry else None)
-            )
+            skipped.setdefault(key, SkippedPair(names, reason, geoms if per_geometry else None))
 
         obstacle_pairs: list[tuple[int, int]] = []
         self_pairs: list[tuple[int, int]] = []
@@ -599,7 +598,8 @@ class CollisionChecker:
                     if frac >= BY_DESIGN_FRACTION:
                         a, b = self_pairs[k]
                         skip(
-                            a, b,
+                            a,
+                            b,
                             f"in contact by design (at home and in {frac:.0%} of "
                             f"{BY_DESIGN_SAMPLES} random configurations)",
                             per_geometry=True,
@@ -621,8 +621,7 @@ class CollisionChecker:
         self._gb = np.array([b for _, b in all_pairs], dtype=int)
         self.pairs: tuple[tuple[str, str], ...] = tuple((body[a], body[b]) for a, b in all_pairs)
         self.pair_geometries: tuple[tuple[str, str], ...] = tuple(
-            (str(gm.geometryObjects[a].name), str(gm.geometryObjects[b].name))
-            for a, b in all_pairs
+            (str(gm.geometryObjects[a].name), str(gm.geometryObjects[b].name)) for a, b in all_pairs
         )
         self.is_self = np.array([b < n_robot for _, b in all_pairs])
         self.required = np.where(self.is_self, 0.0, self.margin)
@@ -759,9 +758,7 @@ class CollisionChecker:
                 K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
                 K2 = K @ K
                 Rq = (
-                    np.eye(3)
-                    + np.sin(q)[:, None, None] * K
-                    + (1.0 - np.cos(q))[:, None, None] * K2
+                    np.eye(3) + np.sin(q)[:, None, None] * K + (1.0 - np.cos(q))[:, None, None] * K2
                 )
                 Rl = Rp @ Rq  # (T, 3, 3)
                 tl = np.broadcast_to(tp, (T, 3))
@@ -815,12 +812,15 @@ class CollisionChecker:
             )  # (t, P)
             lb = cd - self._pair_sphere
             if thr_full is None and not prune_to_best:
-                lb = _segdist_soa(
-                    [S[0, i, sl][:, ga] for i in range(3)],
-                    [S[1, i, sl][:, ga] for i in range(3)],
-                    [S[0, i, sl][:, gb] for i in range(3)],
-                    [S[1, i, sl][:, gb] for i in range(3)],
-                ) - self._pair_rho
+                lb = (
+                    _segdist_soa(
+                        [S[0, i, sl][:, ga] for i in range(3)],
+                        [S[1, i, sl][:, ga] for i in range(3)],
+                        [S[0, i, sl][:, gb] for i in range(3)],
+                        [S[1, i, sl][:, gb] for i in range(3)],
+                    )
+                    - self._pair_rho
+                )
             else:
                 thr = (
                     np.full(lb.shape, np.inf)
@@ -847,12 +847,15 @@ class CollisionChecker:
                 if rows.size:
                     rows_g = rows + s0
                     ia, ib = ga[cols], gb[cols]
-                    lb[rows, cols] = _segdist_soa(
-                        [S[0, i, rows_g, ia] for i in range(3)],
-                        [S[1, i, rows_g, ia] for i in range(3)],
-                        [S[0, i, rows_g, ib] for i in range(3)],
-                        [S[1, i, rows_g, ib] for i in range(3)],
-                    ) - self._pair_rho[cols]
+                    lb[rows, cols] = (
+                        _segdist_soa(
+                            [S[0, i, rows_g, ia] for i in range(3)],
+                            [S[1, i, rows_g, ia] for i in range(3)],
+                            [S[0, i, rows_g, ib] for i in range(3)],
+                            [S[1, i, rows_g, ib] for i in range(3)],
+                        )
+                        - self._pair_rho[cols]
+                    )
             out[sl] = lb
         const = ~self._moving
         if const.any():
@@ -907,9 +910,7 @@ class CollisionChecker:
         qa = self._check_Q(q, "q")
         if qa.shape[0] != 1:
             raise InputError(f"q must have shape ({self.nq},), got {np.shape(q)}")
-        pin.computeDistances(
-            self.model, self.data, self.geometry_model, self.geometry_data, qa[0]
-        )
+        pin.computeDistances(self.model, self.data, self.geometry_model, self.geometry_data, qa[0])
         return np.fromiter(
             (r.min_distance for r in self.geometry_data.distanceResults), float, self.n_pairs
         )
@@ -1044,9 +1045,7 @@ class CollisionChecker:
             Qd = np.asarray(traj.evaluate(t, 1), dtype=float)
         else:
             V = np.abs(np.asarray(qd_max, dtype=float))
-            if V.shape not in ((self.nq,), (t.shape[0] - 1, self.nq)) or not np.all(
-                np.isfinite(V)
-            ):
+            if V.shape not in ((self.nq,), (t.shape[0] - 1, self.nq)) or not np.all(np.isfinite(V)):
                 raise InputError(
                     f"qd_max must be ({self.nq},) or ({t.shape[0] - 1}, {self.nq}) finite speed "
                     f"bounds (rad/s) or a trajectory, got shape {V.shape}"

@@ -18,8 +18,9 @@ Joint origins (``theta = q + theta_offset``):
 Rotations are converted to URDF rpy (extrinsic x-y-z, ``R = Rz(yaw) Ry(pitch) Rx(roll)``) by
 yourdfpy. Visual geometry is primitive: a cylinder along each leg of every link offset and a
 cylinder on each joint axis. Collision geometry is the visual primitives grown by
-``COLLISION_PAD`` of the characteristic size on every side (11.45 mm for the IRB 2600), see
-docs/collisions.md. The output is deterministic (same table -> same bytes).
+``COLLISION_PAD`` of the characteristic size on every side (11.45 mm for the IRB 2600), a
+segment that runs into the next joint's housing stopping where the housing covers it (see
+docs/collisions.md). The output is deterministic (same table -> same bytes).
 """
 
 from __future__ import annotations
@@ -144,20 +145,50 @@ def _r(x: float) -> float:
 COLLISION_PAD = 0.005
 
 
-def _collisions(visuals: list[yourdfpy.Visual], pad: float) -> list[yourdfpy.Collision]:
+def _collisions(
+    visuals: list[yourdfpy.Visual],
+    pad: float,
+    next_joint: np.ndarray | None = None,
+    next_housing: float = 0.0,
+) -> list[yourdfpy.Collision]:
     """Collision primitives of a link: its visual primitives, each grown by ``pad`` (m).
 
     A cylinder gets radius + pad and length + 2 pad, a box every edge + 2 pad, a sphere radius
     + pad; same origin and name. The grown copy contains the visual shape with ``pad`` to spare
-    everywhere (URDF has no capsule, so cylinders stay cylinders).
+    everywhere (URDF has no capsule, so cylinders stay cylinders). One exception: a link segment
+    that ends at the next joint and runs along its axis stops where the next link's grown joint
+    housing (its axis cylinder, ``next_housing`` long, wider than the segment) begins, i.e.
+    ``next_housing / 2 + pad`` (m) short of the joint; the housing covers the rest. So the
+    column of the base ends below the housing of joint 1 and the forearm below the wrist: links
+    two or three joints apart do not overlap at the joints by construction.
+
+    Args:
+        visuals: the link's visual elements.
+        pad: growth (m).
+        next_joint: ``(4, 4)`` origin of the next joint in this link's frame (z = its axis).
+        next_housing: length (m) of the next link's axis cylinder.
     """
     out = []
     for v in visuals:
         g = v.geometry
+        origin = v.origin
         if g.cylinder is not None:
+            length = float(g.cylinder.length)
+            if next_joint is not None and "_segment_" in (v.name or ""):
+                z, c = origin[:3, 2], origin[:3, 3]
+                end = c + z * length / 2.0
+                along = np.linalg.norm(np.cross(z, next_joint[:3, 2])) < 1e-9
+                if along and np.linalg.norm(end - next_joint[:3, 3]) < 1e-9:
+                    trim = min(next_housing / 2.0 + pad, length)
+                    if length - trim <= 1e-9:
+                        continue  # wholly inside the next joint's housing
+                    origin = origin.copy()
+                    origin[:3, 3] = c - z * trim / 2.0
+                    origin = _snap(origin)
+                    length -= trim
             geom = yourdfpy.Geometry(
                 cylinder=yourdfpy.Cylinder(
-                    radius=_r(g.cylinder.radius + pad), length=_r(g.cylinder.length + 2 * pad)
+                    radius=_r(g.cylinder.radius + pad), length=_r(length + 2 * pad)
                 )
             )
         elif g.box is not None:
@@ -168,7 +199,7 @@ def _collisions(visuals: list[yourdfpy.Visual], pad: float) -> list[yourdfpy.Col
             geom = yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=_r(g.sphere.radius + pad)))
         else:  # pragma: no cover - the generator draws primitives only
             continue
-        out.append(yourdfpy.Collision(name=v.name, origin=v.origin, geometry=geom))
+        out.append(yourdfpy.Collision(name=v.name, origin=origin, geometry=geom))
     return out
 
 
@@ -229,8 +260,18 @@ def dh_to_urdf(table: DHTable) -> str:
             )
         links.append(yourdfpy.Link(name=lname, visuals=visuals))
     links.append(yourdfpy.Link(name=table.tool_frame))
-    for link in links[: n + 1]:
-        link.collisions.extend(_collisions(link.visuals, _r(COLLISION_PAD * size)))
+    pad = _r(COLLISION_PAD * size)
+    for i, link in enumerate(links[: n + 1]):
+        nxt = links[i + 1] if i < n else None
+        housing = [v for v in nxt.visuals if v.name.endswith("_axis")] if nxt else []
+        link.collisions.extend(
+            _collisions(
+                link.visuals,
+                pad,
+                origins[i] if housing else None,
+                float(housing[0].geometry.cylinder.length) if housing else 0.0,
+            )
+        )
 
     joints: list[yourdfpy.Joint] = []
     for i, j in enumerate(table.joints):

@@ -14,6 +14,11 @@ What the scene holds (paths under ``/meshcat/planner``):
   distinctive colour by default (:data:`ROBOT_COLOR`);
 - ``waypoints/wp<i>``: one sphere per waypoint (:data:`WAYPOINT_COLOR`);
 - ``ee_path``: the end-effector path as a line (:data:`PATH_COLOR`);
+- ``obstacles/<name>`` (optional): fixed obstacles (:class:`planner.kinematics.collision.Obstacle`
+  or anything with ``name``, ``pose`` and ``geometry()``), translucent (:data:`OBSTACLE_COLOR`);
+- ``closest/p1``, ``closest/p2``, ``closest/segment`` (optional): the two closest points of the
+  closest approach (a :class:`planner.kinematics.collision.ClearanceResult`, or anything with
+  ``points (2, 3)``), drawn for the whole animation (:data:`CLOSEST_COLOR`);
 - the animation: one clip per robot node (position + quaternion keys) at ``fps`` frames per
   second of trajectory time, so it plays in real time; it loops forever.
 
@@ -53,6 +58,10 @@ ROBOT_COLOR: tuple[float, float, float, float] = (1.0, 0.42, 0.0, 1.0)
 WAYPOINT_COLOR: tuple[float, float, float, float] = (0.1, 0.35, 1.0, 1.0)
 #: Colour of the end-effector path line (RGB).
 PATH_COLOR: tuple[float, float, float] = (0.0, 0.6, 0.25)
+#: Colour of obstacles (RGBA, translucent grey-blue).
+OBSTACLE_COLOR: tuple[float, float, float, float] = (0.45, 0.5, 0.6, 0.55)
+#: Colour of the closest-approach markers (RGB, red).
+CLOSEST_COLOR: tuple[float, float, float] = (0.9, 0.05, 0.05)
 
 #: Meshcat path of everything this module draws.
 SCENE_ROOT = "/meshcat/planner"
@@ -519,6 +528,74 @@ def _quaternions_xyzw(R: np.ndarray) -> np.ndarray:
     return quat
 
 
+def _draw_obstacles(vis: meshcat.Visualizer, obstacles: Sequence[Any]) -> list[np.ndarray]:
+    """Draw fixed obstacles; return their bounding spheres ``(1, 4)`` each."""
+    from types import SimpleNamespace
+
+    out: list[np.ndarray] = []
+    if obstacles is None:
+        return out
+    for k, ob in enumerate(obstacles):
+        name = str(getattr(ob, "name", f"obstacle_{k + 1}"))
+        try:
+            pose = np.asarray(ob.pose, dtype=float)
+            shape = ob.geometry()
+        except (AttributeError, TypeError) as exc:
+            raise InputError(
+                f"obstacle {k + 1}: expected an Obstacle (name, pose, geometry()), got "
+                f"{type(ob).__name__}"
+            ) from exc
+        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+            raise InputError(f"obstacle {name!r}: pose must be a finite 4x4 matrix")
+        made = _geometry(SimpleNamespace(geometry=shape))
+        if made is None:
+            raise InputError(f"obstacle {name!r}: shape {type(shape).__name__} cannot be drawn")
+        geom, centre_local, radius = made
+        material = mg.MeshPhongMaterial(color=_rgb_int(OBSTACLE_COLOR))
+        material.transparent = True
+        material.opacity = float(OBSTACLE_COLOR[3])
+        path = f"{SCENE_ROOT}/obstacles/{name.replace('/', '_')}"
+        obj = mg.Mesh(geom, material)
+        for el, key in ((geom, "#geometry"), (material, "#material"), (obj, "#object")):
+            _det_uuid(el, path + key)
+        vis[path].set_object(obj)
+        vis[path].set_transform(pose)
+        c = pose[:3, :3] @ centre_local + pose[:3, 3]
+        out.append(np.array([[c[0], c[1], c[2], radius]]))
+    return out
+
+
+def _draw_closest(vis: meshcat.Visualizer, closest: Any, radius_hint: float) -> list[np.ndarray]:
+    """Mark the two closest points (and the segment between them); return their spheres."""
+    if closest is None:
+        return []
+    pts = np.asarray(getattr(closest, "points", closest), dtype=float)
+    if pts.shape != (2, 3) or not np.all(np.isfinite(pts)):
+        raise InputError(
+            f"closest: expected a ClearanceResult or (2, 3) closest points in m, got shape "
+            f"{pts.shape}"
+        )
+    r = max(0.012 * radius_hint, 0.004)
+    for k, p in enumerate(pts):
+        path = f"{SCENE_ROOT}/closest/p{k + 1}"
+        geom, mat = mg.Sphere(r), mg.MeshPhongMaterial(color=_rgb_int(CLOSEST_COLOR))
+        obj = mg.Mesh(geom, mat)
+        for el, key in ((geom, "#geometry"), (mat, "#material"), (obj, "#object")):
+            _det_uuid(el, path + key)
+        vis[path].set_object(obj)
+        T = np.eye(4)
+        T[:3, 3] = p
+        vis[path].set_transform(T)
+    path = f"{SCENE_ROOT}/closest/segment"
+    geom = mg.PointsGeometry(pts.T.astype(np.float32))
+    mat = mg.LineBasicMaterial(color=_rgb_int(CLOSEST_COLOR), linewidth=3)
+    obj = mg.Line(geom, mat)
+    for el, key in ((geom, "#geometry"), (mat, "#material"), (obj, "#object")):
+        _det_uuid(el, path + key)
+    vis[path].set_object(obj)
+    return [np.column_stack([pts, np.full(2, r)])]
+
+
 def build_scene(
     vis: meshcat.Visualizer,
     robot: Any,
@@ -530,6 +607,8 @@ def build_scene(
     color: Sequence[float] | None = ROBOT_COLOR,
     view_direction: Sequence[float] = (1.0, -1.2, 0.8),
     max_path_points: int = 2000,
+    obstacles: Sequence[Any] = (),
+    closest: Any = None,
 ) -> SceneInfo:
     """Draw the robot, waypoints, end-effector path, camera and animation into ``vis``.
 
@@ -619,6 +698,11 @@ def build_scene(
         spheres.append(np.column_stack([centres, np.full(len(centres), radius)]))
     if not nodes:
         raise InputError(f"{label}: no visual geometry that Meshcat can draw")
+    spheres.extend(_draw_obstacles(vis, obstacles))
+    spheres.extend(_draw_closest(vis, closest, radius_hint=float(np.linalg.norm(hi - lo) / 2)))
+    for extra in spheres[len(nodes) :]:
+        lo = np.minimum(lo, (extra[:, :3] - extra[:, 3:]).min(axis=0))
+        hi = np.maximum(hi, (extra[:, :3] + extra[:, 3:]).max(axis=0))
     for pts in (ee, wp_pos):
         if len(pts):
             lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
@@ -696,6 +780,8 @@ def animation_html(
     view_direction: Sequence[float] = (1.0, -1.2, 0.8),
     max_path_points: int = 2000,
     title: str | None = None,
+    obstacles: Sequence[Any] = (),
+    closest: Any = None,
 ) -> str:
     """Self-contained HTML page that replays a joint trajectory in real time, looping.
 
@@ -716,6 +802,10 @@ def animation_html(
         view_direction: world direction (3,) from the scene centre towards the camera.
         max_path_points: at most this many samples are drawn in the end-effector path line.
         title: page title (default: the robot's name).
+        obstacles: fixed obstacles to draw (``Obstacle`` s: ``name``, ``pose (4, 4)`` in the
+            base frame, ``geometry()`` a coal shape); none by default.
+        closest: the closest approach to mark (a ``ClearanceResult`` or anything with
+            ``points (2, 3)`` in m): two red spheres and the segment between them.
 
     Returns:
         The HTML text (viewer JavaScript and scene inlined; loads nothing from the network).
@@ -735,6 +825,8 @@ def animation_html(
         color=color,
         view_direction=view_direction,
         max_path_points=max_path_points,
+        obstacles=obstacles,
+        closest=closest,
     )
     return window.get_scene(title=title or f"{_robot_label(robot)}: planned motion")
 
@@ -759,6 +851,8 @@ def write_animation(
 
 __all__ = [
     "CAMERA_FOV_DEG",
+    "CLOSEST_COLOR",
+    "OBSTACLE_COLOR",
     "OfflineWindow",
     "PATH_COLOR",
     "ROBOT_COLOR",

@@ -28,9 +28,9 @@
     </collision>
     <collision name="base_link_segment_1">
       <geometry>
-        <cylinder radius="0.0687" length="0.4679"/>
+        <cylinder radius="0.0687" length="0.3534"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.2225" rpy="0.0 -0.0 -1.5707963267948966"/>
+      <origin xyz="0.0 0.0 0.16525" rpy="0.0 -0.0 -1.5707963267948966"/>
     </collision>
   </link>
   <link name="link_1">
@@ -139,9 +139,9 @@
     </collision>
     <collision name="link_3_segment_2">
       <geometry>
-        <cylinder radius="0.0687" length="0.8179"/>
+        <cylinder radius="0.0687" length="0.7034"/>
       </geometry>
-      <origin xyz="0.115 0.3975 0.0" rpy="-1.5707963267948966 -1.5707963267948966 0.0"/>
+      <origin xyz="0.115 0.34025 0.0" rpy="-1.5707963267948966 -1.5707963267948966 0.0"/>
     </collision>
   </link>
   <link name="link_4">
@@ -185,12 +185,6 @@
         <cylinder radius="0.0916" length="0.229"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
-    </collision>
-    <collision name="link_5_segment_1">
-      <geometry>
-        <cylinder radius="0.0687" length="0.1079"/>
-      </geometry>
-      <origin xyz="0.0 0.0425 0.0" rpy="-1.5707963267948966 -1.5707963267948966 0.0"/>
     </collision>
   </link>
   <link name="link_6">
