@@ -6,12 +6,17 @@
 
 * robot - obstacle: every robot geometry against every obstacle; each must stay ``margin`` (m)
   away (``required`` distance = margin);
-* self: geometries of two different links that are not joined by one joint (required distance
-  0), unless allowed (``allowed_pairs``, by link or obstacle names) or *in contact by design*:
-  in contact (distance <= 0) in the home configuration AND in at least
-  :data:`BY_DESIGN_FRACTION` of :data:`BY_DESIGN_SAMPLES` random configurations (seeded), i.e.
-  housings that overlap wherever the arm is. A pair that touches only at home (a home pose in
-  collision) stays checked. :attr:`CollisionChecker.skipped` lists every pair left out and why.
+* self: geometries of two different links, required distance 0, except pairs of
+  - adjacent links: joined by one joint, or by joints at one point (zero-length links between
+    them, e.g. the forearm and the flange side of a spherical wrist);
+  - links the user allows (``allowed_pairs``, by link or obstacle names);
+  - links an SRDF disables (``<disable_collisions>``; by default the SRDF that ships with an
+    example-robot-data arm loaded by name, e.g. the Panda's);
+  - geometries already in contact (distance <= 0) in the home configuration (default: zero,
+    clipped into the limits), as MoveIt does: housings that overlap by design, never a
+    collision the plan could avoid. Per geometry pair: other geometries of the two links stay
+    checked.
+  :attr:`CollisionChecker.skipped` lists every pair left out and why.
 
 Distances are coal's signed distances (negative = penetration depth for primitives; meshes
 report 0 or a small value when they intersect).
@@ -33,12 +38,15 @@ pairs). Between samples ``t_a, t_b = t_a + h`` with distances ``d_a, d_b``, the 
 least ``max(d_a - s (t - t_a), d_b - s (t_b - t))`` >= ``(d_a + d_b - s h) / 2``, a guaranteed
 lower bound of the true distance on the whole interval. :meth:`CollisionChecker.clearance_of`
 picks the step ``h = 2 tol / s_max`` (the bound then lies at most ``tol`` below the samples) and
-bisects only the intervals whose bound falls below the required distance.
+bisects only the intervals whose bound stays below the target (:meth:`clearance_along`).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
+import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -48,11 +56,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from planner.errors import CollisionError, InputError
+from planner.errors import CollisionError, FileFormatError, InputError
 
 __all__ = [
-    "BY_DESIGN_FRACTION",
-    "BY_DESIGN_SAMPLES",
     "SHAPES",
     "ClearanceResult",
     "CollisionChecker",
@@ -61,6 +67,7 @@ __all__ = [
     "SkippedPair",
     "check_waypoints_clear",
     "segment_distance",
+    "srdf_disabled_pairs",
 ]
 
 #: Obstacle shapes and the sizes they take (m).
@@ -70,11 +77,6 @@ SHAPES: dict[str, tuple[str, ...]] = {
     "cylinder": ("radius", "length"),  # length along the local z axis
     "capsule": ("radius", "length"),  # length of the cylindrical part (between sphere centres)
 }
-#: Random configurations (seed 0, within the joint limits) used to detect pairs in contact by
-#: design.
-BY_DESIGN_SAMPLES = 200
-#: A self pair in contact at home and in at least this fraction of the samples is skipped.
-BY_DESIGN_FRACTION = 0.9
 #: Largest number of samples a clearance check may use.
 MAX_SAMPLES = 2_000_000
 #: Bisection rounds of :meth:`CollisionChecker.clearance_of` at most.
@@ -414,6 +416,74 @@ class ClearanceResult:
 # --------------------------------------------------------------------------------------------
 
 
+def _joined_at(model: Any, ja: int, jb: int) -> str:
+    """Name the joint(s) that join the links of joints ``ja`` and ``jb`` at one point, or "".
+
+    Two links are adjacent when one is the parent of the other, or when every joint between
+    them but the first sits at the origin of the one before it (zero-length links in between,
+    e.g. the two joints of a spherical wrist): then they meet at one point.
+    """
+    for top, low in ((ja, jb), (jb, ja)):
+        path = []
+        j = low
+        while j not in (0, top):
+            path.append(j)
+            j = int(model.parents[j])
+        if j != top or not path:
+            continue
+        path = path[::-1]  # from the child of top down to low
+        if all(np.linalg.norm(model.jointPlacements[k].translation) < 1e-9 for k in path[1:]):
+            names = [str(model.names[k]) for k in path]
+            if len(names) == 1:
+                return f"joint {names[0]}"
+            return f"joints {', '.join(names)} at one point"
+    return ""
+
+
+#: Largest SRDF read (bytes).
+MAX_SRDF_BYTES = 5_000_000
+
+
+def srdf_disabled_pairs(path: str | os.PathLike[str]) -> list[tuple[str, str, str]]:
+    """The ``<disable_collisions link1 link2 reason>`` entries of an SRDF file.
+
+    Returns ``[(link1, link2, reason), ...]`` (reason "" when absent).
+
+    Raises:
+        FileFormatError: unreadable, too large, DOCTYPE/ENTITY declarations, not XML.
+    """
+    from planner._io import read_text_capped
+
+    try:
+        text = read_text_capped(path, MAX_SRDF_BYTES, "SRDF file", "XML")
+    except OSError as exc:
+        raise FileFormatError(f"{path}: cannot read the SRDF file ({exc.strerror})") from None
+    if re.search(r"<!\s*(DOCTYPE|ENTITY)", text, re.IGNORECASE):
+        raise FileFormatError(f"{path}: SRDF contains a DOCTYPE or ENTITY declaration")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise FileFormatError(f"{path}: SRDF is not well-formed XML: {exc}") from None
+    return [
+        (str(e.get("link1")), str(e.get("link2")), str(e.get("reason") or ""))
+        for e in root.iter("disable_collisions")
+        if e.get("link1") and e.get("link2")
+    ]
+
+
+def _example_robot_srdf(robot: Any) -> str | None:
+    """The SRDF shipped with an example-robot-data arm loaded by name, else None."""
+    from planner.kinematics.robot import EXAMPLE_ROBOT_DATA_ARMS
+
+    name = getattr(robot, "name", None)
+    if name not in EXAMPLE_ROBOT_DATA_ARMS:
+        return None
+    from example_robot_data import robots_loader
+
+    path = getattr(robots_loader.loader(name), "srdf_path", None)
+    return str(path) if path and os.path.isfile(path) else None
+
+
 @dataclass(frozen=True)
 class _Joint:
     parent: int
@@ -434,8 +504,10 @@ class CollisionChecker:
         self_collision: also check the robot against itself.
         allowed_pairs: pairs of body names (link names as in the URDF, or obstacle names)
             never checked, e.g. ``[("link_1", "link_3")]``.
-        home: configuration ``(nq,)`` (rad or m) used to find pairs in contact by design;
-            default: zero clipped into the joint limits.
+        home: configuration ``(nq,)`` (rad or m) whose self contacts are skipped (overlap by
+            design); default: zero clipped into the joint limits.
+        srdf: SRDF file whose ``<disable_collisions>`` pairs are skipped; ``"auto"`` (default):
+            the SRDF of an example-robot-data arm loaded by name, none otherwise.
 
     Attributes:
         geometry_model, geometry_data: the Pinocchio ``GeometryModel`` (robot collision
@@ -463,6 +535,7 @@ class CollisionChecker:
         self_collision: bool = True,
         allowed_pairs: Iterable[Sequence[str]] = (),
         home: ArrayLike | None = None,
+        srdf: str | os.PathLike[str] | None = "auto",
     ) -> None:
         model = robot.model
         robot_geoms = robot.collision_model
@@ -532,7 +605,6 @@ class CollisionChecker:
             allowed.add(frozenset(pair))
 
         # candidate pairs
-        parents = [int(p) for p in model.parents]
         skipped: dict[tuple[str, str, str], SkippedPair] = {}
 
         def skip(a: int, b: int, reason: str, per_geometry: bool = False) -> None:
@@ -549,22 +621,6 @@ class CollisionChecker:
                     skip(a, o, "allowed by the user")
                     continue
                 obstacle_pairs.append((a, o))
-        if self.self_collision:
-            for a in range(n_robot):
-                for b in range(a + 1, n_robot):
-                    ja, jb = joint_of[a], joint_of[b]
-                    if ja == jb:
-                        continue  # one rigid body: never a pair
-                    if parents[ja] == jb or parents[jb] == ja:
-                        child = ja if parents[ja] == jb else jb
-                        skip(a, b, f"adjacent links (joint {model.names[child]})")
-                        continue
-                    if frozenset((body[a], body[b])) in allowed:
-                        skip(a, b, "allowed by the user")
-                        continue
-                    self_pairs.append((a, b))
-
-        # self pairs in contact by design: at home and in most random configurations
         if home is None:
             q_home = np.clip(np.zeros(self.nq), lower, upper)
         else:
@@ -574,38 +630,43 @@ class CollisionChecker:
                     f"home must be {self.nq} finite joint values, got shape {q_home.shape}"
                 )
         self.home = q_home
+        srdf_pairs: dict[frozenset[str], str] = {}
+        if srdf == "auto":
+            srdf = _example_robot_srdf(robot)
+        if srdf is not None:
+            for l1, l2, why in srdf_disabled_pairs(srdf):
+                srdf_pairs[frozenset((l1, l2))] = why
+        if self.self_collision:
+            for a in range(n_robot):
+                for b in range(a + 1, n_robot):
+                    ja, jb = joint_of[a], joint_of[b]
+                    if ja == jb:
+                        continue  # one rigid body: never a pair
+                    joint = _joined_at(model, ja, jb)
+                    if joint:
+                        skip(a, b, f"adjacent links ({joint})")
+                        continue
+                    key = frozenset((body[a], body[b]))
+                    if key in allowed:
+                        skip(a, b, "allowed by the user")
+                        continue
+                    if key in srdf_pairs:
+                        skip(a, b, f"disabled in the SRDF ({srdf_pairs[key]})")
+                        continue
+                    self_pairs.append((a, b))
+
+        # self pairs in contact at home: overlapping by design (housings that share a joint)
         if self_pairs:
             probe = gm.copy()
             for a, b in self_pairs:
                 probe.addCollisionPair(pin.CollisionPair(a, b))
             pdata = pin.GeometryData(probe)
             pin.computeDistances(model, self.data, probe, pdata, q_home)
-            at_home = np.array([r.min_distance <= 0.0 for r in pdata.distanceResults])
-            if at_home.any():
-                idx = np.flatnonzero(at_home)
-                rng = np.random.default_rng(0)
-                lo = np.where(np.isfinite(lower), lower, -math.pi)
-                hi = np.where(np.isfinite(upper), upper, math.pi)
-                Qs = rng.uniform(lo, hi, (BY_DESIGN_SAMPLES, self.nq))
-                hits = np.zeros(idx.size)
-                for qs in Qs:
-                    pin.updateGeometryPlacements(model, self.data, probe, pdata, qs)
-                    for n, k in enumerate(idx):
-                        hits[n] += pin.computeDistance(probe, pdata, int(k)).min_distance <= 0.0
-                by_design = set()
-                for n, k in enumerate(idx):
-                    frac = hits[n] / BY_DESIGN_SAMPLES
-                    if frac >= BY_DESIGN_FRACTION:
-                        a, b = self_pairs[k]
-                        skip(
-                            a,
-                            b,
-                            f"in contact by design (at home and in {frac:.0%} of "
-                            f"{BY_DESIGN_SAMPLES} random configurations)",
-                            per_geometry=True,
-                        )
-                        by_design.add(int(k))
-                self_pairs = [p for k, p in enumerate(self_pairs) if k not in by_design]
+            at_home = [r.min_distance <= 0.0 for r in pdata.distanceResults]
+            for k in np.flatnonzero(at_home):
+                a, b = self_pairs[k]
+                skip(a, b, "in contact at home", per_geometry=True)
+            self_pairs = [pr for pr, touch in zip(self_pairs, at_home, strict=True) if not touch]
 
         all_pairs = obstacle_pairs + self_pairs
         if not all_pairs:
