@@ -1068,7 +1068,10 @@ class CollisionChecker:
         below on the whole interval. Far pairs use their bounding-capsule bound for ``d``;
         coal's exact distance is computed wherever the bound of ``distance - required`` falls
         below the target ``tau``: ``c - tol`` when the smallest sampled clearance ``c`` exceeds
-        ``tol``, 0 when ``0 < c <= tol`` (enough to certify), ``c - tol`` otherwise.
+        ``tol``, 0 when ``0 < c <= tol`` (enough to certify), ``c - tol`` otherwise; or where
+        the bound of the distance falls below ``d - tol`` (``d`` the smallest sampled
+        distance). Intervals that still miss a target are bisected when the trajectory is
+        given.
 
         Args:
             times: ``(T,)`` strictly increasing sample times (s), ``T >= 2``.
@@ -1133,11 +1136,13 @@ class CollisionChecker:
         rounds = 0
         while True:
             c_min = self._global_min(Qa, D, E, req)[0]
+            d_min = self._global_min(Qa, D, E, None)[0]
             tau = c_min - tol if (c_min - tol > 0 or c_min <= 0) else 0.0
+            tau_d = d_min - tol  # the raw bound, too, within tol of the samples
             h = np.diff(t)
             S = speeds(t, Qd)  # (I, P)
             B = (D[:-1] + D[1:]) / 2.0 - S * h[:, None] / 2.0
-            fail = B - req < tau
+            fail = (B - req < tau) | (B < tau_d)
             need = np.zeros(D.shape, dtype=bool)
             need[:-1] |= fail
             need[1:] |= fail
@@ -1147,7 +1152,7 @@ class CollisionChecker:
                 D[rows, cols] = self._exact_entries(Qa, rows, cols)
                 E[rows, cols] = True
                 B = (D[:-1] + D[1:]) / 2.0 - S * h[:, None] / 2.0
-                fail = B - req < tau
+                fail = (B - req < tau) | (B < tau_d)
             if not refine or rounds >= MAX_REFINE_ROUNDS:
                 break
             split = np.flatnonzero(fail.any(axis=1) & (h > 2 * min_step))
@@ -1203,21 +1208,19 @@ class CollisionChecker:
         """
         off = np.zeros(D.shape[1]) if req is None else req
         L = D - off
-        rowmin = L.min(axis=1)
-        best, bk, bp = math.inf, 0, 0
-        for k in np.argsort(rowmin, kind="stable").tolist():
-            if rowmin[k] >= best:
+        while True:
+            V = np.where(E, D - off, np.inf)
+            flat = int(np.argmin(V))
+            best = float(V.flat[flat])
+            cand = np.flatnonzero(((L < best) & ~E).ravel())
+            if cand.size == 0:
                 break
-            row = L[k]
-            cand = np.flatnonzero(row < best)
-            missing = cand[~E[k, cand]]
-            if missing.size:
-                D[k, missing] = self._exact_entries(Qa, np.full(missing.size, k), missing)
-                E[k, missing] = True
-            vals = D[k, cand] - off[cand]
-            j = int(np.argmin(vals))
-            if vals[j] < best:
-                best, bk, bp = float(vals[j]), k, int(cand[j])
+            if cand.size > 2048:  # the smallest bounds first: a good best prunes the rest
+                cand = cand[np.argpartition(L.ravel()[cand], 2047)[:2048]]
+            rows, cols = np.divmod(cand, D.shape[1])
+            D[rows, cols] = self._exact_entries(Qa, rows, cols)
+            E[rows, cols] = True
+        bk, bp = divmod(flat, D.shape[1])
         return best, bk, bp
 
     def clearance_of(
