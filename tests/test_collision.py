@@ -589,3 +589,37 @@ def test_animation_draws_obstacles_and_the_closest_approach(paper_robot, paper_c
     assert robot_plain == robot_extra
     with pytest.raises(InputError, match="closest"):
         build_scene(meshcat.Visualizer(window=OfflineWindow()), paper_robot, t, q, closest=[1, 2])
+
+
+@pytest.mark.browser
+def test_obstacles_and_closest_markers_render_in_chromium(paper_robot, tmp_path) -> None:
+    """Same robot pose and camera with and without the extras: the obstacles change thousands
+    of pixels, the closest-approach markers are red pixels that are not there without them."""
+    from test_animation import screenshots
+
+    q = np.tile(np.array([0.3, 2.6, -1.4, 0.0, -0.2, 1.2]), (2, 1))  # standing still
+    t = np.array([0.0, 1.0])
+    data = paper_robot.model.createData()
+    pin.framesForwardKinematics(paper_robot.model, data, q[0])
+    elbow = data.oMf[paper_robot.model.getFrameId("link_3")].translation
+    ball = Obstacle.sphere("ball", 0.12, elbow + [0.0, 0.0, 0.45])  # above the elbow
+    checker = CollisionChecker(paper_robot, [ball], self_collision=False)
+    closest = checker.clearance_along(t, q, np.zeros(6))
+    frames = []
+    for extras in ({}, {"obstacles": [ball], "closest": closest}):
+        info = build_scene(meshcat.Visualizer(window=OfflineWindow()), paper_robot, t, q, **extras)
+        frames.append(info.camera_position)
+    np.testing.assert_allclose(frames[0], frames[1], atol=1e-9)  # the extras lie in the view
+    plain = tmp_path / "plain.html"
+    plain.write_text(animation_html(paper_robot, t, q))
+    extra = tmp_path / "extra.html"
+    extra.write_text(animation_html(paper_robot, t, q, obstacles=[ball], closest=closest))
+    a, b = screenshots(plain, [(600, True)])[0], screenshots(extra, [(600, True)])[0]
+
+    def red(img):
+        r, g, bl = img[..., 0], img[..., 1], img[..., 2]
+        return (r >= 100) & (g <= 0.15 * r) & (bl <= 0.15 * r)
+
+    changed = (np.abs(a - b).max(axis=2) > 30).sum()
+    assert changed >= 2000, changed
+    assert red(a).sum() == 0 and red(b).sum() >= 30, (red(a).sum(), red(b).sum())

@@ -575,7 +575,7 @@ def _draw_closest(vis: meshcat.Visualizer, closest: Any, radius_hint: float) -> 
             f"closest: expected a ClearanceResult or (2, 3) closest points in m, got shape "
             f"{pts.shape}"
         )
-    r = max(0.012 * radius_hint, 0.004)
+    r = max(0.025 * radius_hint, 0.005)
     for k, p in enumerate(pts):
         path = f"{SCENE_ROOT}/closest/p{k + 1}"
         geom, mat = mg.Sphere(r), mg.MeshPhongMaterial(color=_rgb_int(CLOSEST_COLOR))
