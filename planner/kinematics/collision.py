@@ -521,6 +521,9 @@ class CollisionChecker:
         skipped: the pairs left out, with reasons (:class:`SkippedPair`).
         lever_arms: ``(P, nq)`` ``W``: a pair's distance changes at most at
             ``sum_j |qd_j| W[p, j]`` (m/s).
+        home: the home configuration used.
+
+    One ``GeometryData`` is reused by every query: not thread safe (one checker per thread).
 
     Raises:
         InputError: robot without collision geometry, duplicate or clashing names, unknown
