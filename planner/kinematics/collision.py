@@ -852,9 +852,19 @@ class CollisionChecker:
         T = Q.shape[0]
         P = len(self._ga)
         out = np.empty((T, P))
-        jg, ga, gb = self._joint_of, self._ga, self._gb
-        req = self.required
-        thr_full = None if threshold is None else np.broadcast_to(threshold, (T, P))
+        const = ~self._moving
+        out[:, const] = self._const[const]
+        mv = np.flatnonzero(self._moving)  # pairs with a moving side: bounds computed
+        if mv.size == 0:
+            return out
+        jg, ga, gb = self._joint_of, self._ga[mv], self._gb[mv]
+        req = self.required[mv]
+        sphere, rho, inside = self._pair_sphere[mv], self._pair_rho[mv], self._pair_inside[mv]
+        # constant pairs bound the closest clearance from above (exact values)
+        ub_const = (
+            float((self._const[const] - self.required[const]).min()) if const.any() else np.inf
+        )
+        thr_full = None if threshold is None else np.broadcast_to(threshold, (T, P))[:, mv]
         R, p = self._frames(Q)
         # world end points of every geometry's segment, components first: (2, 3, T, G)
         Rg = np.ascontiguousarray(R[:, jg].transpose(2, 3, 0, 1))  # (3, 3, T, G)
@@ -866,15 +876,15 @@ class CollisionChecker:
                 S[k, i] = Rg[i, 0] * e[:, k, 0] + Rg[i, 1] * e[:, k, 1] + Rg[i, 2] * e[:, k, 2]
                 S[k, i] += pg[i]
         C = 0.5 * (S[0] + S[1])  # (3, T, G)
-        chunk = max(1, _CHUNK_ENTRIES // max(P, 1))
+        chunk = max(1, _CHUNK_ENTRIES // max(mv.size, 1))
         for s0 in range(0, T, chunk):
             sl = slice(s0, s0 + chunk)
             Ca = [C[i, sl][:, ga] for i in range(3)]
             Cb = [C[i, sl][:, gb] for i in range(3)]
             cd = np.sqrt(
                 (Ca[0] - Cb[0]) ** 2 + (Ca[1] - Cb[1]) ** 2 + (Ca[2] - Cb[2]) ** 2
-            )  # (t, P)
-            lb = cd - self._pair_sphere
+            )  # (t, M)
+            lb = cd - sphere
             if thr_full is None and not prune_to_best:
                 lb = (
                     _segdist_soa(
@@ -883,7 +893,7 @@ class CollisionChecker:
                         [S[0, i, sl][:, gb] for i in range(3)],
                         [S[1, i, sl][:, gb] for i in range(3)],
                     )
-                    - self._pair_rho
+                    - rho
                 )
             else:
                 thr = (
@@ -892,10 +902,10 @@ class CollisionChecker:
                     else np.array(thr_full[sl], dtype=float)
                 )
                 if prune_to_best:
-                    # upper bounds of the closest pair's clearance: centre distances, and the
+                    # upper bounds of the closest pair's clearance: centre distances, the
                     # segment distance of the pair with the smallest sphere bound (the
-                    # segments lie inside the shapes)
-                    ub = np.where(self._pair_inside, cd - req, np.inf).min(axis=1)
+                    # segments lie inside the shapes), the constant pairs
+                    ub = np.where(inside, cd - req, np.inf).min(axis=1)
                     first = np.argmin(lb - req, axis=1)
                     rr = np.arange(first.size) + s0
                     fa, fb = ga[first], gb[first]
@@ -905,8 +915,9 @@ class CollisionChecker:
                         [S[0, i, rr, fb] for i in range(3)],
                         [S[1, i, rr, fb] for i in range(3)],
                     )
-                    ub_seg = np.where(self._pair_inside[first], dseg - req[first], np.inf)
-                    thr = np.minimum(thr, np.minimum(ub, ub_seg)[:, None])
+                    ub_seg = np.where(inside[first], dseg - req[first], np.inf)
+                    ub = np.minimum(np.minimum(ub, ub_seg), ub_const)
+                    thr = np.minimum(thr, ub[:, None])
                 rows, cols = np.nonzero(lb - req < thr)
                 if rows.size:
                     rows_g = rows + s0
@@ -918,12 +929,9 @@ class CollisionChecker:
                             [S[0, i, rows_g, ib] for i in range(3)],
                             [S[1, i, rows_g, ib] for i in range(3)],
                         )
-                        - self._pair_rho[cols]
+                        - rho[cols]
                     )
-            out[sl] = lb
-        const = ~self._moving
-        if const.any():
-            out[:, const] = self._const[const]
+            out[sl, mv] = lb
         return out
 
     def _exact(self, q: NDArray[np.float64], pairs: Iterable[int]) -> dict[int, float]:
