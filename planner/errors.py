@@ -68,6 +68,10 @@ class InfeasibleError(PlannerError):
         )
 
 
+class CollisionError(InputError):
+    """A configuration given by the user (a waypoint) collides or breaks the clearance margin."""
+
+
 class OptimizerError(InputError):
     """An optimizer was called with invalid settings (unknown algorithm, bad budget, bounds)."""
 
@@ -80,4 +84,5 @@ __all__ = [
     "IKError",
     "InfeasibleError",
     "OptimizerError",
+    "CollisionError",
 ]

@@ -38,8 +38,8 @@ from planner.kinematics.dynamics import (
     min_time_scale_for_torque,
 )
 from planner.simulate import simulate
-from planner.trajectory.poly353 import Trajectory353
 from planner.timing import CoupledTimingProblem, reference_optimum
+from planner.trajectory.poly353 import Trajectory353
 
 
 def _row(name, robot, t, q, qd, qdd, reference, limits):

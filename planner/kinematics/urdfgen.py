@@ -19,8 +19,11 @@ Rotations are converted to URDF rpy (extrinsic x-y-z, ``R = Rz(yaw) Ry(pitch) Rx
 yourdfpy. Visual geometry is primitive: a cylinder along each leg of every link offset and a
 cylinder on each joint axis. Inertial data of the table (if any) become ``<inertial>`` elements
 (``link_i`` gets joint i's, the base link the table's ``base_inertial``; the payload is not
-written), effort limits become ``<limit effort>`` (0 when the table has none). The output is
-deterministic (same table -> same bytes).
+written), effort limits become ``<limit effort>`` (0 when the table has none). Collision
+geometry is the visual primitives grown by ``COLLISION_PAD`` of the characteristic size on every
+side (11.45 mm for the IRB 2600), a segment that runs into the next joint's housing stopping
+where the housing covers it (see docs/collisions.md). The output is deterministic (same table
+-> same bytes).
 """
 
 from __future__ import annotations
@@ -149,6 +152,70 @@ def _link_inertial(table: DHTable, i: int) -> yourdfpy.Inertial | None:
     return yourdfpy.Inertial(origin=_snap(origin), mass=inertial.mass, inertia=inertial.matrix)
 
 
+#: Collision geometry pad, as a fraction of the characteristic size: every visual primitive is
+#: copied as a collision primitive grown by this much on every side (radius, half-length, box
+#: half-sides); 0.005 x 2.29 m = 11.45 mm for the IRB 2600.
+COLLISION_PAD = 0.005
+
+
+def _collisions(
+    visuals: list[yourdfpy.Visual],
+    pad: float,
+    next_joint: np.ndarray | None = None,
+    next_housing: float = 0.0,
+) -> list[yourdfpy.Collision]:
+    """Collision primitives of a link: its visual primitives, each grown by ``pad`` (m).
+
+    A cylinder gets radius + pad and length + 2 pad, a box every edge + 2 pad, a sphere radius
+    + pad; same origin and name. The grown copy contains the visual shape with ``pad`` to spare
+    everywhere (URDF has no capsule, so cylinders stay cylinders). One exception: a link segment
+    that ends at the next joint and runs along its axis stops where the next link's grown joint
+    housing (its axis cylinder, ``next_housing`` long, wider than the segment) begins, i.e.
+    ``next_housing / 2 + pad`` (m) short of the joint; the housing covers the rest. So the
+    column of the base ends below the housing of joint 1 and the forearm below the wrist: links
+    two or three joints apart do not overlap at the joints by construction.
+
+    Args:
+        visuals: the link's visual elements.
+        pad: growth (m).
+        next_joint: ``(4, 4)`` origin of the next joint in this link's frame (z = its axis).
+        next_housing: length (m) of the next link's axis cylinder.
+    """
+    out = []
+    for v in visuals:
+        g = v.geometry
+        origin = v.origin
+        if g.cylinder is not None:
+            length = float(g.cylinder.length)
+            if next_joint is not None and "_segment_" in (v.name or ""):
+                z, c = origin[:3, 2], origin[:3, 3]
+                end = c + z * length / 2.0
+                along = np.linalg.norm(np.cross(z, next_joint[:3, 2])) < 1e-9
+                if along and np.linalg.norm(end - next_joint[:3, 3]) < 1e-9:
+                    trim = min(next_housing / 2.0 + pad, length)
+                    if length - trim <= 1e-9:
+                        continue  # wholly inside the next joint's housing
+                    origin = origin.copy()
+                    origin[:3, 3] = c - z * trim / 2.0
+                    origin = _snap(origin)
+                    length -= trim
+            geom = yourdfpy.Geometry(
+                cylinder=yourdfpy.Cylinder(
+                    radius=_r(g.cylinder.radius + pad), length=_r(length + 2 * pad)
+                )
+            )
+        elif g.box is not None:
+            geom = yourdfpy.Geometry(
+                box=yourdfpy.Box(size=np.array([_r(s + 2 * pad) for s in g.box.size]))
+            )
+        elif g.sphere is not None:
+            geom = yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=_r(g.sphere.radius + pad)))
+        else:  # pragma: no cover - the generator draws primitives only
+            continue
+        out.append(yourdfpy.Collision(name=v.name, origin=origin, geometry=geom))
+    return out
+
+
 def dh_to_urdf(table: DHTable) -> str:
     """Build the URDF of a DH table with yourdfpy and return it as a string.
 
@@ -207,6 +274,18 @@ def dh_to_urdf(table: DHTable) -> str:
             )
         links.append(yourdfpy.Link(name=lname, visuals=visuals, inertial=_link_inertial(table, i)))
     links.append(yourdfpy.Link(name=table.tool_frame))
+    pad = _r(COLLISION_PAD * size)
+    for i, link in enumerate(links[: n + 1]):
+        nxt = links[i + 1] if i < n else None
+        housing = [v for v in nxt.visuals if v.name.endswith("_axis")] if nxt else []
+        link.collisions.extend(
+            _collisions(
+                link.visuals,
+                pad,
+                origins[i] if housing else None,
+                float(housing[0].geometry.cylinder.length) if housing else 0.0,
+            )
+        )
 
     joints: list[yourdfpy.Joint] = []
     for i, j in enumerate(table.joints):

@@ -25,6 +25,18 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="base_link_pedestal">
+      <geometry>
+        <box size="0.4809 0.4809 0.1603"/>
+      </geometry>
+      <origin xyz="0.0 0.0 -0.0687" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="base_link_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.3534"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.16525" rpy="0.0 -0.0 -1.5707963267948966"/>
+    </collision>
   </link>
   <link name="link_1">
     <inertial>
@@ -50,6 +62,18 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_1_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="link_1_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.1729"/>
+      </geometry>
+      <origin xyz="0.075 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+    </collision>
   </link>
   <link name="link_2">
     <inertial>
@@ -75,6 +99,18 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_2_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="link_2_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.7229"/>
+      </geometry>
+      <origin xyz="-0.35 0.0 0.0" rpy="-0.0 -1.5707963267948966 0.0"/>
+    </collision>
   </link>
   <link name="link_3">
     <inertial>
@@ -109,6 +145,24 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_3_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
+    <collision name="link_3_segment_1">
+      <geometry>
+        <cylinder radius="0.0687" length="0.1379"/>
+      </geometry>
+      <origin xyz="-0.0575 0.0 0.0" rpy="-0.0 -1.5707963267948966 0.0"/>
+    </collision>
+    <collision name="link_3_segment_2">
+      <geometry>
+        <cylinder radius="0.0687" length="0.7034"/>
+      </geometry>
+      <origin xyz="-0.115 -0.34025 0.0" rpy="1.5707963267948966 1.5707963267948966 0.0"/>
+    </collision>
   </link>
   <link name="link_4">
     <inertial>
@@ -125,6 +179,12 @@
         <color rgba="0.25 0.25 0.28 1.0"/>
       </material>
     </visual>
+    <collision name="link_4_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
   </link>
   <link name="link_5">
     <inertial>
@@ -150,6 +210,12 @@
         <color rgba="0.93 0.55 0.14 1.0"/>
       </material>
     </visual>
+    <collision name="link_5_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
   </link>
   <link name="link_6">
     <inertial>
@@ -166,6 +232,12 @@
         <color rgba="0.25 0.25 0.28 1.0"/>
       </material>
     </visual>
+    <collision name="link_6_axis">
+      <geometry>
+        <cylinder radius="0.0916" length="0.229"/>
+      </geometry>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+    </collision>
   </link>
   <link name="tool0"/>
   <joint name="joint_1" type="revolute">
