@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from ruckig import InputParameter, Ruckig, RuckigError
 from ruckig import Trajectory as RuckigTrajectory
 
+from planner.constraints import Constraint, ConstraintSet
 from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError
 from planner.trajectory.jerk_limited import (
@@ -44,6 +46,7 @@ from planner.trajectory.jerk_limited import (
     JerkLimitedTrajectory,
     SegmentChain,
     SegmentRefused,
+    TrajectoryBatch,
     validate_jerk_limits,
 )
 
@@ -118,6 +121,10 @@ class KnotStateProblem:
     box: ``None`` (bounds ``[-1, 1]`` on every normalised coordinate) or a ``(dim, 2)`` array
         of (lower, upper) inside ``[-1, 1]``: a sub-box, e.g. around a good start.
     penalty_base, penalty_scale: ``P0``, ``P1`` of the penalty (see the module docstring).
+    constraints: extra :class:`planner.constraints.Constraint` objects (torque, clearance, ...),
+        checked on the candidates that pass the kinematic checks, through a
+        :class:`planner.trajectory.jerk_limited.TrajectoryBatch` of their built trajectories
+        (costly: one trajectory per candidate); their violation joins the penalty.
 
     Callable: ``problem(X (m, dim)) -> (m,)`` values (finite always). ``nfev`` counts rows.
     """
@@ -129,6 +136,7 @@ class KnotStateProblem:
         box: ArrayLike | None = None,
         penalty_base: float = 1e3,
         penalty_scale: float = 1e3,
+        constraints: Sequence[Constraint] = (),
     ) -> None:
         w = np.asarray(waypoints, dtype=float)
         if w.ndim != 2 or w.shape[0] < 2:
@@ -176,6 +184,7 @@ class KnotStateProblem:
         self._span = np.where(np.isfinite(span) & (span > 0), span, 1.0)
         self.upper_bound = self._bound()
         self.nfev = 0
+        self.constraints = ConstraintSet(constraints)
 
     # ---- shape ----------------------------------------------------------------------------
     @property
@@ -250,6 +259,15 @@ class KnotStateProblem:
         if out.any():
             viol = viol + (out / self._width).sum(axis=1)
         viol = np.where(ok, viol, np.inf)
+        if len(self.constraints):
+            rows = np.nonzero(viol <= 0.0)[0]
+            if rows.size:
+                trajs = [
+                    JerkLimitedTrajectory(self.waypoints, V[i], A[i], self.vmax, self.amax,
+                                          self.jmax)
+                    for i in rows
+                ]  # fmt: skip
+                viol[rows] += self.constraints.violation(TrajectoryBatch(trajs))
         totals = np.where(viol <= 0.0, batch.totals, np.nan)
         return totals, viol, batch
 

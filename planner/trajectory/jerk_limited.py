@@ -40,7 +40,7 @@ from ruckig import Trajectory as _RuckigTrajectory
 
 from planner.errors import InputError
 from planner.trajectory.peaks import Peaks
-from planner.trajectory.samples import Samples
+from planner.trajectory.samples import PieceSamples, Samples
 
 __all__ = [
     "JerkLimitedTrajectory",
@@ -765,3 +765,58 @@ class JerkLimitedTrajectory:
             f"JerkLimitedTrajectory(N={self.n_waypoints}, n={self.n_joints}, "
             f"duration={self.duration:.6g} s)"
         )
+
+
+class TrajectoryBatch:
+    """``m`` built trajectories of one family, as a batch for the constraints that sample
+    (torque, clearance) or read exact peaks (:mod:`planner.constraints`).
+
+    ``trajectories``: objects with ``segment_durations`` or ``knots``, ``evaluate(t, order)``
+    and ``peaks()`` (e.g. :class:`JerkLimitedTrajectory`). Samples and peaks are computed on
+    first use and cached.
+    """
+
+    def __init__(self, trajectories: list) -> None:
+        self.trajectories = list(trajectories)
+        self.m = len(self.trajectories)
+        first = self.trajectories[0] if self.trajectories else None
+        self.n = int(first.n_joints) if first is not None else 0
+        self.durations = np.array(
+            [np.diff(np.asarray(t.knots, dtype=float)) for t in self.trajectories]
+        ).reshape(self.m, -1)
+        self.n_pieces = int(self.durations.shape[1])
+        self.valid = np.ones(self.m, dtype=bool)
+        self._samples: dict[int, PieceSamples] = {}
+        self._peaks: Peaks | None = None
+
+    @property
+    def totals(self) -> _Arr:
+        """``(m,)`` total times (s)."""
+        return self.durations.sum(axis=1)
+
+    def piece_samples(self, k: int) -> PieceSamples:
+        """``k`` samples per segment, both ends included: ``t (m, P, k)``, values
+        ``(m, P, k, n)``."""
+        if k not in self._samples:
+            P, n = self.n_pieces, self.n
+            s = np.linspace(0.0, 1.0, int(k))
+            t = np.empty((self.m, P, k))
+            vals = [np.empty((self.m, P, k, n)) for _ in range(4)]
+            for i, tr in enumerate(self.trajectories):
+                kn = np.asarray(tr.knots, dtype=float)
+                ti = kn[:-1, None] + np.diff(kn)[:, None] * s[None, :]  # (P, k)
+                t[i] = ti
+                flat = ti.ravel()  # at a knot the next segment's jerk (q, qd, qdd continuous)
+                for order in range(4):
+                    vals[order][i] = tr.evaluate(flat, order).reshape(P, k, n)
+            self._samples[k] = PieceSamples(t, *vals)
+        return self._samples[k]
+
+    def peaks(self, which: frozenset[str], pos_bounds=None) -> Peaks:
+        """Exact per-joint peaks ``(m, n)`` of every trajectory."""
+        if self._peaks is None:
+            pk = [tr.peaks() for tr in self.trajectories]
+            stack = lambda f: np.array([getattr(p, f) for p in pk])  # noqa: E731
+            self._peaks = Peaks(stack("q_min"), stack("q_max"), stack("qd"), stack("qdd"),
+                                stack("qddd"))  # fmt: skip
+        return self._peaks
