@@ -24,7 +24,15 @@ joint on 4,096 duration vectors, the cost of ``compute_peaks`` and of ``coeffici
 population of 100 for 6 joints, and the dense oracle (one ``numpy.linalg.solve`` per joint) for
 comparison.
 
-Usage: ``python scripts/bench_trajectory.py [--repeat N] [--no-write] [--family]``
+``--plans`` measures the whole coupled plan of a 6-joint arm (UR5 limits: URDF speeds, assumed
+accelerations and jerks; a seeded random walk of N waypoints) for N = 4, 10, 20, 50, as
+``planner plan`` does it: the default optimizer and budget (TFHO, 15,000 evaluations, population
+30) and the local polish, with the gap to the reference solver and the reference solver's own
+time beside it, and the objective call on a population of 100.
+
+Everything is printed; docs/performance.md is rewritten only with ``--write-docs``.
+
+Usage: ``python scripts/bench_trajectory.py [--repeat N] [--family] [--plans] [--write-docs]``
 """
 
 from __future__ import annotations
@@ -290,6 +298,62 @@ def run_family(repeat: int) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+def run_plans(sizes=(4, 10, 20, 50)) -> list[tuple[str, str, str, str]]:
+    """The coupled plan for N waypoints on a 6-joint arm: rows of (what, wall, cpu, note)."""
+    from planner.optimize import minimize
+    from planner.timing import DurationProblem
+    from planner.timing.reference import polish_timing
+
+    lo = np.array([-6.283, -6.283, -3.142, -6.283, -6.283, -6.283])
+    lim = JointLimits(
+        lower=lo, upper=-lo, velocity=[3.15, 3.15, 3.15, 3.2, 3.2, 3.2],
+        acceleration=[8.0, 8.0, 8.0, 12.0, 12.0, 12.0], jerk=[80.0, 80.0, 80.0, 150, 150, 150],
+    )  # fmt: skip
+    targets = {10: 1.0, 20: 3.0, 50: 15.0}
+    rows = []
+    for n_w in sizes:
+        rng = np.random.default_rng(n_w)
+        steps = rng.uniform(0.25, 0.9, (n_w - 1, 6)) * rng.choice([-1.0, 1.0], (n_w - 1, 6))
+        w = np.vstack([np.zeros(6), np.cumsum(steps, axis=0)])
+        w = np.clip(w - w.mean(axis=0), -2.5, 2.5)
+        p = DurationProblem(w, lim, box=None, objective="scaled")
+        pop = rng.uniform(0.2, 2.0, (100, n_w - 1))
+        wall, cpu = _timeit(lambda p=p, pop=pop: p(pop), 20)
+        rows.append((f"N={n_w}: objective call, population 100", f"{wall * 1e3:.2f} ms",
+                     f"{cpu * 1e3:.2f} ms", ""))  # fmt: skip
+
+        def plan(p=p):
+            res = minimize(p, p.bounds, algorithm="tfho", pop_size=30, max_fes=15000, seed=0)
+            d = p.decode(res.x)
+            return polish_timing(p, d)[0]
+
+        t0, c0 = time.perf_counter(), time.process_time()
+        d = plan()
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        t0, c0 = time.perf_counter(), time.process_time()
+        ref = reference_optimum(p)
+        rwall, rcpu = time.perf_counter() - t0, time.process_time() - c0
+        tgt = targets.get(n_w)
+        rows.append(
+            (
+                f"N={n_w}: whole coupled plan (TFHO 15,000 + polish), 6 joints",
+                f"{wall:.2f} s",
+                f"{cpu:.2f} s",
+                (f"<= {tgt:g} s; " if tgt else "")
+                + f"total {d.sum():.4f} s, gap to the reference {d.sum() - ref.total_s:+.1e} s",
+            )
+        )
+        rows.append(
+            (
+                f"N={n_w}: reference solver ({'global' if ref.global_search else 'local'})",
+                f"{rwall:.2f} s",
+                f"{rcpu:.2f} s",
+                f"total {ref.total_s:.4f} s",
+            )
+        )
+    return rows
+
+
 def machine() -> str:
     """One line describing the machine and the library versions."""
     return (
@@ -303,12 +367,13 @@ def _table(rows) -> str:
     return head + "".join(f"| {a} | {b} | {c} | {d} |\n" for a, b, c, d in rows)
 
 
-def write_section(text: str) -> None:
-    """Replace (or append) the "Trajectory engine" section of docs/performance.md."""
+def write_section(text: str, section: str | None = None) -> None:
+    """Replace (or append) a section (default "Trajectory engine") of docs/performance.md."""
+    SECTION_ = section or SECTION
     path = REPO_ROOT / "docs" / "performance.md"
     old = path.read_text(encoding="utf-8") if path.exists() else "# Performance\n"
     lines = old.splitlines(keepends=True)
-    start = next((i for i, ln in enumerate(lines) if ln.strip() == SECTION), None)
+    start = next((i for i, ln in enumerate(lines) if ln.strip() == SECTION_), None)
     if start is None:
         new = old.rstrip("\n") + "\n\n" + text
     else:
@@ -323,18 +388,42 @@ def write_section(text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=200, help="calls per timing (default 200)")
-    ap.add_argument("--no-write", action="store_true", help="do not update docs/performance.md")
+    ap.add_argument(
+        "--write-docs", action="store_true", help="rewrite the sections of docs/performance.md"
+    )
     ap.add_argument(
         "--family",
         action="store_true",
-        help="measure only the N-waypoint family (N = 4, 10, 20, 50); prints, writes nothing",
+        help="measure only the N-waypoint family (N = 4, 10, 20, 50)",
+    )
+    ap.add_argument(
+        "--plans",
+        action="store_true",
+        help="measure only the whole coupled plan for N = 4, 10, 20, 50 waypoints",
     )
     args = ap.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    if args.family:
-        print(_table(run_family(args.repeat)))
-        print(f"load average (1 min) at the start: {load:.2f} on {nproc()} CPUs")
+    if args.family or args.plans:
+        rows = (run_family(args.repeat) if args.family else []) + (
+            run_plans() if args.plans else []
+        )
+        table = _table(rows)
+        print(table)
+        end = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        print(f"load average (1 min): {load:.2f} at the start, {end:.2f} at the end, on "
+              f"{nproc()} CPUs")  # fmt: skip
         print(f"machine: {machine()}")
+        if args.write_docs:
+            title = "## N-waypoint plans" if args.plans else "## N-waypoint family"
+            write_section(
+                f"{title}\n\nMeasured by `python scripts/bench_trajectory.py "
+                f"{'--plans' if args.plans else '--family'} --write-docs`: {machine()}. Load "
+                f"average {load:.1f} at the start, {end:.1f} at the end (wall-clock figures are "
+                "pessimistic when the machine is shared; CPU time is this process's own).\n\n"
+                + table,
+                title,
+            )
+            print("updated docs/performance.md")
         return 0
     facts: dict = {}
     rows = run(args.repeat, facts)
@@ -342,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
     print(table)
     print(f"load average (1 min) during the run: {load:.2f} on {nproc()} CPUs")
     print(f"machine: {machine()}")
-    if not args.no_write:
+    if args.write_docs:
         text = (
             f"{SECTION}\n\n"
             "Measured by `python scripts/bench_trajectory.py` on the shared machine: "

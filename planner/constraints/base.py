@@ -315,6 +315,8 @@ class ConstraintSet:
 
     def slacks(self, batch: Any) -> _Arr:
         """``(m, s)`` all members' :meth:`Constraint.slacks`, side by side."""
+        if self.needs and hasattr(batch, "piece_peaks"):
+            batch.piece_peaks(self.needs)  # one computation for every member
         parts = [c.slacks(batch) for c in self.members]
         return np.concatenate(parts, axis=1) if parts else np.ones((batch.m, 1))
 

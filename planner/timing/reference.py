@@ -17,8 +17,8 @@ problem minimises:
    log view (seeded, vectorised, initial population = the best starts plus Sobol points).
    Larger problems skip it: the result is then a multi-start local optimum and says so
    (``global_search=False``).
-4. **Local stage**: a vectorised pattern search on the scaled log view from the best distinct
-   points, then
+4. **Local stage**: (above ``GLOBAL_MAX_DIM`` segments first SLSQP from the best starts) a
+   vectorised pattern search on the scaled log view from the best distinct points, then
    SLSQP on ``min sum(d)`` subject to every joint's, piece's and limit's smooth slack (exact
    peaks per piece) inside the box; a polished point is accepted only if the exact check passes
    (a bisection backs off toward the last feasible point otherwise), then stretched by
@@ -41,6 +41,7 @@ from scipy.optimize import differential_evolution
 from scipy.optimize import minimize as sp_minimize
 from scipy.stats import qmc
 
+from planner.constraints import ConstraintSet
 from planner.errors import InfeasibleError, InputError
 from planner.objectives import ScaledTime
 
@@ -55,7 +56,7 @@ __all__ = [
 _Arr = NDArray[np.float64]
 
 #: Largest number of segments for which the differential-evolution stage runs.
-GLOBAL_MAX_DIM = 12
+GLOBAL_MAX_DIM = 6
 _ROBUST = 1e-11
 _SCALED = ScaledTime()
 
@@ -174,6 +175,12 @@ def polish_timing(problem, durations: ArrayLike, max_iter: int = 20) -> tuple[_A
     lb, ub = problem.bounds[:, 0], problem.bounds[:, 1]
     if not len(cs):
         return np.maximum(lb, np.minimum(x, lb)), nfev
+    # a constraint no time scaling touches (joint ranges, clearance) that is far from active at
+    # the start is left out of SLSQP (its exact slacks are the costly ones); the exact check
+    # below still decides what is accepted
+    b0 = problem.batch(x[None, :])
+    keep = [c for c in cs if c.time_scalable or float(np.min(c.slacks(b0))) < 0.1]
+    cs_all, cs = cs, ConstraintSet(keep)
 
     def slack_rows(D: _Arr) -> _Arr:
         sl = cs.slacks(problem.batch(D))
@@ -207,6 +214,13 @@ def polish_timing(problem, durations: ArrayLike, max_iter: int = 20) -> tuple[_A
         return _robust(problem, x), nfev
     if not np.all(np.isfinite(xs)) or xs.sum() >= x.sum():
         return _robust(problem, x), nfev
+    if cs_all.scalable:
+        # SLSQP ends on the boundary, a hair outside: the smallest uniform stretch that makes
+        # it feasible is closed form (the scaled objective's factor)
+        xr = _robust(problem, _SCALED.decode(problem, problem.batch(xs[None, :]))[0])
+        nfev += 2
+        if problem.is_feasible(xr[None, :])[0] and xr.sum() < x.sum():
+            return xr, nfev
     lam_lo, lam_hi = 0.0, 1.0
     for _ in range(13):
         lams = np.linspace(lam_lo, lam_hi, 17)
@@ -229,11 +243,11 @@ def reference_optimum(
     problem,
     seed: int = 0,
     n_sobol: int | None = None,
-    n_local: int = 4,
+    n_local: int = 3,
     global_search: bool | None = None,
     de_maxiter: int | None = None,
     polish: bool = True,
-    local_iter: int = 400,
+    local_iter: int | None = None,
 ) -> ReferenceResult:
     """Deterministic global minimum of a duration problem over its box (module docstring).
 
@@ -246,9 +260,10 @@ def reference_optimum(
     n_sobol: Sobol starts (default ``64 * 2^ceil(log2(dim))``, at most 4096).
     n_local: distinct points refined locally.
     global_search: run differential evolution (default: when ``dim <= GLOBAL_MAX_DIM``).
-    de_maxiter: generations of differential evolution (default ``100 + 40 dim``).
+    de_maxiter: generations of differential evolution (default ``60 + 20 dim``).
     polish: run the SLSQP polish.
-    local_iter: iterations of the pattern search.
+    local_iter: iterations of the pattern search (default 400 up to ``GLOBAL_MAX_DIM``
+        segments, 100 above, where SLSQP runs first).
     """
     t0 = time.perf_counter()
     for label, v, lo in (("seed", seed, 0), ("n_local", n_local, 1)):
@@ -263,6 +278,8 @@ def reference_optimum(
         raise InputError(f"n_sobol must be an integer >= 0, got {n_sobol!r}")
     if global_search is None:
         global_search = dim <= GLOBAL_MAX_DIM
+    if local_iter is None:
+        local_iter = 400 if dim <= GLOBAL_MAX_DIM else 100
     ev = _Counter(problem)
     lo, hi = problem.bounds[:, 0], problem.bounds[:, 1]
     llo, lhi = np.log(lo), np.log(hi)
@@ -284,7 +301,7 @@ def reference_optimum(
                 bounds=list(zip(llo, lhi, strict=True)),
                 init=init,
                 seed=seed,
-                maxiter=de_maxiter if de_maxiter is not None else 100 + 40 * dim,
+                maxiter=de_maxiter if de_maxiter is not None else 60 + 20 * dim,
                 tol=1e-12,
                 atol=0.0,
                 mutation=(0.5, 1.0),
@@ -298,6 +315,19 @@ def reference_optimum(
     U = np.vstack(pool_U)
     f = np.concatenate(pool_f)
     best = _distinct(U, f, n_local, 1e-3)
+    nfev_pol = 0
+    if polish and dim > GLOBAL_MAX_DIM:
+        # large problems: SLSQP on the smooth slacks first (cheap per unit of progress in many
+        # dimensions), then the pattern search from the polished points
+        pol = []
+        for u in best:
+            d0 = ev.decode(u)
+            if problem.is_feasible(d0[None, :])[0]:
+                d1, k = polish_timing(problem, d0, max_iter=200)
+                nfev_pol += k
+                pol.append(np.log(np.clip(d1, lo, hi)))
+        if pol:
+            best = np.vstack([np.array(pol), best])[: max(n_local, len(pol))]
     # batched pattern search on the scaled log view from each distinct point
     refined = _pattern_search(ev, best, llo, lhi, seed, max_iter=local_iter)
     R = np.vstack([best, refined])
@@ -326,9 +356,8 @@ def reference_optimum(
         )
     good = cands[feas]
     x_best = None
-    nfev_pol = 0
     for x in good[:1]:
-        xp, k = polish_timing(problem, x) if polish else (_robust(problem, x), 1)
+        xp, k = polish_timing(problem, x, max_iter=100) if polish else (_robust(problem, x), 1)
         nfev_pol += k
         if x_best is None or xp.sum() < x_best.sum():
             x_best = xp
@@ -368,7 +397,14 @@ def _directions(dim: int, rng: np.random.Generator) -> _Arr:
 
 
 def _pattern_search(
-    ev: _Counter, U0: _Arr, llo: _Arr, lhi: _Arr, seed: int, max_iter: int = 400
+    ev: _Counter,
+    U0: _Arr,
+    llo: _Arr,
+    lhi: _Arr,
+    seed: int,
+    max_iter: int = 400,
+    tol: float = 1e-9,
+    expand: float = 1.0,
 ) -> _Arr:
     """Vectorised pattern search (all seeds and poll points in one evaluation per iteration)
     on the scaled log view; the step halves where no poll point improves."""
@@ -379,7 +415,7 @@ def _pattern_search(
     rng = np.random.default_rng(seed)
     fixed = _directions(dim, rng) if dim <= 6 else None
     for _ in range(max_iter):
-        active = h > 1e-11
+        active = h > tol
         if not active.any():
             break
         dirs = fixed if fixed is not None else _directions(dim, rng)
@@ -390,7 +426,7 @@ def _pattern_search(
         better = (fb < f) & active
         U = np.where(better[:, None], cand[np.arange(k), j], U)
         f = np.where(better, fb, f)
-        h = np.where(better, np.minimum(2.0 * h, 0.5), 0.5 * h)
+        h = np.where(better, np.minimum(expand * h, 0.5), 0.5 * h)
     return U
 
 

@@ -50,6 +50,8 @@ class PolyBatch:
         self._which: frozenset[str] = frozenset()
         self._pos: Any = None
         self._samples: dict[int, PieceSamples] = {}
+        self._piece: Peaks | None = None
+        self._piece_which: frozenset[str] = frozenset()
         self._x = waypoints.T.copy() if waypoints.shape[0] == 4 else None
 
     @property
@@ -75,8 +77,16 @@ class PolyBatch:
         return self._peaks
 
     def piece_peaks(self, which: frozenset[str]) -> Peaks:
-        """Exact peaks per piece, ``(m, n, P)`` arrays (not cached)."""
-        return _poly_peaks(self.waypoints, self._x, self.durations, which, None, per_piece=True)
+        """Exact peaks per piece, ``(m, n, P)`` arrays (cached; a later request for more
+        quantities computes the union once)."""
+        if self._piece is not None and which <= self._piece_which:
+            return self._piece
+        want = frozenset(which) | self._piece_which
+        self._piece = _poly_peaks(
+            self.waypoints, self._x, self.durations, want, None, per_piece=True
+        )
+        self._piece_which = want
+        return self._piece
 
     def piece_samples(self, k: int) -> PieceSamples:
         """``k`` samples per piece, both ends included (cached per ``k``)."""
