@@ -3,15 +3,19 @@
 Each subcommand lives in its own module under :mod:`planner.commands` and provides
 ``add_arguments(parser)`` and ``run(args) -> int``. Errors derived from
 :class:`planner.errors.PlannerError` (and ``OSError`` on files) are printed as one line on
-stderr with exit code 2, without a traceback.
+stderr with exit code 2, without a traceback. SIGTERM takes the same clean path as Ctrl-C
+(temporary outputs removed, earlier outputs left as they were), exit code 143.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from planner.errors import PlannerError
 
@@ -20,7 +24,47 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "urdf": ("urdf", "generate a URDF from a DH table (TOML)"),
     "plan": ("plan", "plan a time-optimal 3-5-3 trajectory for a robot"),
     "animate": ("animate", "export a planned trajectory as a self-contained Meshcat HTML file"),
+    "export": ("export", "convert a trajectory CSV to a ROS 2 JointTrajectory (YAML or JSON)"),
 }
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread on SIGTERM, so that it unwinds like Ctrl-C (``finally`` and
+    ``except BaseException`` clean-ups run: no temporary output is left behind)."""
+
+
+#: The process that installed the handler (forked workers inherit it and must not raise).
+_HANDLER_PID: int | None = None
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    if os.getpid() != _HANDLER_PID:
+        # a forked worker (multiprocessing pool): die of SIGTERM as it would without us
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return
+    # further SIGTERMs while cleaning up are ignored: the clean-up must finish
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` (a ``KeyboardInterrupt``).
+
+    Used by :func:`main` and the scripts; a no-op outside the main thread.
+    """
+    global _HANDLER_PID
+    _HANDLER_PID = os.getpid()
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except (ValueError, OSError):  # not the main thread (or no signals): leave things alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,7 +97,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args._run(args) or 0)
+        with sigterm_as_interrupt():
+            return int(args._run(args) or 0)
+    except Terminated:
+        print(f"planner {args.command}: terminated", file=sys.stderr)
+        return 143
     except PlannerError as exc:
         print(f"planner {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -23,6 +23,11 @@ class RobotNotFoundError(InputError):
     """A robot name that :meth:`planner.Robot.load` does not know."""
 
 
+class DataFileNotFoundError(PlannerError, FileNotFoundError):
+    """A data file of the planner itself (robots/ data: DH tables, URDFs, the paper case) is
+    missing: a broken install or a wrong ``PLANNER_ROBOTS_DIR``."""
+
+
 class IKError(PlannerError):
     """Inverse kinematics could not reach a target (carries the residual in its message)."""
 
@@ -40,6 +45,7 @@ __all__ = [
     "InputError",
     "FileFormatError",
     "RobotNotFoundError",
+    "DataFileNotFoundError",
     "IKError",
     "InfeasibleError",
     "OptimizerError",

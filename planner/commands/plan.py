@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from planner._io import prepare_output_dir
 from planner.errors import InputError
 
 PAPER_ROBOTS = ("irb2600-paper", "irb2600")
@@ -36,7 +37,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out",
         type=Path,
         default=None,
-        help="output folder (default out/irb2600 or out/<robot>); replaced whole",
+        help="output folder (default out/irb2600 or out/<robot>); replaced whole, so it must be "
+        "new, empty or an earlier planner output (see --force)",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace --out even if it is a non-empty folder the planner did not write",
     )
     parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     parser.add_argument(
@@ -156,6 +163,9 @@ def _command_line() -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline; bad input raises (the CLI turns it into one line, exit 2)."""
     t_start = time.perf_counter()
+    # the output folder is checked before any work (planner._io.prepare_output_dir)
+    default = "irb2600" if args.waypoints is None else str(args.robot)
+    prepare_output_dir(args.out or Path("out") / default, force=getattr(args, "force", False))
     from planner.case.pipeline import (
         ABLATION_ALGORITHMS,
         case_from_spec,

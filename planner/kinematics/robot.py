@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from planner._io import read_text_capped, robots_dir
+from planner._io import read_text_capped, robot_data_file, robots_dir
 from planner.errors import FileFormatError, IKError, InputError, RobotNotFoundError
 from planner.kinematics.dh import load_dh
 
@@ -442,16 +442,23 @@ class Robot:
 
         Raises:
             RobotNotFoundError: unknown name (the message lists the valid ones).
+            DataFileNotFoundError: the robot's data file is missing (a broken install or a
+                wrong ``PLANNER_ROBOTS_DIR``).
         """
+        if not isinstance(name, str):
+            raise RobotNotFoundError(
+                f"robot name must be a string, got {type(name).__name__} {name!r}; valid "
+                f"names: {', '.join(robot_names())}"
+            )
         if name in BUILTIN_ROBOTS:
             urdf, dh = BUILTIN_ROBOTS[name]
-            root = robots_dir()
+            urdf_path, dh_path = robot_data_file(urdf), robot_data_file(dh)
             return cls.from_urdf(
-                root / urdf,
+                urdf_path,
                 tool_frame="tool0",
-                package_dirs=[root],
+                package_dirs=[robots_dir()],
                 name=name,
-                dh_path=root / dh,
+                dh_path=dh_path,
             )
         if name in EXAMPLE_ROBOT_DATA_ARMS:
             from example_robot_data import robots_loader
