@@ -29,10 +29,14 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from planner._io import REPO_ROOT, write_text_atomic
+from planner._io import write_text_atomic
+
+#: The repository this script belongs to (docs/ is written here, never site-packages).
+REPO = Path(__file__).resolve().parent.parent
 
 
 class _Parser(argparse.ArgumentParser):
@@ -166,14 +170,14 @@ def bench_study_subset(
 def time_study() -> float:
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
-        subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "benchmark_functions.py"),
+        subprocess.run([sys.executable, str(REPO / "scripts" / "benchmark_functions.py"),
                         "--runs", "30", "--budget", "both", "--quiet", "--out", tmp + "/b"],
                        check=True)
         return time.perf_counter() - t
 
 
 def write_docs(text: str) -> None:
-    path = REPO_ROOT / "docs" / "performance.md"
+    path = REPO / "docs" / "performance.md"
     old = path.read_text(encoding="utf-8") if path.exists() else "# Performance\n"
     section = "## Optimizers\n\n" + text.strip() + "\n"
     pat = re.compile(r"^## Optimizers\n.*?(?=^## |\Z)", re.S | re.M)

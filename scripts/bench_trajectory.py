@@ -27,11 +27,12 @@ import os
 import platform
 import time
 from importlib.metadata import version as _version
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import PPoly
 
-from planner._io import REPO_ROOT, robots_dir, write_text_atomic
+from planner._io import robots_dir, write_text_atomic
 from planner._machine import cpu_model, nproc
 from planner.trajectory.limits import JointLimits, _cubic_candidates, check_feasibility
 from planner.trajectory.poly353 import coefficients, solve_353_linear
@@ -41,6 +42,9 @@ from planner.trajectory.timing import (
     JointTimingProblem,
     reference_optimum,
 )
+
+#: The repository this script belongs to (docs/ is written here, never site-packages).
+REPO = Path(__file__).resolve().parent.parent
 
 try:
     import tomllib
@@ -230,7 +234,7 @@ def _table(rows) -> str:
 
 def write_section(text: str) -> None:
     """Replace (or append) the "Trajectory engine" section of docs/performance.md."""
-    path = REPO_ROOT / "docs" / "performance.md"
+    path = REPO / "docs" / "performance.md"
     old = path.read_text(encoding="utf-8") if path.exists() else "# Performance\n"
     lines = old.splitlines(keepends=True)
     start = next((i for i, ln in enumerate(lines) if ln.strip() == SECTION), None)

@@ -8,17 +8,21 @@ Usage::
         [--dask-scheduler tcp://host:8786] [--from-results results.json]
 
 Writes ``report.md``, ``results.json`` and PNG figures into ``DIR`` (default
-``out/benchmarks/``), atomically. ``--jobs -1`` (default) uses all cores through joblib;
-``--dask-scheduler`` runs the same cells on a Dask cluster via joblib's Dask backend
-(``pip install '.[cluster]'``). Bad arguments: one line on stderr, exit 2.
+``out/benchmarks/`` of the current folder), atomically; ``DIR`` is checked before any work (new,
+empty or an earlier planner output, unless ``--force``: see docs/usage.md). ``--jobs -1``
+(default) uses all cores through joblib; ``--dask-scheduler`` runs the same cells on a Dask
+cluster via joblib's Dask backend (``pip install '.[cluster]'``). Bad arguments: one line on
+stderr, exit 2.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
-from planner._io import REPO_ROOT
+from planner._io import prepare_output_dir
+from planner.cli import Terminated, sigterm_as_interrupt
 from planner.errors import PlannerError
 
 
@@ -34,7 +38,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=int, default=30, help="independent runs per cell (>= 2)")
     p.add_argument("--budget", choices=("iterations", "fes", "both"), default="both")
     p.add_argument("--jobs", type=int, default=-1, help="joblib processes (-1: all cores)")
-    p.add_argument("--out", default=str(REPO_ROOT / "out" / "benchmarks"))
+    p.add_argument("--out", default=str(Path("out") / "benchmarks"),
+                   help="output folder (default out/benchmarks of the current folder)")
+    p.add_argument("--force", action="store_true",
+                   help="replace --out even if it is a non-empty folder the planner did not write")
     p.add_argument("--functions", default=None,
                    help="comma-separated subset, e.g. F1,F5,F1s (default: F1-F9 and shifted)")
     p.add_argument("--no-shifted", action="store_true", help="skip the shifted functions")
@@ -50,6 +57,11 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--runs must be >= 2, got {args.runs}")
     if args.jobs == 0:
         p.error("--jobs must be a positive number or -1, got 0")
+    try:
+        prepare_output_dir(args.out, force=args.force)  # before any work
+    except PlannerError as exc:
+        print(f"benchmark_functions.py: error: {exc}", file=sys.stderr)
+        return 2
     from planner.benchmarks.study import (
         DEFAULT_ENTRIES,
         EXTRA_ENTRIES,
@@ -91,5 +103,18 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _main() -> int:
+    """:func:`main` with SIGTERM unwinding like Ctrl-C (no temporary folder left behind)."""
+    try:
+        with sigterm_as_interrupt():
+            return main()
+    except Terminated:
+        print("benchmark_functions.py: terminated", file=sys.stderr)
+        return 143
+    except KeyboardInterrupt:
+        print("benchmark_functions.py: interrupted", file=sys.stderr)
+        return 130
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(_main())

@@ -8,10 +8,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
-from planner._io import robots_dir, write_text_atomic
+from planner._io import write_text_atomic
 from planner.kinematics.dh import load_dh
 from planner.kinematics.urdfgen import dh_to_urdf
+
+#: The repository's robots/ folder (this script regenerates committed files; it never writes into
+#: an installed package).
+ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 
 #: DH table -> URDF, relative to robots/
 GENERATED = {
@@ -24,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="compare only, write nothing")
     args = parser.parse_args(argv)
-    root = robots_dir()
+    root = ROBOTS
     status = 0
     for dh, urdf in GENERATED.items():
         text = dh_to_urdf(load_dh(root / dh))

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import io
 import sys
+from pathlib import Path
 
 import matplotlib
 
@@ -15,7 +16,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import FancyBboxPatch  # noqa: E402
 
-from planner._io import REPO_ROOT, write_bytes_atomic  # noqa: E402
+from planner._io import write_bytes_atomic  # noqa: E402
+
+#: The repository this script belongs to (docs/ is written here, never site-packages).
+REPO = Path(__file__).resolve().parent.parent
 
 STAGES = [
     ("DH table\n(TOML)", "robots/*.dh.toml"),
@@ -58,7 +62,7 @@ def draw() -> bytes:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=str(REPO_ROOT / "docs" / "pipeline.png"))
+    parser.add_argument("--out", default=str(REPO / "docs" / "pipeline.png"))
     args = parser.parse_args(argv)
     write_bytes_atomic(args.out, draw())
     print(f"wrote {args.out}")

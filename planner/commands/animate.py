@@ -14,6 +14,9 @@ import argparse
 import time
 from pathlib import Path
 
+#: Suffixes of an existing file that ``-o`` may overwrite without ``--force``.
+HTML_SUFFIXES = (".html", ".htm")
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``planner animate``."""
@@ -28,7 +31,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         help="trajectory CSV with header t,q1..qn[,qd1..qdn,...] (s, rad)",
     )
-    parser.add_argument("-o", "--output", required=True, type=Path, help="HTML file to write")
+    parser.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        type=Path,
+        help="HTML file to write (atomically); an existing file is overwritten only if it is "
+        ".html/.htm (see --force)",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite --output even if it is an existing file that is not .html/.htm",
+    )
     parser.add_argument(
         "--waypoints",
         type=Path,
@@ -71,8 +86,10 @@ def _load_waypoints(path: Path):
 
 def run(args: argparse.Namespace) -> int:
     """Read the trajectory, build the scene, write the HTML; print one summary line."""
+    from planner._io import prepare_output_file
     from planner.viz.animation import ROBOT_COLOR, read_trajectory_csv, write_animation
 
+    prepare_output_file(args.output, force=args.force, suffixes=HTML_SUFFIXES, what="--output")
     robot = _load_robot(args.robot, args.tool_frame)
     times, q = read_trajectory_csv(args.trajectory, nq=robot.nq)
     waypoints = _load_waypoints(args.waypoints) if args.waypoints is not None else None

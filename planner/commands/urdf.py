@@ -6,9 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from planner._io import write_text_atomic
+from planner._io import prepare_output_file, write_text_atomic
 from planner.kinematics.dh import load_dh
 from planner.kinematics.urdfgen import dh_to_urdf
+
+#: Suffixes of an existing file that ``-o`` may overwrite without ``--force``.
+URDF_SUFFIXES = (".urdf", ".xml")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,12 +22,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--output",
         type=Path,
         default=None,
-        help="URDF file to write (atomically); default: print to stdout",
+        help="URDF file to write (atomically); default: print to stdout. An existing file is "
+        "overwritten only if it is .urdf/.xml (see --force)",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite --output even if it is an existing file that is not .urdf/.xml",
     )
 
 
 def run(args: argparse.Namespace) -> int:
     """Read the DH table, write the URDF; return 0."""
+    if args.output is not None:
+        prepare_output_file(args.output, force=args.force, suffixes=URDF_SUFFIXES, what="--output")
     table = load_dh(args.dh)
     text = dh_to_urdf(table)
     if args.output is None:

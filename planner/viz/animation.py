@@ -44,7 +44,7 @@ import numpy as np
 import umsgpack
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
 
-from planner._io import atomic_path
+from planner._io import atomic_path, open_capped
 from planner.errors import FileFormatError, InputError, PlannerError
 
 #: Default robot colour (RGBA in [0, 1]): a saturated orange that nothing else in the scene uses.
@@ -260,36 +260,62 @@ def validate_trajectory(
     return t, qa
 
 
-def read_trajectory_csv(path: str | Path, nq: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Read a trajectory CSV written by the planner.
+@dataclass(frozen=True)
+class TrajectoryTable:
+    """The columns of a trajectory CSV (:func:`read_trajectory_table`).
 
-    The header is ``t,q1,...,qn`` optionally followed by more columns (``qd1..qdn``,
-    ``qdd1..qddn``, ``qddd1..qdddn``), which are ignored here. Times in s, joints in rad (m for
-    prismatic joints).
+    Attributes:
+        path: the file read.
+        t: ``(T,)`` sample times (s), strictly increasing.
+        q: ``(T, n)`` joint positions (rad, m for prismatic joints).
+        qd, qdd, qddd: ``(T, n)`` velocities, accelerations, jerks (rad/s, rad/s^2, rad/s^3), or
+            ``None`` when the file has no such columns.
+    """
+
+    path: Path
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
+    qddd: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.q.shape[1])
+
+
+#: Derivative column groups of a trajectory CSV, in file order.
+_DERIVATIVE_GROUPS = ("qd", "qdd", "qddd")
+
+
+def read_trajectory_table(path: str | Path, nq: int | None = None) -> TrajectoryTable:
+    """Read every column group of a trajectory CSV written by the planner.
+
+    The header is ``t,q1..qn`` optionally followed by ``qd1..qdn``, ``qdd1..qddn``,
+    ``qddd1..qdddn`` (in that order; a group is read only if all its ``n`` columns are there, in
+    order); any further columns are ignored. The file is read through a byte counter capped at
+    :data:`MAX_CSV_BYTES` (pipes and devices such as ``/dev/zero`` are refused at the cap).
 
     Args:
         path: the CSV file.
         nq: expected number of joints (``None``: take ``n`` from the header).
 
-    Returns:
-        ``(times (T,), q (T, n))``.
-
     Raises:
-        FileFormatError: empty file, bad header, truncated or non-numeric row.
+        FileFormatError: missing, empty or too large file, bad header, truncated or
+            non-numeric row.
         InputError: wrong number of joints, NaN/inf, times not strictly increasing.
     """
     p = Path(path)
     try:
-        size = p.stat().st_size
-    except FileNotFoundError as exc:
-        raise FileFormatError(f"{p}: trajectory file not found") from exc
-    if size > MAX_CSV_BYTES:
-        raise FileFormatError(f"{p}: {size} bytes, larger than {MAX_CSV_BYTES} bytes")
-    try:
-        with p.open(newline="", encoding="utf-8-sig") as fh:
+        with open_capped(
+            p, MAX_CSV_BYTES, "trajectory file", text=True, encoding="utf-8-sig", newline=""
+        ) as fh:
             rows = [
                 (i + 1, r) for i, r in enumerate(csv.reader(fh)) if r and any(c.strip() for c in r)
             ]
+    except FileNotFoundError as exc:
+        raise FileFormatError(f"{p}: trajectory file not found") from exc
     except UnicodeDecodeError as exc:
         raise FileFormatError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
     except csv.Error as exc:
@@ -313,18 +339,25 @@ def read_trajectory_csv(path: str | Path, nq: int | None = None) -> tuple[np.nda
         raise FileFormatError(f"{p}: line {header_line}: column 2 is {got!r}; expected 'q1'")
     if nq is not None and n != nq:
         raise InputError(f"{p}: {n} joint columns (q1..q{n}), but the robot has nq = {nq} joints")
+    groups = ["q"]
+    for g in _DERIVATIVE_GROUPS:
+        start = 1 + len(groups) * n
+        if header[start : start + n] != [f"{g}{j + 1}" for j in range(n)]:
+            break
+        groups.append(g)
+    ncols = 1 + len(groups) * n
     data = rows[1:]
     if not data:
         raise FileFormatError(f"{p}: no data rows after the header (file truncated?)")
     width = len(header)
-    values = np.empty((len(data), n + 1))
+    values = np.empty((len(data), ncols))
     for k, (line, row) in enumerate(data):
         if len(row) != width:
             raise FileFormatError(
                 f"{p}: line {line} has {len(row)} fields; expected {width} as in the header "
                 "(file truncated?)"
             )
-        for j in range(n + 1):
+        for j in range(ncols):
             try:
                 values[k, j] = float(row[j])
             except ValueError:
@@ -345,7 +378,38 @@ def read_trajectory_csv(path: str | Path, nq: int | None = None) -> tuple[np.nda
             f"{p}: line {data[k][0]}: t = {values[k, 0]:g} s is not after the previous "
             f"t = {values[k - 1, 0]:g} s; times must be strictly increasing"
         )
-    return validate_trajectory(values[:, 0], values[:, 1:], n, what=str(p))
+    cols = {g: values[:, 1 + i * n : 1 + (i + 1) * n] for i, g in enumerate(groups)}
+    return TrajectoryTable(
+        path=p,
+        t=values[:, 0].copy(),
+        q=cols["q"].copy(),
+        qd=cols["qd"].copy() if "qd" in cols else None,
+        qdd=cols["qdd"].copy() if "qdd" in cols else None,
+        qddd=cols["qddd"].copy() if "qddd" in cols else None,
+    )
+
+
+def read_trajectory_csv(path: str | Path, nq: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Read the times and positions of a trajectory CSV written by the planner.
+
+    The header is ``t,q1,...,qn`` optionally followed by more columns (``qd1..qdn``,
+    ``qdd1..qddn``, ``qddd1..qdddn``; see :func:`read_trajectory_table`), which are ignored here.
+    Times in s, joints in rad (m for prismatic joints).
+
+    Args:
+        path: the CSV file.
+        nq: expected number of joints (``None``: take ``n`` from the header).
+
+    Returns:
+        ``(times (T,), q (T, n))``.
+
+    Raises:
+        FileFormatError: empty file, bad header, truncated or non-numeric row, over the size
+            cap (counted while reading).
+        InputError: wrong number of joints, NaN/inf, times not strictly increasing.
+    """
+    table = read_trajectory_table(path, nq)
+    return validate_trajectory(table.t, table.q, table.n, what=str(table.path))
 
 
 # --------------------------------------------------------------------------------------------
@@ -764,11 +828,13 @@ __all__ = [
     "ROBOT_COLOR",
     "SCENE_ROOT",
     "SceneInfo",
+    "TrajectoryTable",
     "VIEWER_JS",
     "WAYPOINT_COLOR",
     "animation_html",
     "build_scene",
     "read_trajectory_csv",
+    "read_trajectory_table",
     "static_page",
     "validate_trajectory",
     "write_animation",
