@@ -24,7 +24,6 @@ from hypothesis import strategies as st
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 
 # ==================================================================================== feasibility
-trajectory = pytest.importorskip("planner.trajectory")
 
 _POINTS_PER_PIECE = 1501
 
@@ -180,7 +179,7 @@ def test_scaled_objective_values_are_feasible_timings(w, t, rates, use):
     """The case's ``scaled`` objective (planner.case.pipeline.ScaledObjective): a value below
     the penalty is the total of a timing ``k t`` that dense sampling shows feasible, and a
     slightly faster timing on the same ray violates a limit (unless the box bound binds)."""
-    pipeline = pytest.importorskip("planner.case.pipeline")
+    import planner.case.pipeline as pipeline
     from planner.trajectory import JointLimits, Trajectory353
 
     W = np.array(w).reshape(4, 2)
@@ -226,7 +225,7 @@ def test_sample_refuses_an_absurd_step():
 
 
 # ==================================================================================== optimizers
-optimize = pytest.importorskip("planner.optimize")
+import planner.optimize as optimize  # noqa: E402
 
 
 class _Recorder:

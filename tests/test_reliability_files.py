@@ -526,7 +526,7 @@ def test_urdf_truncated_anywhere_only_planner_errors(cut):
 
 
 # ==================================================================================== waypoints
-waypoints_mod = pytest.importorskip("planner.case.waypoints")
+import planner.case.waypoints as waypoints_mod  # noqa: E402
 
 
 def _wp_variants() -> list[tuple[str, str | bytes, str]]:
@@ -642,7 +642,7 @@ def test_waypoint_too_many_joints_refused():
 
 
 # ==================================================================================== CSV
-animation_mod = pytest.importorskip("planner.viz.animation")
+import planner.viz.animation as animation_mod  # noqa: E402
 
 CSV_OK = "t,q1,q2,q3,q4,q5,q6\n" + "".join(
     f"{k * 0.1:.1f},{0.01 * k},0.1,0.2,0.3,0.4,0.5\n" for k in range(11)

@@ -29,6 +29,16 @@ def _save(fig: plt.Figure, path: str | Path) -> Path:
     return Path(path)
 
 
+def _column_stat(fn, arr: np.ndarray, *args) -> np.ndarray:
+    """``fn(arr, *args, axis=0)`` of a ``(runs, k)`` array; NaN (no warning) in the columns that
+    hold no value at all (grid points before a run's first history entry)."""
+    out = np.full(arr.shape[1], np.nan)
+    has = ~np.all(np.isnan(arr), axis=0)
+    if has.any():
+        out[has] = fn(arr[:, has], *args, axis=0)
+    return out
+
+
 def plot_joints(
     path: str | Path,
     times: np.ndarray,
@@ -136,15 +146,16 @@ def plot_ablation(
         arr[~np.isfinite(arr)] = np.nan
         if reference is not None:
             gap = np.maximum(arr - reference, 1e-12)
-            med = np.nanmedian(gap, axis=0)
-            lo, hi = np.nanpercentile(gap, 10, axis=0), np.nanpercentile(gap, 90, axis=0)
+            med = _column_stat(np.nanmedian, gap)
+            lo = _column_stat(np.nanpercentile, gap, 10)
+            hi = _column_stat(np.nanpercentile, gap, 90)
             (line,) = ax.semilogy(grid, med, lw=1.6, label=f"{name} (median of {len(runs)})")
             ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.15)
         else:
-            (line,) = ax.plot(grid, np.nanmedian(arr, axis=0), lw=1.6, label=name)
+            (line,) = ax.plot(grid, _column_stat(np.nanmedian, arr), lw=1.6, label=name)
         axz.plot(
             grid,
-            np.nanmean(arr, axis=0),
+            _column_stat(np.nanmean, arr),
             lw=1.6,
             color=line.get_color(),
             label=f"{name} (mean of {len(runs)})",

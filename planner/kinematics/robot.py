@@ -522,7 +522,24 @@ class Robot:
     # ------------------------------------------------------------------ IK
     def _target(self, target: Any) -> tuple[pin.SE3, bool]:
         if isinstance(target, pin.SE3):
+            if not (np.isfinite(target.translation).all() and np.isfinite(target.rotation).all()):
+                raise InputError(
+                    "target pose (pinocchio.SE3) contains NaN or infinite values: translation "
+                    f"{np.asarray(target.translation).tolist()}"
+                )
             return target.copy(), False
+        if isinstance(target, (str, bytes)) or target is None:
+            raise InputError(
+                f"target must be a (4, 4) pose, a pinocchio.SE3 or a (3,) position in m, got "
+                f"{target!r}"
+            )
+        try:
+            np.asarray(target, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"target must be a (4, 4) pose, a pinocchio.SE3 or a (3,) position of numbers "
+                f"(m), got {type(target).__name__}"
+            ) from None
         T = np.asarray(target, dtype=float)
         if T.shape == (3,):
             if not np.isfinite(T).all():
@@ -711,20 +728,20 @@ class Robot:
         Returns:
             IKResult; ``success`` is True only if both errors are within tolerance.
         """
+        max_iter = _int_arg("max_iter", max_iter, 1)
+        restarts = _int_arg("restarts", restarts, 0)
+        pos_tol = _positive_arg("pos_tol", pos_tol, "m")
+        rot_tol = _positive_arg("rot_tol", rot_tol, "rad")
+        max_step = _positive_arg("max_step", max_step, "rad or m")
+        rng = _rng_arg(seed)
         oMdes, pos_only_target = self._target(target)
-        position_only = position_only or pos_only_target
+        position_only = bool(position_only) or pos_only_target
         if q0 is None:
             q_start = 0.5 * (self._sample_lo + self._sample_hi)
             ref = None
         else:
             q_start = np.clip(self.check_q(q0), self.lower, self.upper)
             ref = q_start
-        if not (pos_tol > 0 and rot_tol > 0 and max_iter >= 1 and restarts >= 0):
-            raise InputError(
-                f"need pos_tol > 0, rot_tol > 0, max_iter >= 1, restarts >= 0; got {pos_tol}, "
-                f"{rot_tol}, {max_iter}, {restarts}"
-            )
-        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         eps = 1e-6 * min(pos_tol, rot_tol)
         dist = float(np.linalg.norm(oMdes.translation - self._base_origin))
         unreachable = dist > self._reach * (1 + 1e-9) + pos_tol
@@ -796,6 +813,43 @@ class Robot:
         return self.ik(target, q0=q0, closest=True, **kwargs)
 
 
+def _int_arg(name: str, value: Any, minimum: int) -> int:
+    """An integer argument >= minimum (bools and non-integral floats refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _positive_arg(name: str, value: Any, unit: str) -> float:
+    """A finite number > 0."""
+    if isinstance(value, bool):
+        raise InputError(f"{name} must be a finite number > 0 ({unit}), got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a finite number > 0 ({unit}), got {value!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(f"{name} must be a finite number > 0 ({unit}), got {value!r}")
+    return v
+
+
+def _rng_arg(seed: Any) -> np.random.Generator:
+    """A Generator from None, a non-negative integer, a SeedSequence or a Generator."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, np.random.SeedSequence):
+        return np.random.default_rng(seed)
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+    ):
+        raise InputError(
+            f"seed must be None, a non-negative integer or a numpy Generator, got {seed!r}"
+        )
+    return np.random.default_rng(seed)
+
+
 def _opt_limits(x: np.ndarray | None, nq: int, what: str) -> np.ndarray | None:
     if x is None:
         return None
@@ -809,14 +863,34 @@ def _lock(model: Any, visual: Any, joints: dict[str, float], where: str) -> tupl
     """Remove joints from a model, locked at the given values."""
     q_ref = pin.neutral(model)
     ids = []
+    if not isinstance(joints, dict):
+        raise InputError(
+            f"{where}: lock_joints must be a dict {{joint name: value}}, got "
+            f"{type(joints).__name__}"
+        )
     for jname, val in joints.items():
-        if not model.existJointName(jname):
+        if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)):
+            raise InputError(
+                f"{where}: lock_joints[{jname!r}] = {val!r}; expected a finite number (rad or m)"
+            )
+        if not math.isfinite(float(val)):
+            raise InputError(
+                f"{where}: lock_joints[{jname!r}] = {val!r}; expected a finite number (rad or m)"
+            )
+        if not isinstance(jname, str) or not model.existJointName(jname):
             raise InputError(
                 f"{where}: cannot lock {jname!r}: no such joint; joints: {list(model.names)[1:]}"
             )
         jid = model.getJointId(jname)
+        iq = model.joints[jid].idx_q
+        lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+        if not lo <= float(val) <= hi:
+            raise InputError(
+                f"{where}: lock_joints[{jname!r}] = {float(val):g} is outside the joint's range "
+                f"[{lo:g}, {hi:g}]"
+            )
         ids.append(jid)
-        q_ref[model.joints[jid].idx_q] = float(val)
+        q_ref[iq] = float(val)
     reduced, geoms = pin.buildReducedModel(model, [visual], ids, q_ref)
     return reduced, geoms[0]
 

@@ -199,15 +199,10 @@ class Problem:
             return np.full(m, np.inf)
         Xe = X if k == m else X[:k]
         try:
-            val = np.asarray(self._objective(Xe), dtype=float)
+            out = self._objective(Xe)
         except (TypeError, ValueError) as exc:
             raise OptimizerError(f"objective failed on a ({k}, {self.dim}) array: {exc}") from exc
-        if val.shape != (k,):
-            val = val.reshape(-1)
-            if val.shape != (k,):
-                raise OptimizerError(
-                    f"objective returned shape {np.shape(val)} for {k} points; expected ({k},)"
-                )
+        val = _objective_values(out, k, self.dim)
         i = int(val.argmin())
         vi = float(val[i])
         if not math.isfinite(vi) or not math.isfinite(float(val.sum())):
@@ -238,6 +233,48 @@ class Problem:
         )
 
 
+def _describe(out: Any) -> str:
+    """What an objective returned, for error messages."""
+    if out is None:
+        return "None"
+    if isinstance(out, np.ndarray):
+        return f"an array of shape {out.shape} and dtype {out.dtype}"
+    if isinstance(out, (bool, int, float, complex, np.generic)):
+        return f"a scalar {type(out).__name__} ({out!r})"
+    if isinstance(out, (list, tuple)):
+        return f"a {type(out).__name__} of length {len(out)}"
+    return f"a {type(out).__name__}"
+
+
+def _objective_values(out: Any, k: int, dim: int) -> np.ndarray:
+    """The ``(k,)`` float values of an objective's output; OptimizerError naming what it returned.
+
+    Accepted: anything numpy turns into ``k`` real numbers of shape ``(k,)`` or ``(k, 1)``.
+    """
+    expected = f"expected {k} values, an array of shape ({k},), for the ({k}, {dim}) input"
+    if out is None or np.isscalar(out) or (isinstance(out, np.ndarray) and out.ndim == 0):
+        raise OptimizerError(
+            f"objective returned {_describe(out)}; {expected} (objectives are vectorised: "
+            "one value per row)"
+        )
+    try:
+        val = np.asarray(out, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise OptimizerError(
+            f"objective returned {_describe(out)} that is not numeric ({exc}); {expected}"
+        ) from None
+    if val.shape == (k, 1):
+        val = val.reshape(k)
+    if val.shape != (k,):
+        raise OptimizerError(f"objective returned {_describe(out)}; {expected}")
+    return val
+
+
+#: Largest |bound| accepted: the algorithms square and sum positions (distances), which would
+#: overflow to inf beyond about 1e154; 1e100 leaves room for any dimension.
+MAX_ABS_BOUND = 1e100
+
+
 def _validate_bounds(bounds: Any) -> tuple[np.ndarray, np.ndarray]:
     try:
         b = np.asarray(bounds, dtype=float)
@@ -246,7 +283,15 @@ def _validate_bounds(bounds: Any) -> tuple[np.ndarray, np.ndarray]:
     if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < 1:
         raise OptimizerError(f"bounds must have shape (dim, 2), got shape {b.shape}")
     if not np.all(np.isfinite(b)):
-        raise OptimizerError(f"bounds must be finite, got {b.tolist()}")
+        i = int(np.argwhere(~np.isfinite(b))[0][0])
+        raise OptimizerError(f"bounds must be finite, got row {i}: {b[i].tolist()}")
+    big = np.argwhere(np.abs(b) > MAX_ABS_BOUND)
+    if big.size:
+        i = int(big[0][0])
+        raise OptimizerError(
+            f"bounds row {i}: {b[i].tolist()} is beyond +-{MAX_ABS_BOUND:g}; such boxes overflow "
+            "the algorithms' arithmetic (widths, squared distances): rescale the variables"
+        )
     bad = np.nonzero(b[:, 0] >= b[:, 1])[0]
     if bad.size:
         i = int(bad[0])

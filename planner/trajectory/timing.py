@@ -441,6 +441,10 @@ def reference_optimum(
     """
     if not isinstance(problem, _TimingProblem):
         raise InputError(f"problem must be a timing problem, got {type(problem).__name__}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 2 <= grid <= 100:
+        raise InputError(
+            f"grid must be an integer from 2 to 100 (lattice points per axis), got {grid!r}"
+        )
     b = problem.bounds
     lb, ub = b[:, 0], b[:, 1]
     axes = [np.linspace(lb[i], ub[i], grid) for i in range(3)]
