@@ -455,3 +455,17 @@ def test_cli_ur5_with_waypoint_file(tmp_path: Path) -> None:
     cmds = commands_of(out.read_text())
     markers = [c for c in cmds if c["type"] == "set_object" and "/waypoints/" in c["path"]]
     assert len(markers) == 4
+
+
+def test_cli_urdf_file_with_tool_frame(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``planner animate --robot path/to/arm.urdf --tool-frame FRAME`` (docs/visualization.md)."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(TOY_URDF)
+    t, q = monotone_motion(np.zeros(3), np.array([0.5, -0.4, 0.3]), 1.0, n=51)
+    csv_path = write_csv(tmp_path / "traj.csv", t, q)
+    out = tmp_path / "arm.html"
+    args = ["animate", "--robot", str(urdf), "--trajectory", str(csv_path), "-o", str(out)]
+    assert cli_main([*args, "--tool-frame", "tool0"]) == 0
+    assert out.is_file() and "wrote" in capsys.readouterr().out
+    assert cli_main([*args, "--tool-frame", "no_such_frame"]) == 2
+    assert "no_such_frame" in capsys.readouterr().err

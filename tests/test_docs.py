@@ -10,7 +10,11 @@ Convention for ``README.md`` and ``docs/*.md`` (see docs/index.md, "Writing docs
 * An HTML comment on the line before the fence changes that:
   ``<!-- skip-test -->`` (not run: a signature, a sketch with placeholders), or
   ``<!-- covered-by: tests/test_xxx.py -->`` (too long to run here: the named test file, or
-  ``tests/test_xxx.py::test_name``, covers it; the test checks that it exists).
+  ``tests/test_xxx.py::test_name``, covers it; several targets are separated by commas). The
+  test checks that each target exists AND runs the block's commands: for every ``planner SUB``,
+  ``python scripts/X.py`` or ``pip install`` command of the block, one of the targets names the
+  subcommand (quoted, ``"SUB"``), the script (``X.py``) or ``"pip"`` and ``"install"``, and
+  every long option the command uses (``--out``...).
 * Blocks in any other language (``toml``, ``text``, none) are not run, but a block without a
   language whose lines look like shell commands (``planner ...``, ``python ...``) is an error:
   label it ``bash`` (and mark it if it must not run) or ``text``.
@@ -21,6 +25,7 @@ from __future__ import annotations
 import linecache
 import os
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -35,7 +40,7 @@ DOC_FILES = sorted((REPO_ROOT / "docs").glob("*.md")) + [REPO_ROOT / "README.md"
 
 _FENCE = re.compile(r"^(?P<indent>\s*)(?P<ticks>`{3,}|~{3,})\s*(?P<lang>[\w+-]*)[^`]*$")
 _SKIP = re.compile(r"<!--\s*skip-test\s*-->")
-_COVERED = re.compile(r"<!--\s*covered-by:\s*(?P<target>\S+?)\s*-->")
+_COVERED = re.compile(r"<!--\s*covered-by:\s*(?P<target>[^>]+?)\s*-->")
 _COMMAND_WORDS = ("planner ", "python ", "python3 ", "pip ", "pytest", "bash ", "./scripts/")
 #: per block (s); the whole file stays well under 90 s
 _BLOCK_TIMEOUT = 60
@@ -59,7 +64,16 @@ class Block:
 
     @property
     def id(self) -> str:
-        return f"{self.path.relative_to(REPO_ROOT)}:{self.line}"
+        try:
+            where = self.path.relative_to(REPO_ROOT)
+        except ValueError:  # a sample file outside the repository (the parser's own tests)
+            where = self.path
+        return f"{where}:{self.line}"
+
+    @property
+    def targets(self) -> list[str]:
+        """The covered-by targets (comma separated)."""
+        return [t.strip() for t in (self.target or "").split(",") if t.strip()]
 
 
 def parse_blocks(path: Path) -> list[Block]:
@@ -113,16 +127,76 @@ def _handle_marker(block: Block) -> None:
         pytest.skip(f"covered by {block.target}")
 
 
+def shell_commands(code: str) -> list[list[str]]:
+    """The commands of a shell block as token lists: continuation lines joined, comments
+    dropped, split at ``&&``, ``||``, ``;`` and ``|``."""
+    cmds: list[list[str]] = []
+    for line in code.replace("\\\n", " ").splitlines():
+        try:
+            tokens = shlex.split(line, comments=True)
+        except ValueError:  # unbalanced quotes: not a command line
+            continue
+        cur: list[str] = []
+        for tok in [*tokens, ";"]:
+            if tok in ("&&", "||", ";", "|"):
+                if cur:
+                    cmds.append(cur)
+                cur = []
+            else:
+                cur.append(tok)
+    return cmds
+
+
+def command_needles(cmd: list[str]) -> list[str]:
+    """Regular expressions a test that runs ``cmd`` must contain (empty: not checked).
+
+    ``planner SUB`` / ``python -m planner SUB``: ``"SUB"`` quoted; ``python scripts/X.py``:
+    ``X.py``; ``pip install``: ``"pip"`` and ``"install"``; plus every long option used.
+    """
+    words = list(cmd)
+    if words[:1] in (["python"], ["python3"]) and words[1:3] == ["-m", "planner"]:
+        words = ["planner", *words[3:]]
+    if words[:1] in (["python"], ["python3"]) and words[1:3] == ["-m", "pip"]:
+        words = ["pip", *words[3:]]
+    needles: list[str] = []
+    if words[0] == "planner" and len(words) > 1:
+        needles.append(rf"[\"']{re.escape(words[1])}[\"']")
+        rest = words[2:]
+    elif words[0] in ("python", "python3") and len(words) > 1 and words[1].endswith(".py"):
+        needles.append(re.escape(Path(words[1]).name))
+        rest = words[2:]
+    elif words[0] in ("pip", "pip3") and words[1:2] == ["install"]:
+        return [r"[\"']pip[\"']", r"[\"']install[\"']"]
+    else:
+        return []
+    for tok in rest:
+        if re.match(r"^--[A-Za-z][\w-]*", tok):
+            opt = tok.split("=", 1)[0]
+            needles.append(rf"{re.escape(opt)}(?![\w-])")
+    return needles
+
+
 def _check_covered_target(block: Block) -> None:
-    assert block.target, f"{block.id}: covered-by without a target"
-    file_part, _, name = block.target.partition("::")
-    p = REPO_ROOT / file_part
-    assert p.is_file(), f"{block.id}: covered-by target {file_part} does not exist"
-    if name:
+    assert block.targets, f"{block.id}: covered-by without a target"
+    texts = []
+    for target in block.targets:
+        file_part, _, name = target.partition("::")
+        p = REPO_ROOT / file_part
+        assert p.is_file(), f"{block.id}: covered-by target {file_part} does not exist"
         text = p.read_text(encoding="utf-8")
-        assert re.search(rf"^\s*def {re.escape(name)}\(", text, re.M), (
-            f"{block.id}: {file_part} has no test named {name}"
-        )
+        if name:
+            assert re.search(rf"^\s*def {re.escape(name)}\(", text, re.M), (
+                f"{block.id}: {file_part} has no test named {name}"
+            )
+        texts.append(text)
+    if block.lang not in ("bash", "sh", "shell"):
+        return
+    for cmd in shell_commands(block.code):
+        for needle in command_needles(cmd):
+            assert any(re.search(needle, t) for t in texts), (
+                f"{block.id}: no covered-by target ({', '.join(block.targets)}) runs "
+                f"`{shlex.join(cmd)}`: none contains {needle!r}"
+            )
 
 
 # ---------------------------------------------------------------------------------- python
@@ -316,3 +390,26 @@ def test_inventory(capsys):
     with capsys.disabled():
         print("\ndoc blocks:\n  " + "\n  ".join(rows))
     assert any(b.marker is None for b in PY_BLOCKS), "no python example runs at all"
+
+
+def test_covered_by_checks_that_the_target_runs_the_command(tmp_path: Path):
+    """A covered-by target must run the block's commands (subcommand or script, long options)."""
+    md = tmp_path / "sample.md"
+    md.write_text(
+        "<!-- covered-by: tests/test_outputs.py -->\n```bash\n"
+        "planner plan --out out/x \\\n    --force   # a comment\n```\n\n"
+        "<!-- covered-by: tests/test_outputs.py, tests/test_export.py -->\n```bash\n"
+        "planner export --trajectory t.csv --robot ur5 -o t.yaml && ls\n```\n\n"
+        "<!-- covered-by: tests/test_outputs.py -->\n```bash\nplanner frobnicate --zzz\n```\n\n"
+        "<!-- covered-by: tests/test_export.py -->\n```bash\nplanner plan --no-such-option\n```\n",
+        encoding="utf-8",
+    )
+    ok1, ok2, bad_sub, bad_opt = parse_blocks(md)
+    assert ok2.targets == ["tests/test_outputs.py", "tests/test_export.py"]
+    assert shell_commands(ok1.code) == [["planner", "plan", "--out", "out/x", "--force"]]
+    _check_covered_target(ok1)
+    _check_covered_target(ok2)
+    with pytest.raises(AssertionError, match="frobnicate"):
+        _check_covered_target(bad_sub)
+    with pytest.raises(AssertionError, match="no-such-option"):
+        _check_covered_target(bad_opt)
