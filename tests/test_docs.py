@@ -12,8 +12,8 @@ Convention for ``README.md`` and ``docs/*.md`` (see docs/index.md, "Writing docs
   ``<!-- covered-by: tests/test_xxx.py -->`` (too long to run here: the named test file, or
   ``tests/test_xxx.py::test_name``, covers it; several targets are separated by commas). The
   test checks that each target exists AND runs the block's commands: for every ``planner SUB``,
-  ``python scripts/X.py`` or ``pip install`` command of the block, one of the targets names the
-  subcommand (quoted, ``"SUB"``), the script (``X.py``) or ``"pip"`` and ``"install"``, and
+  ``python scripts/X.py`` or ``pip ...`` command of the block, one of the targets names the
+  subcommand (quoted, ``"SUB"``), the script (``X.py``) or ``"pip"`` and its subcommand, and
   every long option the command uses (``--out``...).
 * Blocks in any other language (``toml``, ``text``, none) are not run, but a block without a
   language whose lines look like shell commands (``planner ...``, ``python ...``) is an error:
@@ -151,7 +151,7 @@ def command_needles(cmd: list[str]) -> list[str]:
     """Regular expressions a test that runs ``cmd`` must contain (empty: not checked).
 
     ``planner SUB`` / ``python -m planner SUB``: ``"SUB"`` quoted; ``python scripts/X.py``:
-    ``X.py``; ``pip install``: ``"pip"`` and ``"install"``; plus every long option used.
+    ``X.py``; ``pip SUB``: ``"pip"`` and ``"SUB"``; plus every long option used.
     """
     words = list(cmd)
     if words[:1] in (["python"], ["python3"]) and words[1:3] == ["-m", "planner"]:
@@ -165,8 +165,9 @@ def command_needles(cmd: list[str]) -> list[str]:
     elif words[0] in ("python", "python3") and len(words) > 1 and words[1].endswith(".py"):
         needles.append(re.escape(Path(words[1]).name))
         rest = words[2:]
-    elif words[0] in ("pip", "pip3") and words[1:2] == ["install"]:
-        return [r"[\"']pip[\"']", r"[\"']install[\"']"]
+    elif words[0] in ("pip", "pip3") and len(words) > 1:
+        needles += [r"[\"']pip[\"']", rf"[\"']{re.escape(words[1])}[\"']"]
+        rest = words[2:]
     else:
         return []
     for tok in rest:
@@ -243,8 +244,12 @@ def test_bash_block_runs(block: Block, sandbox: Path):
             "<!-- covered-by: tests/test_xxx.py --> or <!-- skip-test --> before the block"
         )
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
-    # `python` and `planner` resolve to this interpreter's environment
+    # `python` and `planner` resolve to this interpreter's environment, and import the checkout
+    # under test (the `planner` console script would otherwise import the installed copy)
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(REPO_ROOT), *([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])]
+    )
     proc = subprocess.Popen(
         ["bash", "-e", "-o", "pipefail", "-c", block.code],
         cwd=sandbox,
