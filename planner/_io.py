@@ -98,6 +98,18 @@ def robot_data_file(relative: str) -> Path:
     return p
 
 
+def data_path(arg: str | os.PathLike[str]) -> Path:
+    """A path given on the command line; a relative ``robots/...`` path that does not exist in
+    the current folder is taken from the planner's robot data (:func:`robots_dir`), so that the
+    documented commands (``--waypoints robots/examples/ur5_waypoints.toml``) work from any folder
+    after an install. Any other path is returned as given."""
+    p = Path(arg)
+    if p.is_absolute() or p.exists() or len(p.parts) < 2 or p.parts[0] != "robots":
+        return p
+    alt = robots_dir().joinpath(*p.parts[1:])
+    return alt if alt.exists() else p
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

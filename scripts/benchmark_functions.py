@@ -21,9 +21,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from planner._io import prepare_output_dir
+from planner._io import prepare_output_dir, read_text_capped
 from planner.cli import Terminated, sigterm_as_interrupt
 from planner.errors import PlannerError
+
+#: Largest results.json read by --from-results (bytes; a full study is a few MB).
+MAX_RESULTS_BYTES = 256 * 1024 * 1024
 
 
 class _Parser(argparse.ArgumentParser):
@@ -79,8 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         import json
 
         try:
-            with open(args.from_results, encoding="utf-8") as fh:
-                results = json.load(fh)
+            results = json.loads(read_text_capped(args.from_results, MAX_RESULTS_BYTES,
+                                                  "results file", "JSON"))
             results.pop("analysis", None)
             out = write_outputs(results, args.out)
         except (PlannerError, ValueError, OSError, KeyError) as exc:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from planner._io import MARKER_NAME, REPO_ROOT
+from planner._io import MARKER_NAME, REPO_ROOT, data_path, robots_dir
 
 try:
     import tomllib
@@ -64,6 +64,18 @@ def test_pyproject_lists_every_package_and_maps_robots():
     for pkg in want:
         if pkg.startswith("planner.robots"):
             assert data.get(pkg) == ["*"], f"package-data of {pkg} must be ['*']"
+
+
+def test_documented_robots_paths_resolve_from_any_folder(tmp_path, monkeypatch):
+    """``robots/...`` on the command line: the local file if there is one, else the data."""
+    monkeypatch.chdir(tmp_path)
+    rel = "robots/examples/ur5_waypoints.toml"
+    assert data_path(rel) == robots_dir() / "examples" / "ur5_waypoints.toml"
+    (tmp_path / "robots" / "examples").mkdir(parents=True)
+    (tmp_path / rel).write_text("# mine\n", encoding="utf-8")
+    assert data_path(rel) == Path(rel)  # a file of the current folder wins
+    assert data_path("robots/none.toml") == Path("robots/none.toml")  # reported as given
+    assert data_path(str(tmp_path / "x.toml")) == tmp_path / "x.toml"
 
 
 @pytest.fixture(scope="module")
@@ -147,6 +159,10 @@ def test_installed_wheel_runs_everything_outside_the_checkout(installed):
               "irb2600-paper", "-o", "t.yaml"], work)
     assert r.returncode == 0, r.stderr
     assert (work / "t.yaml").read_text(encoding="utf-8").startswith("header:")
+    # documented commands with robots/... paths work here too (the data of the package)
+    r = _run([planner, "urdf", "robots/irb2600/paper.dh.toml", "-o", "paper.urdf"], work)
+    assert r.returncode == 0, r.stderr
+    assert (work / "paper.urdf").read_text(encoding="utf-8").startswith("<?xml")
     # a script of the checkout run with the installed package: ./out/benchmarks of the caller
     r = _run([py, str(REPO_ROOT / "scripts" / "benchmark_functions.py"), "--from-results",
               str(REPO_ROOT / "tests" / "data" / "study_small.json")], work)

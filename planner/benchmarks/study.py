@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from planner._io import atomic_dir
+from planner._io import atomic_dir, read_text_capped
 from planner.benchmarks.functions import FUNCTIONS, SHIFTED, get
 from planner.benchmarks.statistics import auc_log, auc_raw, summarize, wilcoxon
 from planner.errors import InputError
@@ -287,8 +287,7 @@ def run_study(
 
 def load_paper_values(path: Path = PAPER_VALUES) -> dict[str, Any]:
     """The paper's Table 3/4/5 and CV values (``paper_values.toml``)."""
-    with open(path, "rb") as fh:
-        return tomllib.load(fh)
+    return tomllib.loads(read_text_capped(path, 1_000_000, "paper values file", "TOML"))
 
 
 def _index(results: dict) -> dict[tuple[str, str, str], dict]:

@@ -14,6 +14,8 @@ import argparse
 import time
 from pathlib import Path
 
+from planner._io import data_path
+
 #: Suffixes of an existing file that ``-o`` may overwrite without ``--force``.
 HTML_SUFFIXES = (".html", ".htm")
 
@@ -46,7 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--waypoints",
-        type=Path,
+        type=data_path,
         default=None,
         help="waypoint TOML (the format of `planner plan`) whose points are drawn as markers",
     )

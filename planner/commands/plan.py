@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from planner._io import prepare_output_dir
+from planner._io import data_path, prepare_output_dir
 from planner.errors import InputError
 
 PAPER_ROBOTS = ("irb2600-paper", "irb2600")
@@ -29,9 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--waypoints",
-        type=Path,
+        type=data_path,
         default=None,
-        help="waypoint TOML file (required unless the robot is an IRB 2600)",
+        help="waypoint TOML file (required unless the robot is an IRB 2600; robots/... paths "
+        "also resolve to the installed data)",
     )
     parser.add_argument(
         "--out",

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from planner._io import prepare_output_file, write_text_atomic
+from planner._io import data_path, prepare_output_file, write_text_atomic
 from planner.kinematics.dh import load_dh
 from planner.kinematics.urdfgen import dh_to_urdf
 
@@ -16,7 +16,12 @@ URDF_SUFFIXES = (".urdf", ".xml")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``planner urdf``."""
-    parser.add_argument("dh", type=Path, help="DH table file (TOML, see docs/kinematics.md)")
+    parser.add_argument(
+        "dh",
+        type=data_path,
+        help="DH table file (TOML, see docs/kinematics.md; robots/... paths also resolve to the "
+        "installed data)",
+    )
     parser.add_argument(
         "-o",
         "--output",
