@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner._io import REPO_ROOT
+from planner._io import REPO_ROOT, atomic_dir
 
 TABLE10_SUMS = np.array([4.1330, 1.5112, 0.3000, 0.6496, 0.3000, 9.8808])
 V80 = math.radians(80.0)
@@ -185,8 +185,8 @@ def test_limits_with_no_feasible_timing_exit_2(tmp_path):
 
 def test_any_robot_from_a_file_and_rerun_replaces_the_folder(tmp_path):
     out = tmp_path / "ur5"
-    out.mkdir()
-    (out / "stale.txt").write_text("old", encoding="utf-8")
+    with atomic_dir(out) as earlier:  # an earlier planner output (marked): replaced whole
+        (earlier / "stale.txt").write_text("old", encoding="utf-8")
     wp = REPO_ROOT / "robots" / "examples" / "ur5_waypoints.toml"
     res = _plan(
         "--robot",
