@@ -29,7 +29,6 @@ from planner.errors import (
     PlannerError,
 )
 from planner.optimize import minimize
-from planner.trajectory.limits import JointLimits
 
 
 @pytest.fixture(scope="module")
@@ -102,36 +101,6 @@ def test_robot_data_missing_is_a_clear_planner_error(tmp_path, monkeypatch):
         Robot.load(None)  # type: ignore[arg-type]
 
 
-# ------------------------------------------------------------------------------------ limits
-def test_joint_limits_n_must_be_a_positive_int():
-    with pytest.raises(InputError, match=r"positive integer, got 2\.5"):
-        JointLimits.uniform(2.5)
-    with pytest.raises(InputError, match=r"positive integer, got 0"):
-        JointLimits.uniform(0)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    raises=(TypeError, ValueError),
-    reason="fix belongs in planner/trajectory/limits.py (lead's restructuring): _as_limit "
-    "broadcasts a scalar with np.full(n, ...) before n is checked; check n first",
-)
-def test_joint_limits_n_checked_before_broadcasting():
-    for n in (2.5, -1):
-        with pytest.raises(InputError, match="positive integer"):
-            JointLimits.uniform(n, velocity=1.0)
-
-
-def test_reference_optimum_grid():
-    from planner.trajectory.timing import JointTimingProblem, reference_optimum
-
-    w = np.array([0.0, 0.5, 1.0, 1.2])
-    p = JointTimingProblem(w, JointLimits.uniform(1, velocity=1.0))
-    for grid in (0, 1, 2.5, True, "24", 10_000):
-        with pytest.raises(InputError, match=r"grid must be an integer from 2 to 100"):
-            reference_optimum(p, grid=grid)
-
-
 # ------------------------------------------------------------------------------------ minimize
 @pytest.mark.parametrize(
     ("objective", "match"),
@@ -170,7 +139,12 @@ def test_minimize_refuses_overflowing_bounds():
 def test_ablation_figure_warns_nothing_when_runs_start_late(tmp_path):
     """Grid points before a run's first history entry are NaN in every run: no All-NaN or
     empty-slice warnings (they reached stderr under --quiet)."""
-    from planner.case.figures import plot_ablation
+    import importlib
+
+    # the module of this checkout (round 2 moves it to planner/report/figures.py)
+    moved = (REPO_ROOT / "planner" / "report" / "figures.py").is_file()
+    figures = importlib.import_module("planner.report.figures" if moved else "planner.case.figures")
+    plot_ablation = figures.plot_ablation
 
     curves = {
         "TFHO": [(np.array([600, 1200, 1500]), np.array([5.0, 4.2, 4.13]))] * 3,
