@@ -7,8 +7,6 @@ import sys
 from pathlib import Path
 
 from planner._io import data_path, prepare_output_file, write_text_atomic
-from planner.kinematics.dh import load_dh
-from planner.kinematics.urdfgen import dh_to_urdf
 
 #: Suffixes of an existing file that ``-o`` may overwrite without ``--force``.
 URDF_SUFFIXES = (".urdf", ".xml")
@@ -41,6 +39,10 @@ def run(args: argparse.Namespace) -> int:
     """Read the DH table, write the URDF; return 0."""
     if args.output is not None:
         prepare_output_file(args.output, force=args.force, suffixes=URDF_SUFFIXES, what="--output")
+    # imported here: yourdfpy (trimesh) takes ~2 s to import, which every other subcommand skips
+    from planner.kinematics.dh import load_dh
+    from planner.kinematics.urdfgen import dh_to_urdf
+
     table = load_dh(args.dh)
     text = dh_to_urdf(table)
     if args.output is None:
