@@ -42,11 +42,12 @@ import os
 import platform
 import time
 from importlib.metadata import version as _version
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import PPoly
 
-from planner._io import REPO_ROOT, robots_dir, write_text_atomic
+from planner._io import robots_dir, write_text_atomic
 from planner._machine import cpu_model, nproc
 from planner.constraints.limits import JointLimits, check_feasibility
 from planner.objectives.time_penalty import VIOLATION_CAP as _VIOLATION_CAP
@@ -57,6 +58,9 @@ from planner.timing import (
 )
 from planner.trajectory.peaks import _cubic_candidates
 from planner.trajectory.poly353 import coefficients, solve_353_linear
+
+#: The repository this script belongs to (docs/ is written here, never site-packages).
+REPO = Path(__file__).resolve().parent.parent
 
 try:
     import tomllib
@@ -370,7 +374,7 @@ def _table(rows) -> str:
 def write_section(text: str, section: str | None = None) -> None:
     """Replace (or append) a section (default "Trajectory engine") of docs/performance.md."""
     SECTION_ = section or SECTION
-    path = REPO_ROOT / "docs" / "performance.md"
+    path = REPO / "docs" / "performance.md"
     old = path.read_text(encoding="utf-8") if path.exists() else "# Performance\n"
     lines = old.splitlines(keepends=True)
     start = next((i for i, ln in enumerate(lines) if ln.strip() == SECTION_), None)

@@ -24,7 +24,6 @@ from hypothesis import strategies as st
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 
 # ==================================================================================== feasibility
-trajectory = pytest.importorskip("planner.trajectory")
 
 _POINTS_PER_PIECE = 1501
 
@@ -230,7 +229,7 @@ def test_sample_refuses_an_absurd_step():
 
 
 # ==================================================================================== optimizers
-optimize = pytest.importorskip("planner.optimize")
+import planner.optimize as optimize  # noqa: E402
 
 
 class _Recorder:

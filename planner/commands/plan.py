@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+from planner._io import data_path, prepare_output_dir
 from planner.errors import InputError
 
 
@@ -28,15 +29,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--waypoints",
-        type=Path,
+        type=data_path,
         default=None,
-        help="waypoint TOML file (required unless the robot is an IRB 2600)",
+        help="waypoint TOML file (required unless the robot is an IRB 2600; robots/... paths "
+        "also resolve to the installed data)",
     )
     parser.add_argument(
         "--out",
         type=Path,
         default=None,
-        help="output folder (default out/irb2600 or out/<robot>); replaced whole",
+        help="output folder (default out/irb2600 or out/<robot>); replaced whole, so it must be "
+        "new, empty or an earlier planner output (see --force)",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace --out even if it is a non-empty folder the planner did not write",
     )
     parser.add_argument(
         "--method",
@@ -170,6 +178,9 @@ def _command_line() -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline; bad input raises (the CLI turns it into one line, exit 2)."""
     t_start = time.perf_counter()
+    # an explicit output folder is checked before anything is read or planned
+    if args.out is not None:
+        prepare_output_dir(args.out, force=getattr(args, "force", False))
     from planner.case import case_from_spec, load_paper_case, plan_case
     from planner.case.ablation import ABLATION_ALGORITHMS
     from planner.case.paper import PAPER_ROBOTS
@@ -228,6 +239,8 @@ def run(args: argparse.Namespace) -> int:
             robot = load_robot(spec.robot)
         case = case_from_spec(robot, spec, robot_name=robot.name)
         out = args.out or Path("out") / Path(robot.name).stem
+    if args.out is None:  # the default folder, checked before the planning starts
+        prepare_output_dir(out, force=getattr(args, "force", False))
     progress = _Progress(
         {
             "reference": case.n,

@@ -71,6 +71,10 @@ class JointLimits:
 
     def __post_init__(self) -> None:
         n = self.n
+        if n is not None and (
+            isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1
+        ):
+            raise InputError(f"n (number of joints) must be a positive integer, got {n!r}")
         for name in ("lower", "upper", "velocity", "acceleration", "jerk"):
             v = getattr(self, name)
             if n is None and v is not None and np.ndim(v) == 1:

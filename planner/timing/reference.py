@@ -266,7 +266,15 @@ def reference_optimum(
         segments, 100 above, where SLSQP runs first).
     """
     t0 = time.perf_counter()
-    for label, v, lo in (("seed", seed, 0), ("n_local", n_local, 1)):
+    for label, v, lo in (
+        ("seed", seed, 0),
+        ("n_local", n_local, 1),
+        ("n_sobol", n_sobol, 0),
+        ("de_maxiter", de_maxiter, 1),
+        ("local_iter", local_iter, 0),
+    ):
+        if v is None and label in ("n_sobol", "de_maxiter", "local_iter"):
+            continue
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise InputError(f"{label} must be an integer >= {lo}, got {v!r}")
     if not hasattr(problem, "constraints") or not hasattr(problem, "bounds"):
@@ -274,8 +282,6 @@ def reference_optimum(
     dim = int(problem.dim)
     if n_sobol is None:
         n_sobol = int(min(4096, 64 * 2 ** math.ceil(math.log2(max(dim, 1)))))
-    if isinstance(n_sobol, bool) or not isinstance(n_sobol, (int, np.integer)) or n_sobol < 0:
-        raise InputError(f"n_sobol must be an integer >= 0, got {n_sobol!r}")
     if global_search is None:
         global_search = dim <= GLOBAL_MAX_DIM
     if local_iter is None:
