@@ -14,7 +14,7 @@ their own, per joint).
 * ``N = 3``: two quartics (4-4), the same end and continuity conditions (10 x 10).
 * ``N = 2``: the rest-to-rest quintic ``x0 + (x1 - x0) (10 s^3 - 15 s^4 + 6 s^5)``, ``s = tau/d``.
 
-How it is solved (:func:`coefficients`, the hot path; see docs/method-n-waypoints.md):
+How it is solved (:func:`coefficients`, the hot path; see docs/method.md):
 
 1. The first cubic is fixed by its own four conditions, ``x0 + (x1 - x0) (tau / d1)^3``; it
    ends at knot 1 with velocity ``3 D1 / d1`` and acceleration ``6 D1 / d1^2`` (``D_p`` the
