@@ -5,17 +5,22 @@
 * :class:`ScaledTime` -- the same candidate evaluated at its smallest feasible uniform time
   scaling (closed form for velocity, acceleration, jerk and torque limits): same minimiser, no
   penalty cliff at the optimum.
+* :class:`IntegratedSquaredJerk`, :class:`PeakJerkRatio` -- smoothness (:mod:`planner.objectives.
+  jerk`): the integrated squared jerk and the peak jerk over its limit, exact for both families.
 """
 
 from __future__ import annotations
 
 from planner.objectives.base import OBJECTIVES, Objective, make_objective, penalty_base_for
+from planner.objectives.jerk import IntegratedSquaredJerk, PeakJerkRatio
 from planner.objectives.time_penalty import PenaltyTime
 from planner.objectives.time_scaled import SCALE_MARGIN, ScaledTime
 
 __all__ = [
     "OBJECTIVES",
+    "IntegratedSquaredJerk",
     "Objective",
+    "PeakJerkRatio",
     "PenaltyTime",
     "ScaledTime",
     "SCALE_MARGIN",

@@ -737,6 +737,18 @@ class JerkLimitedTrajectory:
         t = np.concatenate(pieces)
         return Samples(t, *(self.evaluate(t, o) for o in range(4)))
 
+    def phase_table(self) -> tuple[_Arr, _Arr, _Arr, _Arr, _Arr, _Arr]:
+        """The constant-jerk phases of every joint: ``(start, p0, v0, a0, jerk, length)``.
+
+        Each is an ``(n, K)`` copy, ``K = 11 (N - 1)`` phases per joint in time order (the
+        brake, main and accel phases of every segment; unused ones have length 0): phase ``i``
+        of joint ``j`` starts at global time ``start[j, i]`` (s) at position ``p0`` (rad),
+        velocity ``v0`` (rad/s), acceleration ``a0`` (rad/s^2) and lasts ``length`` (s) with
+        constant ``jerk`` (rad/s^3). What exact integrals and batched evaluation read.
+        """
+        return (self._S.copy(), self._P0.copy(), self._V0.copy(), self._A0.copy(),
+                self._J.copy(), self._dt.copy())  # fmt: skip
+
     # ---- peaks ----------------------------------------------------------------------------
     def _phase_extrema(self) -> tuple[_Arr, _Arr, _Arr, _Arr, _Arr]:
         """Per phase ``(n, K)``: position min / max, |velocity|, |acceleration|, |jerk| peaks."""

@@ -1,0 +1,175 @@
+"""``planner pareto``: the Pareto front of time / energy / smoothness and its knee, planned.
+
+With no ``--waypoints`` it uses the paper's IRB 2600 case (``--limits paper|datasheet``, as
+``planner plan``); with ``--waypoints FILE.toml`` any robot the planner loads (``--robot``,
+else the file's ``robot = ...``). Outputs (atomic, :mod:`planner.report.pareto_report`):
+front.csv, report.md, report.json, figures/front.png, figures/knee_joints.png, and the knee
+point's trajectory.csv and animation.html.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from planner.errors import InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``planner pareto``."""
+    parser.add_argument(
+        "--robot", default=None,
+        help="robot name or URDF file (default: the waypoint file's `robot`, or irb2600-paper "
+        "for the paper's case)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--waypoints", type=Path, default=None,
+        help="waypoint TOML file (default: the paper's IRB 2600 case)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--limits", choices=("paper", "datasheet"), default=None,
+        help="IRB 2600 case only: the paper's 80 deg/s (default) or the ABB datasheet speeds "
+        "with assumed acceleration/jerk limits",
+    )  # fmt: skip
+    parser.add_argument(
+        "--objectives", default="time,energy",
+        help="comma list of >= 2 of: time, energy (mechanical, J), thermal (integral of "
+        "torque^2), jerk (integrated squared jerk), peak-jerk (peak jerk / limit); default "
+        "time,energy",
+    )  # fmt: skip
+    parser.add_argument(
+        "--family", choices=("353", "jerk-limited"), default="353",
+        help="trajectory family: 353 (the 3-5-...-5-3 polynomials; decision = segment "
+        "durations; default) or jerk-limited (ruckig segments; decision = knot states)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--algorithm", default=None,
+        help="pymoo method: nsga2, nsga3, smsemoa (default: nsga2 for 2 objectives, nsga3 for 3+)",
+    )  # fmt: skip
+    parser.add_argument("--fes", type=int, default=5000,
+                        help="evaluations of each front (default 5000)")  # fmt: skip
+    parser.add_argument("--pop", type=int, default=50,
+                        help="pymoo population = most front points (default 50)")  # fmt: skip
+    parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    parser.add_argument(
+        "--weighted-sum", default="tfho",
+        help="our algorithms whose weighted-sum sweeps are compared at the same budget, comma "
+        "list (e.g. tfho,pso; 'none' for no comparison; default tfho)",
+    )  # fmt: skip
+    parser.add_argument("--ws-weights", type=int, default=10,
+                        help="weight vectors of each sweep (default 10)")  # fmt: skip
+    parser.add_argument("--ws-pop", type=int, default=20,
+                        help="population of each weighted-sum run (default 20)")  # fmt: skip
+    parser.add_argument(
+        "--ref-point", default=None,
+        help="reference point of the hypervolumes, one number per objective in its unit "
+        "(e.g. 12,400); default: the nadir of all fronts plus 10 %% of their range",
+    )  # fmt: skip
+    parser.add_argument(
+        "--no-torque-check", action="store_true",
+        help="do not limit the joint torques (default: the robot's effort limits when it has "
+        "inertias and effort limits)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--samples", type=int, default=16,
+        help="samples per piece of the energy and torque evaluation (default 16)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--out", type=Path, default=None,
+        help="output folder (default out/pareto-<case>); replaced whole",
+    )  # fmt: skip
+    parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines, no summary")
+
+
+def _case(args: argparse.Namespace):
+    """The planning case of the arguments (the paper's, or a task file's)."""
+    from planner.case import case_from_spec, load_paper_case
+    from planner.case.paper import PAPER_ROBOTS
+
+    if args.waypoints is None:
+        name = args.robot or ("irb2600" if args.limits == "datasheet" else "irb2600-paper")
+        if name not in PAPER_ROBOTS:
+            raise InputError(
+                f"--waypoints FILE.toml is required for robot {name!r} (only the IRB 2600 has a "
+                "built-in case)"
+            )
+        preset = args.limits or ("datasheet" if name == "irb2600" else "paper")
+        wanted = "irb2600-paper" if preset == "paper" else "irb2600"
+        if name != wanted:
+            raise InputError(
+                f"--limits {preset} plans the model {wanted!r}, not {name!r}; use --robot "
+                f"{wanted} or the other --limits"
+            )
+        return load_paper_case(preset)
+    if args.limits is not None:
+        raise InputError(
+            f"--limits applies to the built-in IRB 2600 case only; the limits of "
+            f"{args.waypoints} come from its [limits] table"
+        )
+    from planner.case.waypoints import load_waypoints
+    from planner.commands._common import load_robot
+
+    robot = load_robot(args.robot) if args.robot else None
+    spec = load_waypoints(args.waypoints)
+    if robot is None:
+        if spec.robot is None:
+            raise InputError(
+                f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in {args.waypoints}"
+            )
+        robot = load_robot(spec.robot)
+    return case_from_spec(robot, spec, robot_name=robot.name)
+
+
+def _summary(rd: dict, out: Path, wall: float) -> str:
+    objs = rd["objectives"]
+    kn = rd["knee"]
+    lines = [
+        f"front: {rd['front']['n_points']} points ({rd['settings']['algorithm']}, "
+        f"{rd['front']['nfev']:,} evaluations), hypervolume {rd['hypervolume']:.6g} at "
+        f"{[round(v, 6) for v in rd['ref_point']]}",
+    ]
+    for c in rd["comparison"][1:]:
+        r = c["pymoo_over_this"]
+        lines.append(
+            f"  {c['front']}: {c['n_points']} points, hypervolume {c['hypervolume']:.6g} "
+            f"(pymoo / this = {'inf' if r is None else f'{r:.3f}'})"
+        )
+    vals = ", ".join(f"{o['name']} {kn['objectives'][o['name']]:.6g} {o['unit']}" for o in objs)
+    lines.append(f"knee: point {kn['index']}: {vals}; {kn['total_s']:.4f} s")
+    lines.append(f"wrote {out} in {wall:.1f} s")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan the front and write the folder; bad input raises (one line, exit 2, by the CLI)."""
+    t_start = time.perf_counter()
+    from planner.case.pareto import parse_objectives, parse_ref_point, plan_pareto
+    from planner.commands.plan import _command_line
+
+    names = parse_objectives(args.objectives)  # bad names fail before any loading
+    ref = parse_ref_point(args.ref_point, len(names))
+    ws_text = args.weighted_sum.strip()
+    ws = () if ws_text.lower() in ("", "none") else tuple(ws_text.split(","))
+    if args.fes < 1:
+        raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
+    if args.pop < 4:
+        raise InputError(f"--pop must be >= 4, got {args.pop}")
+    case = _case(args)
+    out = args.out or Path("out") / f"pareto-{Path(case.name).stem}"
+    say = None if args.quiet else (lambda msg: print(f"planner pareto: {msg}", file=sys.stderr))
+    plan = plan_pareto(
+        case, names, family=args.family, algorithm=args.algorithm, max_fes=args.fes,
+        pop_size=args.pop, seed=args.seed, weighted_sum=ws, ws_weights=args.ws_weights,
+        ws_pop=args.ws_pop, ref_point=ref,
+        torque_limits=False if args.no_torque_check else None, samples_per_piece=args.samples,
+        progress=say,
+    )  # fmt: skip
+    from planner.report.pareto_report import write_pareto_outputs
+
+    rd = write_pareto_outputs(plan, out, command=_command_line(), animation=not args.no_animation)
+    if not args.quiet:
+        print(_summary(rd, out, time.perf_counter() - t_start))
+    return 0
