@@ -358,17 +358,19 @@ class PlanningProblem:
                 )
             self.bounds = self.problem.bounds.copy()
         if "peak-jerk" in self.names:
-            self._peak_jerk = PeakJerkRatio(lim.jerk if lim.jerk is not None else None)
             if lim.jerk is None:
                 raise InputError(
                     "the peak-jerk objective needs jerk limits; give [limits] jerk_* in the "
                     "task file (or use the jerk objective, the integrated squared jerk)"
                 )
             if family == "jerk-limited":
-                notes.append(
-                    "In the jerk-limited family every time-optimal ruckig segment drives some "
-                    "joint at its full jerk: the peak jerk ratio is 1 for (nearly) every point."
+                raise InputError(
+                    "the peak-jerk objective is 1 for every motion of the jerk-limited family "
+                    "(each time-optimal ruckig segment drives some joint at its full jerk), so "
+                    "it trades nothing off; use the jerk objective (integrated squared jerk) or "
+                    "--family 353"
                 )
+            self._peak_jerk = PeakJerkRatio(lim.jerk)
         self._isj = IntegratedSquaredJerk()
         needs_dyn = any(s.dynamics for s in self.specs)
         if torque_limits is False:
@@ -754,6 +756,15 @@ def plan_pareto(
     pp = PlanningProblem(case, objectives, family, torque_limits, samples_per_piece)
     k = pp.k
     ref = parse_ref_point(ref_point, k)
+    from planner.errors import OptimizerError
+    from planner.optimize import PARETO_ALGORITHMS
+
+    if algorithm is not None and algorithm not in PARETO_ALGORITHMS:
+        hint = " (that is a single-objective method: see --weighted-sum)" if (
+            algorithm in ALGORITHMS) else ""
+        raise OptimizerError(
+            f"unknown algorithm {algorithm!r}{hint}; expected one of {list(PARETO_ALGORITHMS)}"
+        )
     ws = [str(a).strip() for a in weighted_sum if str(a).strip()]
     bad = [a for a in ws if a not in ALGORITHMS]
     if bad:
