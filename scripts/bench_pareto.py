@@ -28,6 +28,20 @@ evaluations after which the run's hypervolume first reached 99 % of its final va
 true front). ``--write-docs`` writes the table into the "Benchmark" section of docs/pareto.md
 (between its ``bench_pareto`` markers). The host is shared: times are indicative; the load
 average is printed with them.
+
+``--planning`` benchmarks planning fronts instead (:func:`planner.case.pareto.plan_pareto`):
+time vs mechanical energy of the IRB 2600 paper case (3-5-3 durations, estimated inertias:
+ASSUMPTION) and of the 6-waypoint UR5 task (``robots/tasks/ur5_6.toml``; ``ur5-6-jl``: its
+jerk-limited family), pymoo with a population of ``--points`` beside the weighted sums of
+TFHO and PSO (``--ws-weights`` weight vectors, population ``--ws-pop``), all at the same
+budget ``--fes`` and one reference point per case and seed. It prints the time to the front
+(wall of the pymoo run), the front points, the hypervolume ratio pymoo / each weighted sum
+and the evaluations to 99 % of the final hypervolume. With ``--write-docs`` it writes that
+table into docs/performance.md (``bench_pareto_planning`` markers), the paper case's front
+into docs/pareto.md (``pareto_paper`` markers) and its figure to docs/pareto-irb2600.png::
+
+    python scripts/bench_pareto.py --planning [--fes 5000] [--points 50] [--seeds 3]
+        [--planning-cases paper,ur5-6,ur5-6-jl] [--ws-weights 10] [--ws-pop 20] [--write-docs]
 """
 
 from __future__ import annotations
@@ -216,16 +230,180 @@ def write_docs(text: str) -> None:
     write_text_atomic(path, new)
 
 
+PLANNING_CASES = ("paper", "ur5-6", "ur5-6-jl")
+
+
+def planning_case(name: str):
+    """``(Case, family, label)`` of a planning benchmark case."""
+    from planner.case import case_from_spec, load_paper_case
+    from planner.case.waypoints import load_waypoints
+    from planner.kinematics.robot import Robot
+
+    if name == "paper":
+        return load_paper_case("paper"), "353", "IRB 2600 paper case (3-5-3)"
+    spec = load_waypoints(REPO_ROOT / "robots" / "tasks" / "ur5_6.toml")
+    case = case_from_spec(Robot.load("ur5"), spec)
+    if name == "ur5-6":
+        return case, "353", "UR5, 6 waypoints (3-5-5-5-5-3)"
+    return case, "jerk-limited", "UR5, 6 waypoints (jerk-limited)"
+
+
+def run_planning(name: str, args) -> tuple[list[str], object, list[str]]:
+    """The table lines of one planning case, the seed-0 plan and the median hypervolume
+    ratios pymoo / each weighted sum."""
+    case, family, label = planning_case(name)
+    rows: dict[str, dict[str, list]] = {}
+    first = None
+    for s in range(args.seeds):
+        from planner.case.pareto import plan_pareto
+
+        plan = plan_pareto(
+            case, ("time", "energy"), family, max_fes=args.fes, pop_size=args.points, seed=s,
+            weighted_sum=("tfho", "pso"), ws_weights=args.ws_weights, ws_pop=args.ws_pop,
+            reference=s == 0,
+        )  # fmt: skip
+        if s == 0:
+            first = plan
+        base = plan.comparisons[0].hypervolume
+        for c in plan.comparisons:
+            r = rows.setdefault(c.label, {"wall": [], "points": [], "ratio": [], "to99": []})
+            r["wall"].append(c.wall_s)
+            r["points"].append(c.n_points)
+            r["ratio"].append(base / c.hypervolume if c.hypervolume > 0 else math.inf)
+            r["to99"].append(_to99(c.result))
+        print(f"  {name} seed {s}: " + ", ".join(
+            f"{c.label} {c.n_points} points HV {c.hypervolume:.5g} ({c.wall_s:.1f} s)"
+            for c in plan.comparisons), flush=True)  # fmt: skip
+    med = np.median
+    ratios = [f"{med(r['ratio']):.3f}" for r in list(rows.values())[1:]]
+    lines = [
+        f"**{label}** (time vs mechanical energy; {args.fes:,} evaluations per front, pymoo "
+        f"population {args.points}, weighted sums {args.ws_weights} weights x population "
+        f"{args.ws_pop}; median of {args.seeds} seed(s)):",
+        "",
+        "| front | wall (s) | front points | pymoo HV / this | evaluations to 99 % of final HV |",
+        "|---|---|---|---|---|",
+    ]
+    for i, (lab, r) in enumerate(rows.items()):
+        ratio = "-" if i == 0 else f"{med(r['ratio']):.3f}"
+        lines.append(f"| {lab} | {med(r['wall']):.1f} | {med(r['points']):.0f} | {ratio} | "
+                     f"{med(r['to99']):,.0f} |")  # fmt: skip
+    return lines, first, ratios
+
+
+def paper_section(plan) -> str:
+    """The paper case's front for docs/pareto.md: extremes, knee, hypervolumes."""
+    F = plan.front.F
+    kn = plan.knee
+    rows = [("fastest", int(np.argmin(F[:, 0]))), ("knee", kn.index),
+            ("least energy", int(np.argmin(F[:, 1])))]  # fmt: skip
+    lines = [
+        f"Front of {plan.front.n_points} points ({plan.algorithm}, {plan.max_fes:,} evaluations, "
+        f"seed {plan.seed}; torque check: {plan.torque_source}, ASSUMPTION):",
+        "",
+        "| point | total time (s) | mechanical energy (J) | segment durations (s) |",
+        "|---|---|---|---|",
+    ]
+    for what, i in rows:
+        d = " + ".join(f"{v:.3f}" for v in plan.segment_durations[i])
+        lines.append(f"| {what} | {F[i, 0]:.4f} | {F[i, 1]:.1f} | {d} |")
+    lines.append("")
+    if plan.time_optimum_s is not None:
+        lines.append(f"The minimum time under the paper's 80 deg/s is {plan.time_optimum_s:.4f} "
+                     "s (the reference solver).")  # fmt: skip
+    hv = ", ".join(f"{c.label} {c.hypervolume:.5g} ({c.n_points} points)"
+                   for c in plan.comparisons)  # fmt: skip
+    lines.append(f"Hypervolumes at the common reference point "
+                 f"{np.round(plan.ref_point, 3).tolist()} (s, J): {hv}.")  # fmt: skip
+    lines += ["", "![IRB 2600 paper case: time vs energy](pareto-irb2600.png)"]
+    return "\n".join(lines)
+
+
+def write_between(path: Path, key: str, text: str) -> None:
+    """Replace the text between ``<!-- key:start -->`` and ``<!-- key:end -->`` in ``path``."""
+    old = path.read_text(encoding="utf-8")
+    pat = re.compile(rf"(<!-- {key}:start -->\n).*?(<!-- {key}:end -->)", re.S)
+    if not pat.search(old):
+        raise SystemExit(f"{path.name} has no <!-- {key}:start/end --> markers")
+    new = pat.sub(lambda m: m.group(1) + text.strip() + "\n" + m.group(2), old, count=1)
+    write_text_atomic(path, new)
+
+
+def main_planning(args, p) -> int:
+    names = [c.strip() for c in args.planning_cases.split(",") if c.strip()]
+    bad = [c for c in names if c not in PLANNING_CASES]
+    if bad or not names:
+        p.error(f"--planning-cases: unknown {bad or names}; expected a comma list of "
+                f"{list(PLANNING_CASES)}")  # fmt: skip
+    la = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines: list[str] = []
+    paper = None
+    summary = []
+    try:
+        for name in names:
+            tab, plan, ratios = run_planning(name, args)
+            lines += tab + [""]
+            print("\n".join(tab) + "\n", flush=True)
+            summary.append(f"{name} {' / '.join(ratios)}")
+            if name == "paper":
+                paper = plan
+    except Exception as exc:  # one line, exit 2 (planner errors are ValueErrors)
+        if isinstance(exc, ValueError):
+            print(f"bench_pareto.py: error: {exc}", file=sys.stderr)
+            return 2
+        raise
+    lb = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    lines += [
+        "Hypervolume ratio pymoo / weighted-sum TFHO / weighted-sum PSO at the same budget: "
+        + "; ".join(summary) + ".",
+        "",
+        f"Measured by `python scripts/bench_pareto.py --planning --fes {args.fes} --points "
+        f"{args.points} --seeds {args.seeds} --planning-cases {','.join(names)} --ws-weights "
+        f"{args.ws_weights} --ws-pop {args.ws_pop}` on {cpu_model()} ({nproc()} CPUs, "
+        f"{platform.python_version()}), load average {la:.1f} -> {lb:.1f} (a shared host: "
+        "wall times are indicative).",
+    ]
+    print("\n".join(lines[-3:]))
+    if args.write_docs:
+        write_between(REPO_ROOT / "docs" / "performance.md", "bench_pareto_planning",
+                      "\n".join(lines))  # fmt: skip
+        print("\nwrote the Pareto planning section of docs/performance.md")
+        if paper is not None:
+            from planner.report.pareto_figures import plot_front
+
+            others = [(c.label, c.result) for c in paper.comparisons[1:] if c.n_points]
+            plot_front(paper.front, REPO_ROOT / "docs" / "pareto-irb2600.png",
+                       labels=[s.axis for s in paper.objectives], others=others,
+                       title=(f"IRB 2600 paper case (estimated inertias: ASSUMPTION): "
+                              f"{paper.max_fes:,} evaluations per front"))  # fmt: skip
+            write_between(REPO_ROOT / "docs" / "pareto.md", "pareto_paper", paper_section(paper))
+            print("wrote docs/pareto-irb2600.png and the paper case's front in docs/pareto.md")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = _Parser(prog="bench_pareto.py", description=__doc__.splitlines()[0])
-    p.add_argument("--fes", type=int, default=20000, help="evaluation budget per method")
+    p.add_argument("--fes", type=int, default=None,
+                   help="evaluation budget per method (default 20000; with --planning 5000)")
     p.add_argument("--points", type=int, default=50, help="population / weight vectors")
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--cases", default="zdt1,zdt2,dtlz2,bent")
     p.add_argument("--ws-pop", type=int, default=20, help="population of each weighted run")
     p.add_argument("--figures", type=Path, default=None, help="folder for one PNG per case")
     p.add_argument("--write-docs", action="store_true")
+    p.add_argument("--planning", action="store_true",
+                   help="benchmark planning fronts (the paper case, a UR5 task) instead")
+    p.add_argument("--planning-cases", default=",".join(PLANNING_CASES),
+                   help=f"with --planning: comma list of {list(PLANNING_CASES)}")
+    p.add_argument("--ws-weights", type=int, default=10,
+                   help="with --planning: weight vectors of each weighted-sum front")
     args = p.parse_args(argv)
+    if args.fes is None:
+        args.fes = 5000 if args.planning else 20000
+    if args.planning:
+        if args.seeds < 1 or args.points < 4 or args.ws_pop < 4 or args.ws_weights < 2:
+            p.error("--seeds must be >= 1, --points and --ws-pop >= 4, --ws-weights >= 2")
+        return main_planning(args, p)
     known = cases()
     names = [c.strip() for c in args.cases.split(",") if c.strip()]
     bad = [c for c in names if c not in known]
