@@ -229,6 +229,25 @@ def test_same_seed_same_bytes(case):
     assert c.front.F.tobytes() != a.front.F.tobytes()
 
 
+def test_problem_is_vectorised_and_marks_infeasible_rows(case):
+    for family in ("353", "jerk-limited"):
+        pp = PlanningProblem(case, "time,energy,jerk", family)
+        lo, hi = pp.bounds[:, 0], pp.bounds[:, 1]
+        X = lo + np.random.default_rng(4).random((8, pp.dim)) * (hi - lo)
+        if family == "353":
+            X[0] = lo  # 0.1 s segments: far beyond every limit
+        else:
+            X[0] = 1.0  # full velocity and acceleration at every knot: inadmissible
+        F, V = pp.evaluate(X)
+        assert V[0] > 0 and np.all(np.isinf(F[0]))
+        assert np.all((V > 0) == np.isinf(F).any(axis=1))
+        assert (V <= 0).sum() >= 2
+        for i in range(X.shape[0]):
+            Fi, Vi = pp.evaluate(X[i : i + 1])
+            np.testing.assert_allclose(Fi[0], F[i], rtol=1e-12)
+            assert Vi[0] == pytest.approx(V[i], rel=1e-12, abs=1e-15)
+
+
 # ------------------------------------------------------------------------------------------
 # The objectives on their own
 # ------------------------------------------------------------------------------------------
