@@ -26,6 +26,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "animate": ("animate", "export a planned trajectory as a self-contained Meshcat HTML file"),
     "simulate": ("simulate", "simulate a trajectory CSV under computed-torque control"),
     "export": ("export", "convert a trajectory CSV to a ROS 2 JointTrajectory (YAML or JSON)"),
+    "pareto": ("pareto", "plan the Pareto front of time, energy and smoothness, and its knee"),
 }
 
 
