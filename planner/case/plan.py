@@ -251,6 +251,7 @@ def plan_case(
     ablation_objective: str = "penalty",
     method: str | None = None,
     jerk_limited: bool = True,
+    per_joint: bool | None = None,
 ) -> PlanResult:
     """Run the stages of the module docstring on ``case``.
 
@@ -273,6 +274,9 @@ def plan_case(
         (ruckig segments through searched knot states; needs acceleration and jerk limits) or
         ``"auto"`` (jerk-limited when the case has acceleration and jerk limits, else 353);
         default ``case.method``.
+    per_joint: run every joint's own problem (the paper's Table 10) and the paper's
+        max-synchronisation (default: for the paper's case only; a task file plans the coupled
+        problem directly, which is never slower and n times cheaper).
     jerk_limited: also plan the jerk-limited family and ruckig stopping at every waypoint for
         the comparison (with the polynomial plan's own peak accelerations and jerks as limits
         when the case has none).
@@ -322,24 +326,28 @@ def plan_case(
     # the ablation depends on nothing but the case: start it now, it overlaps the other phases
     runner = AblationRunner(case, ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
     runner.start()
+    do_per_joint = (case.paper is not None) if per_joint is None else bool(per_joint)
+    wanted = set(range(n)) if do_per_joint else ({case.ablation_joint} if runs > 0 else set())
     try:
         joint_problems = [coupled_problem.joint_problem(j) for j in range(n)]
-        refs = []
-        for j in range(n):
-            refs.append(reference_optimum(joint_problems[j]))
+        refs: dict[int, Any] = {}
+        for j in sorted(wanted):
+            refs[j] = reference_optimum(joint_problems[j])
             if progress:
                 progress("reference", 1)
     except BaseException:
         runner.close()
         raise
-    r_ab = refs[case.ablation_joint]
-    runner.reference_optimum_s = float(r_ab.total_s) if r_ab.feasible else None
+    r_ab = refs.get(case.ablation_joint)
+    runner.reference_optimum_s = (
+        float(r_ab.total_s) if r_ab is not None and r_ab.feasible else None
+    )
     timings["reference"] = time.perf_counter() - t0
     ok = False
     try:
         res = _plan_phases(
             case, algorithm, max_fes, pop_size, seed, objective, progress, toppra, timings,
-            notes, coupled_problem, coupled_ref, joint_problems, refs, runner,
+            notes, coupled_problem, coupled_ref, joint_problems, refs, runner, do_per_joint,
         )  # fmt: skip
         _jerk_limited_phase(res, method, has_aj, jerk_limited, algorithm, seed, progress)
         res.pending_ablation = runner
@@ -366,8 +374,9 @@ def _plan_phases(
     coupled_problem: DurationProblem,
     coupled_ref: Any,
     joint_problems: list[DurationProblem],
-    refs: list[Any],
+    refs: dict[int, Any],
     runner: AblationRunner,
+    do_per_joint: bool,
 ) -> PlanResult:
     W = case.waypoints
     n = case.n
@@ -376,7 +385,7 @@ def _plan_phases(
     t0 = time.perf_counter()
     per_d = np.zeros((n, W.shape[0] - 1))
     fallback = []
-    for j in range(n):
+    for j in range(n) if do_per_joint else ():
         d, _ = _optimize(
             joint_problems[j], algorithm, pop_size, max_fes, _child_seed(seed, 1, j)
         )
@@ -390,17 +399,21 @@ def _plan_phases(
         per_d[j] = d
         if progress:
             progress("per_joint", 1)
-    per_joint = PerJointResult(
-        durations=per_d,
-        reference_totals=np.array([r.total_s for r in refs]),
-        reference_durations=np.array([r.durations for r in refs]),
-        fallback=tuple(fallback),
+    per_joint = (
+        PerJointResult(
+            durations=per_d,
+            reference_totals=np.array([refs[j].total_s for j in range(n)]),
+            reference_durations=np.array([refs[j].durations for j in range(n)]),
+            fallback=tuple(fallback),
+        )
+        if do_per_joint
+        else None
     )
     timings["per_joint"] = time.perf_counter() - t0
 
     # ---- synchronisation ------------------------------------------------------------------
     t0 = time.perf_counter()
-    sync_max = check_timing(case, per_d.max(axis=0))
+    sync_max = check_timing(case, per_d.max(axis=0)) if do_per_joint else None
     dc, _ = _optimize(coupled_problem, algorithm, pop_size, max_fes, _child_seed(seed, 2))
     opt_total = float(np.sum(dc))
     note = None

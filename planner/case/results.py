@@ -337,8 +337,8 @@ class PlanResult:
     seed: int
     max_fes: int
     pop_size: int
-    per_joint: PerJointResult
-    sync_max: TimingCheck
+    per_joint: PerJointResult | None
+    sync_max: TimingCheck | None
     coupled: TimingCheck
     manual: TimingCheck
     ablation: AblationResult

@@ -54,6 +54,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(ruckig segments through searched knot states) or auto (default: jerk-limited when "
         "acceleration and jerk limits are given, else 353; the paper's case: 353)",
     )
+    parser.add_argument(
+        "--per-joint",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="also solve every joint's own problem and the paper's max-synchronisation "
+        "(default: for the paper's case only)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     parser.add_argument(
         "--limits",
@@ -126,33 +133,37 @@ class _Progress:
 def _summary(rd: dict, out: Path, wall: float) -> str:
     lines = []
     pj = rd["per_joint"]
-    n_seg = len(pj["durations_s"][0])
+    n_seg = len(rd["synchronized_coupled"]["durations_s"])
     show = n_seg <= 6
-    segs = "".join(f" {'t' + str(i + 1):>8}" for i in range(n_seg)) if show else ""
-    lines.append(f"{'joint':>5}{segs} {'total':>8} {'ref.opt':>8}")
-    for j, (d, ref) in enumerate(zip(pj["durations_s"], pj["reference_optimum_s"], strict=True)):
-        cells = "".join(f" {v:8.4f}" for v in d) if show else ""
-        lines.append(f"{j + 1:>5}{cells} {sum(d):8.4f} {ref:8.4f}")
+    if pj is not None:
+        segs = "".join(f" {'t' + str(i + 1):>8}" for i in range(n_seg)) if show else ""
+        lines.append(f"{'joint':>5}{segs} {'total':>8} {'ref.opt':>8}")
+        for j, (d, ref) in enumerate(
+            zip(pj["durations_s"], pj["reference_optimum_s"], strict=True)
+        ):
+            cells = "".join(f" {v:8.4f}" for v in d) if show else ""
+            lines.append(f"{j + 1:>5}{cells} {sum(d):8.4f} {ref:8.4f}")
     for key, label in (
         ("synchronized_max", "max-sync"),
         ("synchronized_coupled", "coupled"),
         ("manual", "manual"),
     ):
         s = rd[key]
+        if s is None:
+            continue
         d = s["durations_s"]
         terms = " + ".join(f"{v:.4f}" for v in d) if show else f"{len(d)} segments"
         lines.append(
             f"{label:>8}: {terms} = {s['total_s']:.4f} s "
             f"({'feasible' if s['feasible'] else 'INFEASIBLE'})"
         )
-    lines.append(f"    plan: {rd['plan_total_s']:.4f} s, planned by {rd.get('planned_by')}")
+    lines.append(
+        f"    plan: {rd['plan']} {rd['plan_total_s']:.4f} s ({rd.get('method_reason')}); "
+        f"polynomial timing from {rd.get('planned_by')}"
+    )
     lines.append(f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} %")
-    tp = rd["toppra"]
-    if tp.get("same_path_total_s") is not None:
-        lines.append(
-            f"TOPP-RA: same path {tp['same_path_total_s']:.4f} s, cubic spline "
-            f"{tp['spline_path_total_s']:.4f} s"
-        )
+    for c in rd.get("comparison", [])[1:]:
+        lines.append(f"{c['label']}: {c['total_s']:.4f} s")
     ab = rd["ablation"]
     if ab["runs"]:
         stats = ", ".join(
@@ -259,6 +270,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             objective=args.objective,
             method=args.method,
+            per_joint=args.per_joint,
             ablation_objective=args.ablation_objective,
             n_jobs=args.jobs,
             progress=progress,

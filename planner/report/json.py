@@ -195,14 +195,16 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
             "box_s": [case.lower, case.upper],
             "box_per_segment_s": case.bounds.tolist(),
         },
-        "per_joint": {
+        "per_joint": None
+        if pj is None
+        else {
             "durations_s": pj.durations.tolist(),
             "totals_s": pj.totals.tolist(),
             "reference_optimum_s": pj.reference_totals.tolist(),
             "reference_durations_s": pj.reference_durations.tolist(),
             "gap_to_reference_s": (pj.totals - pj.reference_totals).tolist(),
         },
-        "synchronized_max": timing_dict(res.sync_max),
+        "synchronized_max": None if res.sync_max is None else timing_dict(res.sync_max),
         "synchronized_coupled": timing_dict(res.coupled),
         "manual": timing_dict(res.manual),
         "toppra": _toppra(res),

@@ -192,6 +192,8 @@ def section_per_joint(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     case = res.case
     p = case.paper
     pj = res.per_joint
+    if pj is None:
+        return []
     n_seg = case.n_points - 1
     L = ["", "## Per-joint minimum times" + (" (Table 10)" if p else ""), ""]
     hdr = ["joint"] + _seg_header(n_seg) + ["total", "reference optimum", "gap"]
@@ -274,10 +276,12 @@ def section_sync(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     rows = []
     for label, tc, paper_val in (
         ("max per segment (the paper's)", sm, p.total_s if p else None),
-        ("coupled (the plan)", sc, None),
+        ("coupled (the polynomial plan)", sc, None),
         ("coupled, reference optimum", ref, None),
         ("manual", man, p.manual_total_s if p else None),
     ):
+        if tc is None:  # no per-joint phase: no max-synchronisation
+            continue
         r = [label] + _seg_cells(tc.durations) + [
             f"{tc.total_s:.4f}",
             "yes" if tc.feasible else "NO",
@@ -293,15 +297,20 @@ def section_sync(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         f"s; the plan {sc.total_s:.6f} s, gap {sc.gap_to_reference_s:+.1e} s).",
     ]
     red = rd["reduction_vs_manual_percent"]
-    red_max = 100.0 * (man.total_s - sm.total_s) / man.total_s
+    red_max = None if sm is None else 100.0 * (man.total_s - sm.total_s) / man.total_s
     L += [
         "",
-        f"Reduction against the manual {man.total_s:.2f} s: {red:.2f} % with the coupled plan, "
-        f"{red_max:.2f} % with the max-synchronised timing"
+        f"Reduction against the manual {man.total_s:.2f} s: {red:.2f} % with the plan"
+        + ("" if red_max is None else f", {red_max:.2f} % with the max-synchronised timing")
         + (f" (paper: -{p.reduction_percent:.2f} %, {p.total_s:.2f} s)." if p else "."),
     ]
     L.append("")
-    if not sm.feasible:
+    if sm is None:
+        L.append(
+            "No per-joint phase (a task file; `--per-joint` adds it): the coupled problem is "
+            "solved directly, which is never slower than the paper's max-synchronisation."
+        )
+    elif not sm.feasible:
         L.append(
             "The max-synchronised timing violates a limit for some joint (a longer segment can "
             "raise another joint's peak): it is not a valid plan; the coupled one is."
@@ -320,7 +329,7 @@ def section_sync(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         L.append(f"The max-synchronised timing passes the exact re-check for every joint; {rel}.")
     if sc.binding:
         L += ["", "Binding at the plan: " + "; ".join(sc.binding) + "."]
-    if p is not None and p.table10_s.shape[1] == n_seg:
+    if p is not None and sm is not None and p.table10_s.shape[1] == n_seg:
         mx = float(p.table10_s.max(axis=0).sum())
         L += [
             "",
