@@ -34,7 +34,7 @@ def _strip_timings(obj):
             k: _strip_timings(v)
             for k, v in obj.items()
             if not (
-                k in ("timings_s", "command", "elapsed_s", "compute_s")
+                k in ("timings_s", "command", "elapsed_s", "compute_s", "cpu_s", "wall_s")
                 or "wall" in k
                 or k.endswith("_seconds")
             )

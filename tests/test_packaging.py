@@ -102,7 +102,8 @@ def installed(tmp_path_factory) -> dict[str, Path]:
                    check=True, timeout=300)
     py = venv / "bin" / "python"
     r = subprocess.run(
-        [str(py), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)],
+        [str(py), "-m", "pip", "install", "-q", "--no-deps", "--no-index", "--ignore-installed",
+         str(wheel)],
         capture_output=True, text=True, timeout=600,
     )
     assert r.returncode == 0, r.stderr[-3000:]

@@ -116,6 +116,7 @@ _ROUND1_TOLERANCES = (
     ("synchronized_coupled/", 0.0, 5e-6),
     ("per_joint/reference_", 0.0, 5e-6),
     ("per_joint/gap_to_reference_s", 0.0, 1e-8),
+    ("ablation/reference_optimum_s", 0.0, 1e-8),
     ("toppra/", 1e-4, 0.0),
     ("checks/max_knot_error_rad", 0.0, 1e-12),
     ("checks/", 1e-6, 0.0),

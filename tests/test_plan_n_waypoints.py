@@ -97,13 +97,21 @@ def test_many_waypoints_through_the_cli(tmp_path, task, robot, n_points):
     assert f"{n_points} waypoints" in md
 
 
+def _short_second_row(text: str) -> str:
+    """The task text with its second waypoint row cut to 3 values."""
+    lines = text.splitlines()
+    rows = [i for i, ln in enumerate(lines) if ln.strip().startswith("[") and "," in ln]
+    i = rows[1]
+    lines[i] = "  [" + ", ".join(lines[i].strip(" [],").split(",")[:3]) + "],"
+    return "\n".join(lines) + "\n"
+
+
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
         (lambda t: t.split("joints_deg = [")[0] + "joints_deg = [[0, 0, 0, 0, 0, 0]]\n\n[limits]\n"
          "velocity_deg_s = 90.0\n", "at least 2 waypoints"),
-        (lambda t: t.replace("[29.248, -111.737, 117.225, -138.797, -42.694, -41.628]",
-                             "[29.248, -111.737, 117.225]"), "row 2 has 3 values"),
+        (lambda t: _short_second_row(t), "row 2 has 3 values"),
         (lambda t: t + "\n[search]\nmanual_durations_s = [4.0, 4.0]\n", "6 waypoints need 5"),
     ],
     ids=["one waypoint", "short row", "manual durations count"],
