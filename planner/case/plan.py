@@ -153,6 +153,7 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         if spec.manual_durations is None
         else np.asarray(spec.manual_durations, dtype=float)
     )
+    torque, torque_source = _spec_torque(robot, spec)
     case = Case(
         name=spec.name or robot.name,
         robot=robot,
@@ -167,9 +168,28 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         notes=notes,
         method=spec.method,
         source=spec.source,
+        torque_limits=torque,
+        torque_source=torque_source,
     )
+    if torque is not None:
+        from planner.case.torque import check_torque_waypoints
+
+        check_torque_waypoints(case)
     case.timings["ik"] = time.perf_counter() - t0
     return case
+
+
+def _spec_torque(robot: Any, spec: WaypointSpec) -> tuple[np.ndarray | None, str]:
+    """The task file's torque limits (``[limits] torque_nm`` / ``torque = "robot"``)."""
+    if spec.torque is None:
+        return None, ""
+    from planner.case.torque import resolve_torque_limits
+
+    value = spec.torque if isinstance(spec.torque, str) else spec.torque_array(int(robot.nq))
+    where = "[limits] torque_nm of the task file"
+    if isinstance(value, str):
+        where = '[limits] torque = "robot" of the task file'
+    return resolve_torque_limits(robot, value, where)
 
 
 # ------------------------------------------------------------------------------------------
@@ -251,6 +271,9 @@ def plan_case(
     ablation_objective: str = "penalty",
     method: str | None = None,
     jerk_limited: bool = True,
+    dynamics: bool | None = None,
+    closed_loop: bool | None = None,
+    closed_loop_model_error: float = 0.0,
 ) -> PlanResult:
     """Run the stages of the module docstring on ``case``.
 
@@ -276,6 +299,13 @@ def plan_case(
     jerk_limited: also plan the jerk-limited family and ruckig stopping at every waypoint for
         the comparison (with the polynomial plan's own peak accelerations and jerks as limits
         when the case has none).
+    dynamics: compute torques and energy of every plan of the comparison
+        (:mod:`planner.case.dynamics`; default: when the robot has inertias).
+    closed_loop: simulate the plans under the same controller (default: when the robot has
+        inertias and the motions are short enough, see :mod:`planner.case.dynamics`).
+    closed_loop_model_error: the controller's masses and inertias x (1 + e) in that simulation.
+
+    With ``case.torque_limits`` the plans keep those torque limits (:mod:`planner.case.torque`).
 
     Raises
     ------
@@ -289,6 +319,9 @@ def plan_case(
     for label, value in (("objective", objective), ("ablation_objective", ablation_objective)):
         if value not in OBJECTIVES:
             raise InputError(f"{label} must be one of {OBJECTIVES}, got {value!r}")
+    e = closed_loop_model_error
+    if isinstance(e, bool) or not isinstance(e, (int, float)) or not (-1 < e <= 10):
+        raise InputError(f"closed_loop_model_error must be a number in (-1, 10], got {e!r}")
     method = case.method if method is None else method
     if method not in METHODS:
         raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -319,11 +352,20 @@ def plan_case(
             coupled_ref.least_violating,
             list(coupled_ref.binding),
         )
+    kinematic_problem, torque_ctx = coupled_problem, None
+    if case.torque_limits is not None:
+        from planner.case.torque import torque_setup
+
+        t1 = time.perf_counter()
+        torque_ctx, coupled_problem, coupled_ref = torque_setup(
+            case, kinematic_problem, coupled_ref, objective
+        )
+        timings["torque_reference"] = time.perf_counter() - t1
     # the ablation depends on nothing but the case: start it now, it overlaps the other phases
     runner = AblationRunner(case, ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
     runner.start()
     try:
-        joint_problems = [coupled_problem.joint_problem(j) for j in range(n)]
+        joint_problems = [kinematic_problem.joint_problem(j) for j in range(n)]
         refs = []
         for j in range(n):
             refs.append(reference_optimum(joint_problems[j]))
@@ -339,9 +381,16 @@ def plan_case(
     try:
         res = _plan_phases(
             case, algorithm, max_fes, pop_size, seed, objective, progress, toppra, timings,
-            notes, coupled_problem, coupled_ref, joint_problems, refs, runner,
+            notes, coupled_problem, coupled_ref, joint_problems, refs, runner, torque_ctx,
         )  # fmt: skip
-        _jerk_limited_phase(res, method, has_aj, jerk_limited, algorithm, seed, progress)
+        _jerk_limited_phase(
+            res, method, has_aj, jerk_limited, algorithm, seed, progress, torque_ctx
+        )
+        if torque_ctx is not None:
+            from planner.case.torque import finish_torque
+
+            finish_torque(res, torque_ctx, toppra)
+        _dynamics_phase(res, dynamics, closed_loop, closed_loop_model_error)
         res.pending_ablation = runner
         if not defer_ablation:
             res.finish_ablation(progress)
@@ -368,6 +417,7 @@ def _plan_phases(
     joint_problems: list[DurationProblem],
     refs: list[Any],
     runner: AblationRunner,
+    torque_ctx: Any = None,
 ) -> PlanResult:
     W = case.waypoints
     n = case.n
@@ -415,6 +465,8 @@ def _plan_phases(
             dc, planned_by = dp, f"{algorithm} + local polish (SLSQP)"
         if coupled_ref.total_s < dc.sum():
             dc, planned_by = coupled_ref.durations.copy(), "reference solver (shorter)"
+    if torque_ctx is not None:
+        dc, planned_by = torque_ctx.finish(coupled_problem, dc, planned_by)
     if note:
         notes.append(note)
     coupled = check_timing(
@@ -500,9 +552,10 @@ def _jerk_limited_phase(
     algorithm: str,
     seed: int,
     progress: Progress | None,
+    torque_ctx: Any = None,
 ) -> None:
-    """Plan the jerk-limited family and the stop-at-every-waypoint baseline, choose the plan,
-    fill the comparison."""
+    """Plan the jerk-limited family and the stop-at-every-waypoint baseline (slowed down onto
+    the torque limits when there are any), choose the plan, fill the comparison."""
     case = res.case
     want_jl = method == "jerk-limited" or (method == "auto" and has_aj)
     if enabled or want_jl:
@@ -529,6 +582,10 @@ def _jerk_limited_phase(
         res.timings["ruckig_stop"] = time.perf_counter() - t0
         if progress:
             progress("jerk_limited", 1)
+    if torque_ctx is not None:
+        t0 = time.perf_counter()
+        torque_ctx.slow_jerk_limited(res)
+        res.timings["torque_slow_down"] = time.perf_counter() - t0
     if want_jl and res.jerk_limited is not None:
         res.trajectory = res.jerk_limited.trajectory
         res.samples = _samples(case, res.trajectory)
@@ -547,6 +604,18 @@ def _jerk_limited_phase(
             "needs both), so the polynomial family plans"
         )
     res.comparison = _comparison(res, res.timings)
+
+
+def _dynamics_phase(
+    res: PlanResult, dynamics: bool | None, closed_loop: bool | None, model_error: float
+) -> None:
+    """Torques, energy and (optionally) closed-loop tracking of every plan
+    (:mod:`planner.case.dynamics`); skipped for a robot without inertias (the report says so)."""
+    from planner.case.dynamics import dynamics_report
+
+    t0 = time.perf_counter()
+    res.dynamics = dynamics_report(res, dynamics, closed_loop, model_error)
+    res.timings["dynamics"] = time.perf_counter() - t0
 
 
 def _toppra(case: Case, traj: Any) -> ToppraComparison:

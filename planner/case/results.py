@@ -111,6 +111,8 @@ class Case:
     waypoints_paper_convention: ``(N, n)`` the same points in the paper's joint convention
         (datasheet preset only).
     method: the trajectory family asked for (``"auto"``, ``"353"``, ``"jerk-limited"``).
+    torque_limits: ``(n,)`` N m when the plan must keep torque limits, else ``None``;
+        torque_source says where they come from (:mod:`planner.case.torque`).
     """
 
     name: str
@@ -130,6 +132,8 @@ class Case:
     waypoints_paper_convention: _Arr | None = None
     method: str = "auto"
     source: str = ""
+    torque_limits: _Arr | None = None
+    torque_source: str = ""
 
     @property
     def n(self) -> int:
@@ -328,7 +332,9 @@ class PlanResult:
     :class:`planner.timing.knot_states.JerkLimitedPlan` (or ``None``), ``ruckig_stop`` ruckig
     stopping at every waypoint, both under ``jerk_limits`` (``jerk_limits_source`` says where
     their acceleration and jerk limits came from); ``method_reason`` why the plan's family was
-    chosen.
+    chosen. ``torque``: the torque-limited planning (:class:`planner.case.torque.TorquePlan`,
+    ``None`` without torque limits); ``dynamics``: torques, energy and closed-loop tracking of
+    every plan (:class:`planner.case.dynamics.DynamicsReport`, ``None`` when not computed).
     """
 
     case: Case
@@ -356,6 +362,8 @@ class PlanResult:
     jerk_limits: JointLimits | None = None
     jerk_limits_source: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
+    torque: Any = None
+    dynamics: Any = None
     #: the ablation still running (``plan_case(..., defer_ablation=True)``), else ``None``
     pending_ablation: Any = field(default=None, repr=False)
 

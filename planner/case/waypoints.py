@@ -25,6 +25,9 @@ both ends. Format (every key is checked; an unknown key or a bad value raises
     velocity_rad_s = 1.0            # or velocity_deg_s
     acceleration_rad_s2 = 5.0       # optional, or acceleration_deg_s2
     jerk_rad_s3 = 50.0              # optional, or jerk_deg_s3
+    torque_nm = [150, 150, 150, 28, 28, 28]   # optional torque limits (N m; uniform or per
+                                    # joint), or torque = "robot": the robot's effort limits
+                                    # (URDF / DH file); absent: no torque limit (docs/dynamics.md)
 
     [search]                        # optional
     lower_s = 0.1                   # box for every segment duration (s), default 0.1
@@ -73,6 +76,8 @@ _LIMIT_KEYS = {
     "jerk_deg_s3": ("jerk", math.pi / 180.0),
 }
 _SEARCH_KEYS = {"lower_s", "upper_s", "manual_durations_s"}
+#: ``[limits] torque = ...`` values (besides ``torque_nm``): the robot's own effort limits.
+TORQUE_FROM_ROBOT = "robot"
 
 
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
@@ -113,6 +118,8 @@ class WaypointSpec:
     lower, upper: search box of every segment duration (s); ``upper`` is ``None`` when the
         file does not set it (the planner's default box then grows with the joint distance).
     manual_durations: ``(N-1,)`` s.
+    torque: torque limits (N m): per joint ``(nq,)``, a uniform scalar, ``"robot"`` (the
+        robot's effort limits) or ``None`` (no torque limit).
     method: ``"auto"``, ``"353"`` or ``"jerk-limited"``.
     source: the file it came from (or ``"<string>"``).
     """
@@ -132,6 +139,7 @@ class WaypointSpec:
     manual_durations: np.ndarray | None = None
     method: str = "auto"
     source: str = "<string>"
+    torque: np.ndarray | float | str | None = None
 
     @property
     def n_points(self) -> int:
@@ -157,6 +165,20 @@ class WaypointSpec:
                 )
             out[key] = arr
         return out
+
+    def torque_array(self, nq: int) -> np.ndarray | None:
+        """The numeric torque limits as ``(nq,)`` N m (``None`` when absent or ``"robot"``)."""
+        if self.torque is None or isinstance(self.torque, str):
+            return None
+        arr = np.asarray(self.torque, dtype=float)
+        if arr.ndim == 0:
+            return np.full(nq, float(arr))
+        if arr.shape != (nq,):
+            raise FileFormatError(
+                f"{self.source}: [limits] torque_nm has {arr.shape[0]} values; the robot has "
+                f"{nq} joints (give {nq} values or one uniform number)"
+            )
+        return arr
 
 
 #: Largest waypoint file read (bytes): a 1000 x 64 table is about 1 MB.
@@ -234,6 +256,25 @@ def _limit(src: str, name: str, value: object) -> np.ndarray | float:
     if np.any(arr <= 0):
         raise _fail(src, f"[limits] {name}", f"every value must be > 0, got {arr.tolist()}")
     return arr
+
+
+def _torque(src: str, lim: dict) -> np.ndarray | float | str | None:
+    """``[limits] torque_nm`` (N m, number or list) or ``torque = "robot"``, or ``None``."""
+    if "torque_nm" in lim and "torque" in lim:
+        raise _fail(src, "[limits]", "give at most one of torque_nm, torque")
+    if "torque" in lim:
+        v = lim["torque"]
+        if v != TORQUE_FROM_ROBOT:
+            raise _fail(
+                src,
+                "[limits] torque",
+                f'expected "{TORQUE_FROM_ROBOT}" (the robot\'s effort limits), got {v!r}; give '
+                "numbers as torque_nm",
+            )
+        return TORQUE_FROM_ROBOT
+    if "torque_nm" in lim:
+        return _limit(src, "torque_nm", lim["torque_nm"])
+    return None
 
 
 def _check_keys(src: str, table: str, data: dict, allowed: set[str]) -> None:
@@ -346,7 +387,7 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
     lim = data.get("limits")
     if not isinstance(lim, dict):
         raise _fail(src, "[limits]", "missing table (velocity_rad_s or velocity_deg_s required)")
-    _check_keys(src, "[limits]", lim, set(_LIMIT_KEYS))
+    _check_keys(src, "[limits]", lim, set(_LIMIT_KEYS) | {"torque_nm", "torque"})
     for kind in ("velocity", "acceleration", "jerk"):
         keys = [k for k, (what, _) in _LIMIT_KEYS.items() if what == kind and k in lim]
         if len(keys) > 1:
@@ -358,6 +399,7 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
         k = keys[0]
         val = _limit(src, k, lim[k])
         spec_kw[kind] = val * _LIMIT_KEYS[k][1]
+    spec_kw["torque"] = _torque(src, lim)
 
     search = data.get("search", {})
     if not isinstance(search, dict):

@@ -81,6 +81,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--jobs", type=int, default=2, help="processes for the ablation (default 2)"
     )
+    parser.add_argument(
+        "--torque-limits",
+        choices=("file", "robot", "off"),
+        default="file",
+        help="torque limits of the plan: file (default: the task file's [limits] torque_nm or "
+        "torque = \"robot\"; none for the paper's case), robot (the robot's effort limits "
+        "from its URDF / DH file) or off",
+    )
+    loop = parser.add_mutually_exclusive_group()
+    loop.add_argument(
+        "--closed-loop",
+        dest="closed_loop",
+        action="store_const",
+        const=True,
+        default=None,
+        help="simulate the plans in closed loop for the report (default: when the robot has "
+        "inertias and the motions last at most 40 s in all)",
+    )
+    loop.add_argument(
+        "--no-closed-loop", dest="closed_loop", action="store_const", const=False,
+        help="do not simulate the plans",
+    )  # fmt: skip
+    parser.add_argument(
+        "--closed-loop-model-error",
+        type=float,
+        default=0.0,
+        help="model error of the closed-loop controller: its masses and inertias x (1 + E) "
+        "(default 0)",
+    )
     parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
     parser.add_argument("--quiet", action="store_true", help="no progress bars, no summary")
 
@@ -145,6 +174,13 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
             f"TOPP-RA: same path {tp['same_path_total_s']:.4f} s, cubic spline "
             f"{tp['spline_path_total_s']:.4f} s"
         )
+    tq = rd.get("torque")
+    if tq:
+        lines.append(
+            f" torque: {'binding' if tq['binds'] else 'not binding'}, plan {tq['total_s']:.4f} s "
+            f"(kinematic {tq['kinematic_total_s']:.4f} s), dense check "
+            f"{tq['check']['max_ratio']:.4f} x limit"
+        )
     ab = rd["ablation"]
     if ab["runs"]:
         stats = ", ".join(
@@ -182,6 +218,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--runs must be >= 0, got {args.runs}")
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
+    e = args.closed_loop_model_error
+    if not (-1.0 < e <= 10.0):
+        raise InputError(f"--closed-loop-model-error must be in (-1, 10], got {e!r}")
     if args.waypoints is None:
         robot_name = args.robot or (
             "irb2600" if args.limits == "datasheet" else "irb2600-paper"
@@ -228,6 +267,9 @@ def run(args: argparse.Namespace) -> int:
             robot = load_robot(spec.robot)
         case = case_from_spec(robot, spec, robot_name=robot.name)
         out = args.out or Path("out") / Path(robot.name).stem
+    from planner.case.torque import apply_torque_mode
+
+    apply_torque_mode(case, args.torque_limits)
     progress = _Progress(
         {
             "reference": case.n,
@@ -246,6 +288,8 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             objective=args.objective,
             method=args.method,
+            closed_loop=args.closed_loop,
+            closed_loop_model_error=args.closed_loop_model_error,
             ablation_objective=args.ablation_objective,
             n_jobs=args.jobs,
             progress=progress,

@@ -6,7 +6,9 @@ per joint, and, when slowing the motion down uniformly can repair it, the smalle
 factor. :class:`ConstraintSet` combines them for the timing problems.
 
 Kinds: :class:`PositionLimit` (joint ranges), :class:`VelocityLimit`,
-:class:`AccelerationLimit`, :class:`JerkLimit`; torque and clearance follow the same contract.
+:class:`AccelerationLimit`, :class:`JerkLimit`, :class:`TorqueLimit` (torque.py: RNEA on samples
+per piece, imported on first use so that Pinocchio loads only when needed); clearance follows the
+same contract.
 """
 
 from __future__ import annotations
@@ -36,4 +38,13 @@ __all__ = [
     "VelocityLimit",
     "AccelerationLimit",
     "JerkLimit",
+    "TorqueLimit",
 ]
+
+
+def __getattr__(name: str):
+    if name == "TorqueLimit":
+        from planner.constraints.torque import TorqueLimit
+
+        return TorqueLimit
+    raise AttributeError(f"module 'planner.constraints' has no attribute {name!r}")

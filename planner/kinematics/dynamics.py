@@ -11,10 +11,16 @@ Coriolis/centrifugal torques are both quadratic in (qd, qdd), so
 
 where ``g`` is the gravity torque, which does not change. :func:`min_time_scale_for_torque`
 solves ``|tau_k| <= limit`` for the smallest ``k`` in closed form.
+
+Batches: :func:`joint_torques` and :func:`gravity_torques` evaluate all samples in one call of
+Pinocchio's C++ batch RNEA (``pinocchio.rneaInParallel`` with ONE thread: no Python loop per
+sample, the same numbers as ``pinocchio.rnea``); :func:`torque_rates` gives ``dtau/dt`` and
+``dg/dt`` of sampled trajectories (a directional difference of RNEA along the motion).
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,7 +39,15 @@ __all__ = [
     "peak_torque_rate",
     "scaled_torque",
     "thermal_proxy",
+    "torque_rates",
+    "RATE_STEP",
 ]
+
+#: Time step (s) of the directional difference in :func:`torque_rates`.
+RATE_STEP = 1e-6
+#: Fewest samples for which the C++ batch call is used (below: ``pinocchio.rnea`` per sample).
+_BATCH_MIN = 4
+_LOCAL = threading.local()
 
 
 def _joint_array(x: ArrayLike, n: int | None, name: str) -> NDArray[np.float64]:
@@ -46,8 +60,48 @@ def _joint_array(x: ArrayLike, n: int | None, name: str) -> NDArray[np.float64]:
     return a
 
 
+def _pool(model: Any) -> Any:
+    """A one-model ``pinocchio.ModelPool`` of ``model``, cached per thread (a pool's data must
+    not be shared between threads)."""
+    import pinocchio as pin
+
+    cache = getattr(_LOCAL, "pools", None)
+    if cache is None:
+        cache = _LOCAL.pools = {}
+    hit = cache.get(id(model))
+    if hit is None or hit[0] is not model:
+        if len(cache) >= 8:
+            cache.clear()
+        hit = (model, pin.ModelPool(model, 1))
+        cache[id(model)] = hit
+    return hit[1]
+
+
+def _rnea_rows(robot: Any, Q: NDArray, V: NDArray | None, A: NDArray | None) -> NDArray:
+    """RNEA of ``(m, n)`` rows (``V``, ``A`` None: gravity only), one C++ call."""
+    import pinocchio as pin
+
+    m, n = Q.shape
+    if V is None:
+        V = A = np.zeros((m, n))
+    if m < _BATCH_MIN:
+        data = robot.model.createData()
+        out = np.empty((m, n))
+        for k in range(m):
+            out[k] = pin.rnea(robot.model, data, Q[k], V[k], A[k])
+        return out
+    res = pin.rneaInParallel(
+        1, _pool(robot.model), np.ascontiguousarray(Q.T), np.ascontiguousarray(V.T),
+        np.ascontiguousarray(A.T),
+    )  # fmt: skip
+    return np.asarray(res).T
+
+
 def joint_torques(robot: Any, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
     """Inverse dynamics (RNEA) of sampled states: ``(..., n)`` each -> torques ``(..., n)`` N m.
+
+    All samples go through one call of Pinocchio's C++ batch RNEA (one thread); the numbers are
+    those of ``pinocchio.rnea`` (:meth:`Robot.inverse_dynamics`).
 
     Args:
         robot: a :class:`planner.kinematics.robot.Robot` with inertias.
@@ -63,16 +117,66 @@ def joint_torques(robot: Any, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> ND
         raise InputError(
             f"q, qd, qdd must have the same shape, got {Q.shape}, {V.shape}, {A.shape}"
         )
+    robot.require_inertias("inverse dynamics")
     lead = Q.shape[:-1]
-    tau = robot.inverse_dynamics(Q.reshape(-1, n), V.reshape(-1, n), A.reshape(-1, n))
-    return np.asarray(tau).reshape(*lead, n)
+    tau = _rnea_rows(robot, Q.reshape(-1, n), V.reshape(-1, n), A.reshape(-1, n))
+    return tau.reshape(*lead, n)
 
 
 def gravity_torques(robot: Any, q: ArrayLike) -> NDArray[np.float64]:
     """Gravity torques ``g(q)`` (N m) of sampled positions ``(..., n)`` -> ``(..., n)``."""
     n = robot.nq
     Q = _joint_array(q, n, "q")
-    return np.asarray(robot.gravity(Q.reshape(-1, n))).reshape(Q.shape)
+    robot.require_inertias("gravity torques")
+    return _rnea_rows(robot, Q.reshape(-1, n), None, None).reshape(Q.shape)
+
+
+def torque_rates(
+    robot: Any,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    qddd: ArrayLike,
+    step: float = RATE_STEP,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Torques, gravity torques and their time derivatives along sampled motions.
+
+    ``dtau/dt`` is the derivative of ``RNEA(q(t), qd(t), qdd(t))`` along the motion, i.e. the
+    directional derivative of RNEA along ``(qd, qdd, qddd)``, taken as a forward difference of
+    time step ``step`` (s): ``(RNEA(q + h qd, qd + h qdd, qdd + h qddd) - RNEA(q, qd, qdd)) / h``
+    (error ``O(h)``: about ``h/2 |d^2 tau/dt^2|``); ``dg/dt`` likewise for ``g(q)``.
+
+    Args:
+        robot: a Robot with inertias.
+        q, qd, qdd, qddd: ``(..., n)`` rad, rad/s, rad/s^2, rad/s^3 (the same shape).
+        step: difference step (s), > 0.
+
+    Returns:
+        ``(tau, g, dtau_dt, dg_dt)``, each ``(..., n)`` (N m, N m, N m/s, N m/s).
+    """
+    n = robot.nq
+    arrs = [_joint_array(x, n, nm) for x, nm in ((q, "q"), (qd, "qd"), (qdd, "qdd"),
+                                                 (qddd, "qddd"))]  # fmt: skip
+    if len({a.shape for a in arrs}) != 1:
+        shapes = [a.shape for a in arrs]
+        raise InputError(f"q, qd, qdd, qddd must have the same shape, got {shapes}")
+    if not (np.isfinite(step) and step > 0):
+        raise InputError(f"step must be a finite time > 0 s, got {step!r}")
+    robot.require_inertias("torque rates")
+    shape = arrs[0].shape
+    Q, V, A, J = (a.reshape(-1, n) for a in arrs)
+    h = float(step)
+    Q1 = Q + h * V
+    tau = _rnea_rows(robot, Q, V, A)
+    tau1 = _rnea_rows(robot, Q1, V + h * A, A + h * J)
+    g = _rnea_rows(robot, Q, None, None)
+    g1 = _rnea_rows(robot, Q1, None, None)
+    return (
+        tau.reshape(shape),
+        g.reshape(shape),
+        ((tau1 - tau) / h).reshape(shape),
+        ((g1 - g) / h).reshape(shape),
+    )
 
 
 def _times(t: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:

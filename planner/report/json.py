@@ -9,6 +9,10 @@ family), ``plan_total_s``, ``planned_by``, ``waypoints_rad`` (N x n), ``ik``, ``
 ...}, ``comparison`` (one entry per method: total time, peak ratios to the limits, largest
 acceleration jump, compute time), ``ablation`` {``runs``, ..., one entry per algorithm with
 ``best``, ``mean``, ``std``}, ``checks`` (an independent re-check of trajectory.csv),
+``torque`` (the torque-limited planning and the dense torque re-check of the plan,
+:class:`planner.case.torque.TorquePlan`;
+``null`` without torque limits), ``dynamics`` (torques, energy and closed-loop tracking of
+every plan, :class:`planner.case.dynamics.DynamicsReport`),
 ``timings_s``, ``notes``, and for the paper's case ``paper``.
 """
 
@@ -227,6 +231,10 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
             "segment_durations_s": res.ruckig_stop.segment_durations.tolist(),
         }
     )
+    d["limits"]["torque_Nm"] = _list(case.torque_limits)
+    d["limits"]["torque_source"] = case.torque_source or None
+    d["torque"] = None if res.torque is None else res.torque.to_dict()
+    d["dynamics"] = None if res.dynamics is None else res.dynamics.to_dict()
     for key, value in res.extras.items():
         d[key] = value
     if case.waypoints_paper_convention is not None:

@@ -12,6 +12,7 @@ import numpy as np
 
 from planner.case.ablation import ABLATION_ALGORITHMS, TABLE9_ROWS
 from planner.case.results import PlanResult, TimingCheck
+from planner.report.dynamics_md import section_closed_loop, section_energy, section_torque
 from planner.trajectory.piecewise import compute_peaks, family_name
 
 __all__ = ["SECTIONS", "md_table", "report_md"]
@@ -644,6 +645,9 @@ SECTIONS: tuple[Callable[[PlanResult, dict[str, Any]], list[str]], ...] = (
     section_per_joint,
     section_sync,
     section_comparison,
+    section_torque,
+    section_energy,
+    section_closed_loop,
     section_ablation,
     section_toppra,
     section_timings,

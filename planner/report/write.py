@@ -107,6 +107,9 @@ def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
         "Joint accelerations: continuous for the polynomial and jerk-limited plans, jumps for "
         "TOPP-RA",
     )
+    from planner.report.dynamics_figures import write_dynamics_figures
+
+    write_dynamics_figures(res, fig_dir)
 
 
 def _profiles(res: PlanResult) -> tuple[dict, dict]:

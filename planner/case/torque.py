@@ -1,0 +1,510 @@
+"""Torque limits in planning: where they come from, how each family keeps them, the dense
+re-check of the returned plan and TOPP-RA's torque-limited retiming of the same path.
+
+Where the limits come from (what a user gets)
+---------------------------------------------
+* ``[limits] torque_nm = 100.0`` (uniform) or a list per joint in the task file: those limits
+  (N m), always active;
+* ``[limits] torque = "robot"``: the robot's effort limits (URDF ``<limit effort>``, DH
+  ``effort``; the IRB 2600 values are ESTIMATES);
+* neither: no torque limit, the plan is kinematic as before (the report still shows every
+  plan's peak torque against the robot's effort limits). ``planner plan --torque-limits
+  robot`` asks for the robot's effort limits anyway (e.g. for the paper's case), ``--torque-limits
+  off`` ignores the file's (:func:`apply_torque_mode`).
+
+The polynomial family (:func:`torque_setup`, :meth:`TorqueContext.finish`)
+------------------------------------------------------------------------------
+The coupled duration problem gets a :class:`planner.constraints.torque.TorqueLimit` in
+``constraints=``. First the kinematic optimum is checked densely: when it keeps the torque
+limits it is also the torque-limited optimum (a constraint it satisfies cannot make the optimum
+shorter) and the search stays kinematic. Otherwise the reference solver runs on the torque
+problem (:data:`SEARCH_SAMPLES` samples per piece, a reduced budget :data:`REFERENCE_BUDGET`,
+started from the kinematic optimum slowed onto the torque limits), the optimizer as usual, and
+the best timing is polished (SLSQP) on the same problem sampled at :data:`FINE_SAMPLES` per
+piece. The returned plan is re-checked on an independent 1 ms sampling; if that shows an
+excess (what the sampling missed), the plan is slowed down by the closed-form factor.
+
+The jerk-limited family (:meth:`TorqueContext.slow_down`)
+---------------------------------------------------------
+The jerk-limited plan (and ruckig stopping at every waypoint) is planned kinematically, then
+slowed down uniformly by the closed-form torque factor of its dense samples: a uniformly slowed
+jerk-limited trajectory stays within its kinematic limits (velocities scale by ``1/k``,
+accelerations ``1/k^2``, jerks ``1/k^3``). A search over the knot states with the torque limit
+inside can do better; ``scripts/bench_torque.py`` measures the difference.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.constraints.torque import DENSE_DT, TorqueCheck, TorqueLimit
+from planner.errors import InfeasibleError, InputError, PlannerError
+
+__all__ = [
+    "FINE_SAMPLES",
+    "REFERENCE_BUDGET",
+    "SEARCH_SAMPLES",
+    "TORQUE_MODES",
+    "SlowedPlan",
+    "TorqueContext",
+    "TorquePlan",
+    "apply_torque_mode",
+    "check_torque_waypoints",
+    "finish_torque",
+    "resolve_torque_limits",
+    "torque_setup",
+]
+
+_Arr = NDArray[np.float64]
+
+#: ``--torque-limits`` choices: the task file's, the robot's effort limits, none.
+TORQUE_MODES = ("file", "robot", "off")
+#: Samples per piece of the torque constraint in the search (plus the Hermite points).
+SEARCH_SAMPLES = 8
+#: Samples per piece of the final polish (plus the Hermite points).
+FINE_SAMPLES = 48
+#: Budget of the reference solver on the torque problem (docs/dynamics.md measures it).
+REFERENCE_BUDGET = {"n_sobol": 64, "de_maxiter": 40, "local_iter": 60}
+#: Relative margin added to a closed-form slow-down factor (rounding).
+_MARGIN = 1e-9
+
+
+# ------------------------------------------------------------------------------------------
+# Where the limits come from
+# ------------------------------------------------------------------------------------------
+def _robot_effort(robot: Any, where: str) -> _Arr:
+    eff = getattr(robot, "effort_limits", None)
+    if eff is None:
+        raise InputError(
+            f"{where}: robot {robot.name!r} has no effort limits in its model (URDF <limit "
+            "effort>, DH effort); give the torque limits as [limits] torque_nm"
+        )
+    return np.asarray(eff, dtype=float)
+
+
+def resolve_torque_limits(
+    robot: Any, value: Any, where: str = "the task file"
+) -> tuple[_Arr | None, str]:
+    """``(limits (n,) N m | None, source)`` from a task file's value: ``None`` (no limit), a
+    number or ``(n,)`` array (N m), or ``"robot"`` (the robot's effort limits).
+
+    Raises :class:`InputError` when the robot has no inertias (the message names the links) or
+    no effort limits for ``"robot"``, or for a wrong length.
+    """
+    if value is None:
+        return None, ""
+    robot.require_inertias("torque limits")
+    n = int(robot.nq)
+    if isinstance(value, str):
+        if value != "robot":
+            raise InputError(
+                f"{where}: torque limits must be numbers (N m) or 'robot', got {value!r}"
+            )
+        name = str(robot.name)
+        est = " (ESTIMATED values, see docs/dynamics.md)" if "irb2600" in name else ""
+        return _robot_effort(robot, where), f"the robot's effort limits{est}"
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,) or not np.all(arr > 0):
+        raise InputError(
+            f"{where}: torque limits must be {n} values > 0 (N m) or one number, got "
+            f"{np.ravel(arr).tolist()}"
+        )
+    return arr, where
+
+
+def check_torque_waypoints(case: Any) -> None:
+    """Raise :class:`InfeasibleError` (naming the joint and the waypoint) when gravity alone
+    exceeds a torque limit of ``case`` at one of its waypoints; no-op without torque limits."""
+    if case.torque_limits is not None:
+        TorqueLimit(case.robot, case.torque_limits).check_waypoints(case.waypoints)
+
+
+def apply_torque_mode(case: Any, mode: str) -> None:
+    """Apply ``planner plan --torque-limits MODE`` to ``case`` (in place): ``"file"`` keeps the
+    task file's limits, ``"robot"`` uses the robot's effort limits, ``"off"`` drops them.
+    Then checks gravity at the waypoints (:func:`check_torque_waypoints`)."""
+    if mode not in TORQUE_MODES:
+        raise InputError(f"--torque-limits must be one of {', '.join(TORQUE_MODES)}, got {mode!r}")
+    if mode == "off":
+        case.torque_limits, case.torque_source = None, ""
+    elif mode == "robot":
+        lim, src = resolve_torque_limits(case.robot, "robot", "--torque-limits robot")
+        case.torque_limits, case.torque_source = lim, src + " (--torque-limits robot)"
+    check_torque_waypoints(case)
+
+
+# ------------------------------------------------------------------------------------------
+# Typed results
+# ------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SlowedPlan:
+    """A plan of the jerk-limited family slowed down onto the torque limits.
+
+    ``kinematic_total_s`` before, ``total_s`` after (s), ``factor`` the uniform slow-down
+    (1: the kinematic plan already kept the limits), ``check`` the dense check of the result.
+    """
+
+    kinematic_total_s: float
+    total_s: float
+    factor: float
+    check: TorqueCheck
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values."""
+        return {
+            "kinematic_total_s": self.kinematic_total_s,
+            "total_s": self.total_s,
+            "factor": self.factor,
+            "check": self.check.to_dict(),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class TorquePlan:
+    """How the plan keeps its torque limits (SI units).
+
+    Attributes
+    ----------
+    limits: ``(n,)`` N m. source: where they come from.
+    binds: whether they bind at the kinematic optimum (else the search stayed kinematic).
+    kinematic_total_s: the kinematic optimum of the polynomial family (s).
+    kinematic_check: its dense torque check.
+    total_s: the returned polynomial plan (s); planned_by: the stage that gave it.
+    check: the dense check of the returned polynomial plan (report.json ``torque/check``).
+    fix_factor: slow-down applied after the dense check (1: none was needed).
+    search_samples, fine_samples, upsample: the constraint's sampling in the search / polish.
+    jerk_limited, ruckig_stop: :class:`SlowedPlan` (or ``None``).
+    toppra: TOPP-RA's torque-limited retiming of the plan's path (``ToppraTorqueResult``).
+    toppra_compute_s: its wall time. compute_s: wall time of the torque stages.
+    notes: sentences for the report.
+    """
+
+    limits: _Arr
+    source: str
+    binds: bool
+    kinematic_total_s: float
+    kinematic_check: TorqueCheck
+    total_s: float
+    planned_by: str
+    check: TorqueCheck
+    fix_factor: float
+    search_samples: int
+    fine_samples: int
+    upsample: int
+    jerk_limited: SlowedPlan | None = None
+    ruckig_stop: SlowedPlan | None = None
+    toppra: Any = None
+    toppra_compute_s: float = 0.0
+    compute_s: float = 0.0
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values (report.json ``torque``)."""
+        tp = self.toppra
+        return {
+            "limits_Nm": self.limits.tolist(),
+            "source": self.source,
+            "binds": self.binds,
+            "kinematic_total_s": self.kinematic_total_s,
+            "kinematic_check": self.kinematic_check.to_dict(),
+            "total_s": self.total_s,
+            "planned_by": self.planned_by,
+            "check": self.check.to_dict(),
+            "fix_factor": self.fix_factor,
+            "search_samples_per_piece": self.search_samples,
+            "fine_samples_per_piece": self.fine_samples,
+            "hermite_upsample": self.upsample,
+            "jerk_limited": None if self.jerk_limited is None else self.jerk_limited.to_dict(),
+            "ruckig_stop": None if self.ruckig_stop is None else self.ruckig_stop.to_dict(),
+            "toppra_same_path": None if tp is None else tp.summary(),
+            "toppra_compute_s": self.toppra_compute_s,
+            "compute_s": self.compute_s,
+            "notes": list(self.notes),
+        }
+
+
+# ------------------------------------------------------------------------------------------
+# The stages
+# ------------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class TorqueContext:
+    """What the torque stages of :func:`planner.case.plan_case` share (mutable while planning;
+    :meth:`result` freezes it into a :class:`TorquePlan`)."""
+
+    case: Any
+    limit: TorqueLimit
+    fine: TorqueLimit
+    binds: bool
+    kinematic_total_s: float
+    kinematic_check: TorqueCheck
+    check: TorqueCheck | None = None
+    total_s: float = math.nan
+    planned_by: str = ""
+    fix_factor: float = 1.0
+    jerk_limited: SlowedPlan | None = None
+    ruckig_stop: SlowedPlan | None = None
+    toppra: Any = None
+    toppra_compute_s: float = 0.0
+    compute_s: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+    def _traj(self, durations: _Arr) -> Any:
+        from planner.timing.problem import poly_trajectory
+
+        return poly_trajectory(self.case.waypoints, durations)
+
+    def finish(self, problem: Any, durations: _Arr, planned_by: str) -> tuple[_Arr, str]:
+        """The final timing of the polynomial plan: polished on the finely sampled torque
+        problem (when the limits bind), re-checked densely, slowed down if that shows an
+        excess. Returns ``(durations (N-1,), planned_by)``."""
+        from planner.timing import DurationProblem
+        from planner.timing.reference import polish_timing
+
+        t0 = time.perf_counter()
+        d = np.asarray(durations, dtype=float).copy()
+        case = self.case
+        if self.binds:
+            fine = DurationProblem(
+                case.waypoints, case.limits, case.bounds, objective="scaled",
+                constraints=[self.fine],
+            )  # fmt: skip
+            d_fine = fine.decode(d)
+            if np.all(np.isfinite(d_fine)) and fine.is_feasible(d_fine[None, :])[0]:
+                d, _ = polish_timing(fine, d_fine)
+                planned_by += (
+                    f" + SLSQP polish with the torque limit at {self.fine.samples_per_piece} "
+                    "samples per piece"
+                )
+        check = self.limit.check(self._traj(d), DENSE_DT)
+        for _ in range(4):
+            if check.feasible:
+                break
+            k = check.scale_needed * (1.0 + _MARGIN)
+            if not math.isfinite(k):
+                raise InfeasibleError(
+                    f"the plan's path needs more than the torque limit of joint {check.joint} "
+                    f"to hold it against gravity at t = {check.time_s:.4g} s",
+                    binding=[f"joint {check.joint} torque"],
+                )
+            self.fix_factor *= k
+            d = d * k
+            check = self.limit.check(self._traj(d), DENSE_DT)
+        if self.fix_factor != 1.0:
+            self.notes.append(
+                f"The dense torque check ({check.dt * 1e3:.3g} ms) found an excess the search's "
+                f"sampling missed; the plan was slowed down by {self.fix_factor:.9f}."
+            )
+            planned_by += f" + slowed {self.fix_factor:.6f} x after the dense torque check"
+        if not check.feasible:
+            raise InfeasibleError(
+                f"the polynomial plan keeps failing the dense torque check (joint {check.joint}, "
+                f"{check.max_ratio:.6f} x limit)",
+                binding=[f"joint {check.joint} torque ({check.max_ratio:.4f} x limit)"],
+            )
+        self.check, self.total_s, self.planned_by = check, float(d.sum()), planned_by
+        self.compute_s += time.perf_counter() - t0
+        return d, planned_by
+
+    def slow_down(self, traj: Any) -> tuple[Any, SlowedPlan]:
+        """``traj`` slowed down uniformly onto the torque limits (unchanged when it keeps them):
+        ``(trajectory, SlowedPlan)``."""
+        from planner.trajectory.scaled import TimeScaledTrajectory
+
+        t0 = time.perf_counter()
+        total0 = float(traj.duration)
+        out, factor = traj, 1.0
+        check = self.limit.check(traj, DENSE_DT)
+        for _ in range(4):
+            if check.feasible:
+                break
+            k = check.scale_needed * (1.0 + _MARGIN)
+            if not math.isfinite(k):
+                raise InfeasibleError(
+                    f"the jerk-limited path needs more than the torque limit of joint "
+                    f"{check.joint} to hold it against gravity at t = {check.time_s:.4g} s",
+                    binding=[f"joint {check.joint} torque"],
+                )
+            factor *= k
+            out = TimeScaledTrajectory(traj, factor)
+            check = self.limit.check(out, DENSE_DT)
+        self.compute_s += time.perf_counter() - t0
+        return out, SlowedPlan(total0, float(out.duration), float(factor), check)
+
+    def slow_jerk_limited(self, res: Any) -> None:
+        """Slow ``res.jerk_limited`` and ``res.ruckig_stop`` down onto the torque limits."""
+        if res.jerk_limited is not None:
+            plan = res.jerk_limited
+            traj, sp = self.slow_down(plan.trajectory)
+            k = sp.factor
+            if k != 1.0:
+                res.jerk_limited = replace(
+                    plan,
+                    trajectory=traj,
+                    total_s=float(traj.duration),
+                    segment_durations=np.asarray(traj.segment_durations),
+                    knot_velocities=plan.knot_velocities / k,
+                    knot_accelerations=plan.knot_accelerations / k**2,
+                    notes=tuple(plan.notes) + (
+                        f"slowed down uniformly by {k:.6f} onto the torque limits",
+                    ),
+                )
+            self.jerk_limited = sp
+        if res.ruckig_stop is not None:
+            stop = res.ruckig_stop
+            traj, sp = self.slow_down(stop.trajectory)
+            if sp.factor != 1.0:
+                res.ruckig_stop = replace(
+                    stop, trajectory=traj, total_s=float(traj.duration),
+                    segment_durations=np.asarray(traj.segment_durations),
+                )  # fmt: skip
+            self.ruckig_stop = sp
+
+    def retime_toppra(self, traj: Any) -> None:
+        """TOPP-RA of the plan's path under the same velocity (and acceleration) limits and the
+        torque limits (``JointTorqueConstraint`` with Pinocchio RNEA); a failure is a note."""
+        from planner.baseline import retime_ppoly_torque
+
+        t0 = time.perf_counter()
+        lim = self.case.limits
+        acc = lim.acceleration
+        if acc is not None and not np.all(np.isfinite(acc)):
+            acc = None
+        try:
+            self.toppra = retime_ppoly_torque(
+                traj.to_ppoly(), self.case.robot, self.limit.limit, lim.velocity, acc
+            )
+        except PlannerError as exc:
+            self.notes.append(f"TOPP-RA could not retime the path under the torque limits: {exc}")
+        self.toppra_compute_s = time.perf_counter() - t0
+
+    def result(self) -> TorquePlan:
+        """The frozen :class:`TorquePlan`."""
+        assert self.check is not None, "finish() was not called"
+        return TorquePlan(
+            limits=self.limit.limit.copy(),
+            source=self.limit.source,
+            binds=self.binds,
+            kinematic_total_s=self.kinematic_total_s,
+            kinematic_check=self.kinematic_check,
+            total_s=self.total_s,
+            planned_by=self.planned_by,
+            check=self.check,
+            fix_factor=self.fix_factor,
+            search_samples=self.limit.samples_per_piece,
+            fine_samples=self.fine.samples_per_piece,
+            upsample=self.limit.upsample,
+            jerk_limited=self.jerk_limited,
+            ruckig_stop=self.ruckig_stop,
+            toppra=self.toppra,
+            toppra_compute_s=self.toppra_compute_s,
+            compute_s=self.compute_s,
+            notes=tuple(self.notes),
+        )
+
+
+def torque_setup(
+    case: Any, kin_problem: Any, kin_ref: Any, objective: str
+) -> tuple[TorqueContext, Any, Any]:
+    """The torque-limited coupled problem of ``case`` (polynomial family) and its reference.
+
+    ``kin_problem``, ``kin_ref``: the kinematic coupled problem and its reference optimum.
+    Returns ``(context, problem, reference)``: when the kinematic optimum keeps the torque
+    limits (dense check) they are ``kin_problem`` and ``kin_ref`` (the search stays kinematic);
+    otherwise a :class:`planner.timing.DurationProblem` with the :class:`TorqueLimit` in
+    ``constraints=`` and its reference optimum (:data:`REFERENCE_BUDGET`).
+
+    Raises :class:`InfeasibleError` when gravity alone exceeds a limit at a waypoint (the
+    message names the joint and the waypoint) or when no timing in the box keeps the limits.
+    """
+    from planner.timing import DurationProblem, reference_optimum
+    from planner.timing.problem import poly_trajectory
+
+    t0 = time.perf_counter()
+    W = case.waypoints
+    limit = TorqueLimit(case.robot, case.torque_limits, SEARCH_SAMPLES, source=case.torque_source)
+    limit.check_waypoints(W)
+    kin_check = limit.check(poly_trajectory(W, kin_ref.durations), DENSE_DT)
+    ctx = TorqueContext(
+        case=case, limit=limit, fine=limit.with_samples(FINE_SAMPLES),
+        binds=not kin_check.feasible, kinematic_total_s=float(kin_ref.total_s),
+        kinematic_check=kin_check,
+    )  # fmt: skip
+    if kin_check.feasible:
+        ctx.notes.append(
+            f"The torque limits do not bind at the kinematic optimum (peak "
+            f"{kin_check.max_ratio:.3f} x limit, joint {kin_check.joint}): it is the "
+            "torque-limited optimum too, so the timing search stayed kinematic."
+        )
+        ctx.compute_s = time.perf_counter() - t0
+        return ctx, kin_problem, kin_ref
+    problem = DurationProblem(W, case.limits, case.bounds, objective=objective, constraints=[limit])
+    start = kin_ref.durations * kin_check.scale_needed if math.isfinite(
+        kin_check.scale_needed
+    ) else kin_ref.durations
+    ref = reference_optimum(problem, starts=np.vstack([start, kin_ref.durations]),
+                            **REFERENCE_BUDGET)  # fmt: skip
+    if not ref.feasible:
+        raise InfeasibleError.from_search(
+            f"no timing in the box [{case.lower:g}, {case.upper:g}] s keeps the torque limits "
+            f"({limit.describe()}) and the kinematic limits",
+            ref.min_violation,
+            ref.least_violating,
+            list(ref.binding),
+        )
+    ctx.compute_s = time.perf_counter() - t0
+    return ctx, problem, ref
+
+
+def _peak_ratio(peaks: Any, limit: Any) -> float | None:
+    if peaks is None or limit is None:
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(np.isfinite(limit), np.asarray(peaks) / limit, 0.0)
+    return float(np.nanmax(r))
+
+
+def finish_torque(res: Any, ctx: TorqueContext, toppra: bool = True) -> None:
+    """The last torque stage of :func:`planner.case.plan_case`: TOPP-RA's torque-limited
+    retiming of the plan's path (``toppra``), its entry in ``res.comparison``, notes on the
+    slowed jerk-limited entries, and ``res.torque`` (a :class:`TorquePlan`)."""
+    from planner.case.results import ComparisonEntry
+
+    if toppra:
+        ctx.retime_toppra(res.poly_trajectory)
+        res.timings["toppra_torque"] = ctx.toppra_compute_s
+    slowed = {"jerk_limited": ctx.jerk_limited, "ruckig_stop": ctx.ruckig_stop}
+    out = []
+    for entry in res.comparison:
+        sp = slowed.get(entry.key)
+        if sp is not None and sp.factor != 1.0:
+            note = f"slowed down uniformly by {sp.factor:.4f} onto the torque limits"
+            entry = replace(entry, note=f"{entry.note}; {note}" if entry.note else note)
+        out.append(entry)
+    tp = ctx.toppra
+    if tp is not None:
+        lim = res.jerk_limits if res.jerk_limits is not None else res.case.limits
+        out.append(
+            ComparisonEntry(
+                key="toppra_torque",
+                label="TOPP-RA, same path, torque limits",
+                total_s=float(tp.duration),
+                velocity_ratio=_peak_ratio(tp.peak_velocity, lim.velocity),
+                acceleration_ratio=_peak_ratio(tp.peak_acceleration, lim.acceleration),
+                jerk_ratio=_peak_ratio(tp.peak_jerk, lim.jerk),
+                max_acceleration_jump=float(tp.max_acceleration_jump),
+                jerk_bounded=False,
+                compute_s=float(ctx.toppra_compute_s),
+                note=f"torque limits ({ctx.limit.source}); sampled torque "
+                f"{tp.torque_ratio:.4f} x limit",
+            )
+        )
+    res.comparison = out
+    res.torque = ctx.result()
