@@ -58,6 +58,7 @@ __all__ = [
     "check_torque_waypoints",
     "finish_torque",
     "resolve_torque_limits",
+    "slow_down_onto",
     "torque_setup",
 ]
 
@@ -283,60 +284,26 @@ class TorqueContext:
                     f" + SLSQP polish with the torque limit at {self.fine.samples_per_piece} "
                     "samples per piece"
                 )
-        check = self.limit.check(self._traj(d), DENSE_DT)
-        for _ in range(4):
-            if check.feasible:
-                break
-            k = check.scale_needed * (1.0 + _MARGIN)
-            if not math.isfinite(k):
-                raise InfeasibleError(
-                    f"the plan's path needs more than the torque limit of joint {check.joint} "
-                    f"to hold it against gravity at t = {check.time_s:.4g} s",
-                    binding=[f"joint {check.joint} torque"],
-                )
-            self.fix_factor *= k
+        check, k = _certify(self.limit, lambda f: self._traj(d * f), "the polynomial plan")
+        if k != 1.0:
             d = d * k
-            check = self.limit.check(self._traj(d), DENSE_DT)
-        if self.fix_factor != 1.0:
+            self.fix_factor *= k
             self.notes.append(
-                f"The dense torque check ({check.dt * 1e3:.3g} ms) found an excess the search's "
-                f"sampling missed; the plan was slowed down by {self.fix_factor:.9f}."
+                f"The dense torque check ({check.dt * 1e3:.3g} ms) with its bound on what it can "
+                f"miss found less margin than the search's sampling; the plan was slowed down by "
+                f"{k:.9f}."
             )
-            planned_by += f" + slowed {self.fix_factor:.6f} x after the dense torque check"
-        if not check.feasible:
-            raise InfeasibleError(
-                f"the polynomial plan keeps failing the dense torque check (joint {check.joint}, "
-                f"{check.max_ratio:.6f} x limit)",
-                binding=[f"joint {check.joint} torque ({check.max_ratio:.4f} x limit)"],
-            )
+            planned_by += f" + slowed {k:.6f} x after the dense torque check"
         self.check, self.total_s, self.planned_by = check, float(d.sum()), planned_by
         self.compute_s += time.perf_counter() - t0
         return d, planned_by
 
     def slow_down(self, traj: Any) -> tuple[Any, SlowedPlan]:
-        """``traj`` slowed down uniformly onto the torque limits (unchanged when it keeps them):
-        ``(trajectory, SlowedPlan)``."""
-        from planner.trajectory.scaled import TimeScaledTrajectory
-
+        """:func:`slow_down_onto` with this context's limit (its time is counted)."""
         t0 = time.perf_counter()
-        total0 = float(traj.duration)
-        out, factor = traj, 1.0
-        check = self.limit.check(traj, DENSE_DT)
-        for _ in range(4):
-            if check.feasible:
-                break
-            k = check.scale_needed * (1.0 + _MARGIN)
-            if not math.isfinite(k):
-                raise InfeasibleError(
-                    f"the jerk-limited path needs more than the torque limit of joint "
-                    f"{check.joint} to hold it against gravity at t = {check.time_s:.4g} s",
-                    binding=[f"joint {check.joint} torque"],
-                )
-            factor *= k
-            out = TimeScaledTrajectory(traj, factor)
-            check = self.limit.check(out, DENSE_DT)
+        out = slow_down_onto(self.limit, traj)
         self.compute_s += time.perf_counter() - t0
-        return out, SlowedPlan(total0, float(out.duration), float(factor), check)
+        return out
 
     def slow_jerk_limited(self, res: Any) -> None:
         """Slow ``res.jerk_limited`` and ``res.ruckig_stop`` down onto the torque limits."""
@@ -410,6 +377,51 @@ class TorqueContext:
         )
 
 
+def slow_down_onto(limit: TorqueLimit, traj: Any) -> tuple[Any, SlowedPlan]:
+    """``traj`` (any family) slowed down uniformly onto the torque ``limit``: the smallest
+    factor whose result passes the dense check with its miss bound (unchanged, factor 1, when
+    ``traj`` already does). Returns ``(trajectory, SlowedPlan)``; the slowed trajectory is a
+    :class:`planner.trajectory.scaled.TimeScaledTrajectory` (within every kinematic limit the
+    original kept). Raises :class:`InfeasibleError` where gravity alone exceeds a limit."""
+    from planner.trajectory.scaled import TimeScaledTrajectory
+
+    total0 = float(traj.duration)
+    check, factor = _certify(
+        limit,
+        lambda f: traj if f == 1.0 else TimeScaledTrajectory(traj, f),
+        "the trajectory",
+    )
+    out = traj if factor == 1.0 else TimeScaledTrajectory(traj, factor)
+    return out, SlowedPlan(total0, float(out.duration), float(factor), check)
+
+
+def _certify(limit: TorqueLimit, build: Any, what: str) -> tuple[TorqueCheck, float]:
+    """The smallest tried slow-down ``f >= 1`` with ``build(f)`` passing the dense check with its
+    miss bound (``TorqueCheck.certified``): ``(check, f)``. Raises :class:`InfeasibleError` when
+    gravity alone exceeds a limit on the path or no factor passes."""
+    f = 1.0
+    check = limit.check(build(f), DENSE_DT)
+    for _ in range(6):
+        if check.certified:
+            return check, f
+        k = check.certified_scale if math.isfinite(check.certified_scale) else check.scale_needed
+        if not math.isfinite(k):
+            raise InfeasibleError(
+                f"{what}'s path needs more than the torque limit of joint {check.joint} to hold "
+                f"it against gravity (t = {check.time_s:.4g} s): no slowing down helps",
+                binding=[f"joint {check.joint} torque"],
+            )
+        f *= max(k, 1.0 + 1e-9) * (1.0 + _MARGIN)
+        check = limit.check(build(f), DENSE_DT)
+    if check.feasible:
+        return check, f
+    raise InfeasibleError(
+        f"{what} keeps failing the dense torque check (joint {check.joint}, "
+        f"{check.max_ratio:.6f} x limit)",
+        binding=[f"joint {check.joint} torque ({check.max_ratio:.4f} x limit)"],
+    )
+
+
 def torque_setup(
     case: Any, kin_problem: Any, kin_ref: Any, objective: str
 ) -> tuple[TorqueContext, Any, Any]:
@@ -434,10 +446,10 @@ def torque_setup(
     kin_check = limit.check(poly_trajectory(W, kin_ref.durations), DENSE_DT)
     ctx = TorqueContext(
         case=case, limit=limit, fine=limit.with_samples(FINE_SAMPLES),
-        binds=not kin_check.feasible, kinematic_total_s=float(kin_ref.total_s),
+        binds=not kin_check.certified, kinematic_total_s=float(kin_ref.total_s),
         kinematic_check=kin_check,
     )  # fmt: skip
-    if kin_check.feasible:
+    if kin_check.certified:
         ctx.notes.append(
             f"The torque limits do not bind at the kinematic optimum (peak "
             f"{kin_check.max_ratio:.3f} x limit, joint {kin_check.joint}): it is the "

@@ -101,11 +101,16 @@ class TorqueCheck:
         ``|g(q)|`` (N m). ratio: ``(n,)`` max(peak, gravity_peak) / limit.
     max_ratio: the largest ratio; joint: its 1-based joint; time_s: when.
     miss_bound: ``(n,)`` N m, ``dt^2/8 max|tau''|``: what the sampling can miss at a smooth
-        maximum (``tau''`` from second differences). bounded_max_ratio: max over joints of
-        ``(peak + miss_bound) / limit``.
+        maximum (``tau''`` from second differences of the samples, of ``g`` too; across a knot,
+        where ``tau'`` jumps, that overestimates ``tau''``: the bound is conservative there).
+    bounded_max_ratio: max over joints of ``(peak + miss_bound) / limit``.
     scale_needed: smallest uniform slow-down factor with every sample within the limits
         (closed form; ``< 1``: the plan could be faster; ``inf``: gravity exceeds a limit).
-    feasible: ``max_ratio <= 1`` (to 1e-9).
+    certified_scale: the same with every limit lowered by its ``miss_bound``: slowed by it,
+        even what the sampling can miss stays within the limits (an upper estimate, the miss
+        shrinks as the motion slows down).
+    feasible: ``max_ratio <= 1`` (every sample within the limits, to 1e-9).
+    certified: ``bounded_max_ratio <= 1`` (also what the sampling can miss).
     """
 
     dt: float
@@ -120,7 +125,9 @@ class TorqueCheck:
     miss_bound: _Arr
     bounded_max_ratio: float
     scale_needed: float
+    certified_scale: float
     feasible: bool
+    certified: bool
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values (SI units in the key names)."""
@@ -141,7 +148,9 @@ class TorqueCheck:
             "miss_bound_Nm": self.miss_bound.tolist(),
             "bounded_max_ratio": self.bounded_max_ratio,
             "scale_needed": fin(self.scale_needed),
+            "certified_scale": fin(self.certified_scale),
             "feasible": self.feasible,
+            "certified": self.certified,
         }
 
 
@@ -322,18 +331,24 @@ class TorqueLimit(Constraint):
         i = int(np.argmax(np.maximum(np.abs(tau[:, j]), np.abs(g[:, j]))))
         h = np.diff(t)
         h_max = float(h.max()) if h.size else 0.0
+        curv = np.zeros(self.n)
         if t.size >= 3:
             ok = (h[:-1] > 0) & (h[1:] > 0)
-            d1 = np.diff(tau, axis=0) / np.where(h > 0, h, 1.0)[:, None]
-            d2 = 2.0 * (d1[1:] - d1[:-1]) / np.where(ok, h[:-1] + h[1:], 1.0)[:, None]
-            curv = np.where(ok[:, None], np.abs(d2), 0.0).max(axis=0)
-        else:
-            curv = np.zeros(self.n)
+            for y in (tau, g):
+                d1 = np.diff(y, axis=0) / np.where(h > 0, h, 1.0)[:, None]
+                d2 = 2.0 * (d1[1:] - d1[:-1]) / np.where(ok, h[:-1] + h[1:], 1.0)[:, None]
+                curv = np.maximum(curv, np.where(ok[:, None], np.abs(d2), 0.0).max(axis=0))
         miss = h_max * h_max / 8.0 * curv
         with np.errstate(invalid="ignore"):
             bounded = float(np.max(np.where(np.isfinite(self.limit),
                                             (np.maximum(peak, gpeak) + miss) / self.limit, 0.0)))
         k = float(np.max(min_time_scale_for_torque(tau, g, self.limit)))
+        lowered = np.where(self.limit > miss, self.limit - miss, np.nan)
+        kc = (
+            float(np.max(min_time_scale_for_torque(tau, g, lowered)))
+            if np.all(np.isfinite(lowered) | np.isinf(self.limit))
+            else math.inf
+        )
         return TorqueCheck(
             dt=h_max,
             samples=int(t.size),
@@ -347,5 +362,7 @@ class TorqueLimit(Constraint):
             miss_bound=miss,
             bounded_max_ratio=bounded,
             scale_needed=k,
+            certified_scale=kc,
             feasible=bool(ratio[j] <= 1.0 + CHECK_TOLERANCE),
+            certified=bool(bounded <= 1.0 + CHECK_TOLERANCE),
         )

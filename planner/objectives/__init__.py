@@ -5,6 +5,9 @@
 * :class:`ScaledTime` -- the same candidate evaluated at its smallest feasible uniform time
   scaling (closed form for velocity, acceleration, jerk and torque limits): same minimiser, no
   penalty cliff at the optimum.
+* :class:`MechanicalEnergy`, :class:`ThermalProxy` (energy.py) -- ``sum_j integral |tau_j qd_j|
+  dt`` (J) and ``sum_j integral tau_j^2 dt`` (N^2 m^2 s) by RNEA on samples per piece (imported
+  on first use: they load Pinocchio).
 """
 
 from __future__ import annotations
@@ -21,4 +24,14 @@ __all__ = [
     "SCALE_MARGIN",
     "make_objective",
     "penalty_base_for",
+    "MechanicalEnergy",
+    "ThermalProxy",
 ]
+
+
+def __getattr__(name: str):
+    if name in ("MechanicalEnergy", "ThermalProxy"):
+        from planner.objectives import energy
+
+        return getattr(energy, name)
+    raise AttributeError(f"module 'planner.objectives' has no attribute {name!r}")

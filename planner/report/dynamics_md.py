@@ -62,10 +62,10 @@ def section_torque(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         "",
         f"Dense re-check of the returned plan (independent sampling every {c.dt * 1e3:.3g} ms, "
         f"{c.samples} samples, RNEA per sample): peak {c.max_ratio:.6f} x limit (joint "
-        f"{c.joint} at t = {c.time_s:.4f} s), "
-        + ("**passes**" if c.feasible else "**FAILS**")
-        + f"; what that sampling can miss is at most {np.max(c.miss_bound):.3g} N m "
-        f"(`dt^2/8 max|tau''|`, i.e. at most {c.bounded_max_ratio:.6f} x limit)"
+        f"{c.joint} at t = {c.time_s:.4f} s); what that sampling can miss is at most "
+        f"{np.max(c.miss_bound):.3g} N m (`dt^2/8 max|tau''|`), so at most "
+        f"{c.bounded_max_ratio:.6f} x limit: "
+        + ("**passes**" if c.certified else "**FAILS**")
         + (
             f"; the plan was slowed by {tq.fix_factor:.9f} after it."
             if tq.fix_factor != 1.0
@@ -73,7 +73,7 @@ def section_torque(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         ),
     ]
     for label, sp in (
-        ("jerk-limited plan", tq.jerk_limited),
+        ("the jerk-limited plan", tq.jerk_limited),
         ("ruckig stopping at every waypoint", tq.ruckig_stop),
     ):
         if sp is None:
@@ -86,9 +86,9 @@ def section_torque(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         )
         L += [
             "",
-            f"The {label} was planned kinematically, then {how}: a uniformly slowed "
-            "jerk-limited trajectory stays within its kinematic limits; dense check "
-            f"{sp.check.max_ratio:.6f} x limit (joint {sp.check.joint}).",
+            f"{label[0].upper()}{label[1:]} was planned kinematically, then {how}: a "
+            "uniformly slowed jerk-limited trajectory stays within its kinematic limits; dense "
+            f"check {sp.check.max_ratio:.6f} x limit (joint {sp.check.joint}).",
         ]
     tp = tq.toppra
     if tp is not None:
@@ -173,7 +173,7 @@ def section_closed_loop(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     rows = [
         [
             e.label, f"{e.duration_s:.4f}", f"{e.rms_error_rad:.3e}", f"{e.max_error_rad:.3e}",
-            f"{1e3 * e.tool_max_error_m:.4f}", _g(e.peak_torque_ratio, 3),
+            _g(1e3 * e.tool_max_error_m, 3), _g(e.peak_torque_ratio, 3),
             _g(e.peak_torque_rate), _g(e.settling_time_s, 3), f"{e.saturation_time_s:.3f}",
         ]
         for e in cl.entries
