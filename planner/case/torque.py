@@ -18,8 +18,9 @@ The coupled duration problem gets a :class:`planner.constraints.torque.TorqueLim
 ``constraints=``. First the kinematic optimum is checked densely: when it keeps the torque
 limits it is also the torque-limited optimum (a constraint it satisfies cannot make the optimum
 shorter) and the search stays kinematic. Otherwise the reference solver runs on the torque
-problem (:data:`SEARCH_SAMPLES` samples per piece, a reduced budget :data:`REFERENCE_BUDGET`,
-started from the kinematic optimum slowed onto the torque limits), the optimizer as usual, and
+problem (:data:`SEARCH_SAMPLES` samples per piece, a reduced budget :data:`REFERENCE_BUDGET`; the
+kinematic optimum slowed onto the torque limits is kept when it is shorter), the optimizer as
+usual, and
 the best timing is polished (SLSQP) on the same problem sampled at :data:`FINE_SAMPLES` per
 piece. The returned plan is re-checked on an independent 1 ms sampling; if that shows an
 excess (what the sampling missed), the plan is slowed down by the closed-form factor.
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -395,6 +397,16 @@ def slow_down_onto(limit: TorqueLimit, traj: Any) -> tuple[Any, SlowedPlan]:
     return out, SlowedPlan(total0, float(out.duration), float(factor), check)
 
 
+def _scaled_onto(problem: Any, durations: _Arr) -> _Arr | None:
+    """``durations`` at their smallest uniform scaling feasible for ``problem`` (or ``None``)."""
+    from planner.objectives import ScaledTime
+
+    d = ScaledTime().decode(problem, problem.batch(np.asarray(durations, dtype=float)[None, :]))[0]
+    if np.all(np.isfinite(d)) and problem.is_feasible(d[None, :])[0]:
+        return d
+    return None
+
+
 def _certify(limit: TorqueLimit, build: Any, what: str) -> tuple[TorqueCheck, float]:
     """The smallest tried slow-down ``f >= 1`` with ``build(f)`` passing the dense check with its
     miss bound (``TorqueCheck.certified``): ``(check, f)``. Raises :class:`InfeasibleError` when
@@ -458,11 +470,17 @@ def torque_setup(
         ctx.compute_s = time.perf_counter() - t0
         return ctx, kin_problem, kin_ref
     problem = DurationProblem(W, case.limits, case.bounds, objective=objective, constraints=[limit])
-    start = kin_ref.durations * kin_check.scale_needed if math.isfinite(
-        kin_check.scale_needed
-    ) else kin_ref.durations
-    ref = reference_optimum(problem, starts=np.vstack([start, kin_ref.durations]),
-                            **REFERENCE_BUDGET)  # fmt: skip
+    with warnings.catch_warnings():  # a small Sobol fill of the DE population: harmless
+        warnings.filterwarnings("ignore", message="The balance properties of Sobol")
+        ref = reference_optimum(problem, **REFERENCE_BUDGET)
+    # the kinematic optimum slowed onto the torque limits is a feasible timing too
+    slowed = _scaled_onto(problem, kin_ref.durations)
+    if slowed is not None and (not ref.feasible or slowed.sum() < ref.total_s):
+        ref = replace(
+            ref, durations=slowed, total_s=float(slowed.sum()), feasible=True, min_violation=0.0,
+            least_violating=slowed.copy(),
+            method=ref.method + "; the kinematic optimum slowed onto the torque limits was shorter",
+        )  # fmt: skip
     if not ref.feasible:
         raise InfeasibleError.from_search(
             f"no timing in the box [{case.lower:g}, {case.upper:g}] s keeps the torque limits "

@@ -234,7 +234,6 @@ def reference_optimum(
     de_maxiter: int | None = None,
     polish: bool = True,
     local_iter: int = 400,
-    starts: ArrayLike | None = None,
 ) -> ReferenceResult:
     """Deterministic global minimum of a duration problem over its box (module docstring).
 
@@ -250,8 +249,6 @@ def reference_optimum(
     de_maxiter: generations of differential evolution (default ``100 + 40 dim``).
     polish: run the SLSQP polish.
     local_iter: iterations of the pattern search.
-    starts: optional ``(s, dim)`` extra start timings (s, > 0), e.g. a known optimum of a
-        related problem; they join the deterministic starts (clipped to the box).
     """
     t0 = time.perf_counter()
     for label, v, lo in (("seed", seed, 0), ("n_local", n_local, 1)):
@@ -271,13 +268,6 @@ def reference_optimum(
     llo, lhi = np.log(lo), np.log(hi)
 
     U = _starts(problem, seed, n_sobol)
-    if starts is not None:
-        S = np.atleast_2d(np.asarray(starts, dtype=float))
-        if S.ndim != 2 or S.shape[1] != dim or not np.all(np.isfinite(S) & (S > 0)):
-            raise InputError(
-                f"starts must be an (s, {dim}) array of durations > 0 s, got shape {S.shape}"
-            )
-        U = np.vstack([np.log(np.clip(S, lo, hi)), U])
     f = ev.scaled(U)
     pool_U, pool_f = [U], [f]
     if global_search and dim >= 1:
