@@ -30,8 +30,8 @@ measures them against a dense sampling.
 
 The returned plan is re-checked by :meth:`TorqueLimit.check` on an INDEPENDENT dense sampling
 (``trajectory.sample(dt)``, default 1 ms, knots included, RNEA per sample): it reports the peak,
-the closed-form factor the plan would need, and the bound ``dt^2/8 max|tau''|`` of what that
-dense sampling can miss (``tau''`` from second differences of the samples).
+the closed-form factor the plan would need, and the bound ``h^2/8 |tau''|`` of what that dense
+sampling can miss around each sample (``tau''`` from second differences of the samples).
 """
 
 from __future__ import annotations
@@ -100,15 +100,17 @@ class TorqueCheck:
     limit: ``(n,)`` N m. peak: ``(n,)`` max ``|tau|`` (N m). gravity_peak: ``(n,)`` max
         ``|g(q)|`` (N m). ratio: ``(n,)`` max(peak, gravity_peak) / limit.
     max_ratio: the largest ratio; joint: its 1-based joint; time_s: when.
-    miss_bound: ``(n,)`` N m, ``dt^2/8 max|tau''|``: what the sampling can miss at a smooth
-        maximum (``tau''`` from second differences of the samples, of ``g`` too; across a knot,
-        where ``tau'`` jumps, that overestimates ``tau''``: the bound is conservative there).
-    bounded_max_ratio: max over joints of ``(peak + miss_bound) / limit``.
+    miss_bound: ``(n,)`` N m, the largest ``h^2/8 |tau''|`` over the sample intervals: what
+        the sampling can miss at a smooth maximum (``tau''`` from second differences of the
+        samples, of ``g`` too, near each interval; across a knot, where ``tau'`` jumps, that
+        overestimates ``tau''``: conservative there).
+    bounded_max_ratio: max over joints and samples of ``(|tau| + the sample's local miss) /
+        limit``.
     scale_needed: smallest uniform slow-down factor with every sample within the limits
         (closed form; ``< 1``: the plan could be faster; ``inf``: gravity exceeds a limit).
-    certified_scale: the same with every limit lowered by its ``miss_bound``: slowed by it,
-        even what the sampling can miss stays within the limits (an upper estimate, the miss
-        shrinks as the motion slows down).
+    certified_scale: the same with every limit lowered, sample by sample, by the local miss:
+        slowed by it, even what the sampling can miss stays within the limits (an upper
+        estimate: the miss shrinks as the motion slows down).
     feasible: ``max_ratio <= 1`` (every sample within the limits, to 1e-9).
     certified: ``bounded_max_ratio <= 1`` (also what the sampling can miss).
     """
@@ -169,6 +171,29 @@ def _hermite(y: _Arr, dy: _Arr, h: _Arr, s: _Arr) -> _Arr:
     out = out + (s3 - s2) * m1
     m, P, K, r, n = out.shape
     return out.reshape(m, P, K * r, n)
+
+
+def _local_miss(t: _Arr, tau: _Arr, g: _Arr) -> _Arr:
+    """``(T, n)`` N m: per sample, ``h^2/8 |y''|`` of its two intervals (``h`` the interval,
+    ``|y''|`` the larger second divided difference of ``tau`` and ``g`` at the interval's end
+    samples): a smooth maximum between two samples exceeds the larger of them by at most that."""
+    T, n = tau.shape
+    out = np.zeros((T, n))
+    if T < 3:
+        return out
+    h = np.diff(t)
+    ok = (h[:-1] > 0) & (h[1:] > 0)
+    hp = np.where(h > 0, h, 1.0)[:, None]
+    c = np.zeros((T, n))
+    for y in (tau, g):
+        d1 = np.diff(y, axis=0) / hp
+        d2 = 2.0 * (d1[1:] - d1[:-1]) / np.where(ok, h[:-1] + h[1:], 1.0)[:, None]
+        c[1:-1] = np.maximum(c[1:-1], np.where(ok[:, None], np.abs(d2), 0.0))
+    c[0], c[-1] = c[1], c[-2]
+    m = (h * h / 8.0)[:, None] * np.maximum(c[:-1], c[1:])  # per interval
+    out[:-1] = m
+    out[1:] = np.maximum(out[1:], m)
+    return out
 
 
 class TorqueLimit(Constraint):
@@ -331,22 +356,17 @@ class TorqueLimit(Constraint):
         i = int(np.argmax(np.maximum(np.abs(tau[:, j]), np.abs(g[:, j]))))
         h = np.diff(t)
         h_max = float(h.max()) if h.size else 0.0
-        curv = np.zeros(self.n)
-        if t.size >= 3:
-            ok = (h[:-1] > 0) & (h[1:] > 0)
-            for y in (tau, g):
-                d1 = np.diff(y, axis=0) / np.where(h > 0, h, 1.0)[:, None]
-                d2 = 2.0 * (d1[1:] - d1[:-1]) / np.where(ok, h[:-1] + h[1:], 1.0)[:, None]
-                curv = np.maximum(curv, np.where(ok[:, None], np.abs(d2), 0.0).max(axis=0))
-        miss = h_max * h_max / 8.0 * curv
+        level = np.maximum(np.abs(tau), np.abs(g))  # (T, n)
+        miss_s = _local_miss(t, tau, g)  # (T, n) what each sample's neighbourhood can hide
+        miss = miss_s.max(axis=0)
+        fin = np.isfinite(self.limit)
         with np.errstate(invalid="ignore"):
-            bounded = float(np.max(np.where(np.isfinite(self.limit),
-                                            (np.maximum(peak, gpeak) + miss) / self.limit, 0.0)))
+            bounded = float(np.max(np.where(fin, (level + miss_s).max(axis=0) / self.limit, 0.0)))
         k = float(np.max(min_time_scale_for_torque(tau, g, self.limit)))
-        lowered = np.where(self.limit > miss, self.limit - miss, np.nan)
+        lowered = self.limit[None, :] - miss_s
         kc = (
             float(np.max(min_time_scale_for_torque(tau, g, lowered)))
-            if np.all(np.isfinite(lowered) | np.isinf(self.limit))
+            if np.all(lowered > 0)
             else math.inf
         )
         return TorqueCheck(
