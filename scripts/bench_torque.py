@@ -5,6 +5,7 @@ cost a plan against the kinematic one.
 
 Prints (UR5 from example-robot-data, torque limits at half its URDF effort):
 
+0. RNEA per sample: the batched call of ``joint_torques`` against the per-sample loop;
 1. the hot path: ``TorqueLimit.min_scale`` on populations of 30 and 150 candidates of 3 and 9
    pieces (8 samples per piece + Hermite x4), per candidate, beside the kinematic scaled
    objective of the same problem;
@@ -63,6 +64,20 @@ def _case(robot, torque):
            "limits": {"velocity_rad_s": 3.15, "acceleration_rad_s2": 8.0, "jerk_rad_s3": 80.0,
                       "torque_nm": list(torque)}}  # fmt: skip
     return case_from_spec(robot, parse_waypoints(doc))
+
+
+def rnea_rate(robot, rows: list[list[str]]) -> None:
+    from planner.kinematics.dynamics import joint_torques
+
+    rng = np.random.default_rng(2)
+    q, qd, qdd = rng.normal(size=(3, 20000, robot.nq))
+    _, _, cb = _timed(lambda: joint_torques(robot, q, qd, qdd))
+    _, _, cl = _timed(lambda: robot.inverse_dynamics(q, qd, qdd))
+    line = ("RNEA per sample, 20,000 samples: joint_torques (C++ batch, 1 thread) / "
+            "Robot.inverse_dynamics (pinocchio.rnea loop)",
+            f"{1e6 * cb / 2e4:.2f} us / {1e6 * cl / 2e4:.2f} us CPU")  # fmt: skip
+    print(" | ".join(line))
+    rows.append(list(line))
 
 
 def hot_path(robot, rows: list[list[str]]) -> None:
@@ -142,7 +157,8 @@ def planning_cost(robot, rows: list[list[str]], quick: bool, full: bool) -> None
             fref, wf, cf = _timed(lambda: reference_optimum(p))  # noqa: B023
             ctx2, _, _ = torque_setup(case, kin, kref, "scaled")
             d2, _ = ctx2.finish(p, fref.durations, "full")
-            line = (f"  same, the reference's full budget instead of {REFERENCE_BUDGET}",
+            budget = ", ".join(f"{k} {v}" for k, v in REFERENCE_BUDGET.items())
+            line = (f"same case, the reference solver's full budget (default: {budget})",
                     f"{d2.sum():.4f} s after the same polish; search {wf:.1f} s wall, {cf:.1f} s "
                     f"CPU ({fref.nfev} evaluations)")  # fmt: skip
             print(" | ".join(line))
@@ -227,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average {load}")
     robot = Robot.load("ur5")
     rows: list[list[str]] = []
+    rnea_rate(robot, rows)
     hot_path(robot, rows)
     sampling_miss(robot, rows)
     planning_cost(robot, rows, args.quick, args.full_reference)
