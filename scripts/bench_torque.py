@@ -15,7 +15,9 @@ Prints (UR5 from example-robot-data, torque limits at half its URDF effort):
 3. the planning cost: kinematic reference optimum vs the torque stage of ``plan_case``
    (``torque_setup`` + ``TorqueContext.finish``) on a 4-waypoint UR5 motion whose torque binds
    (and ``robots/tasks/ur5_6.toml`` unless ``--quick``), totals and wall / CPU times; with
-   ``--full-reference`` also the reference solver's full budget on the torque problem;
+   ``--full-reference`` also the reference solver's full budget on the torque problem; unless
+   ``--quick`` also ``plan_case`` (polynomial family, default budget) with and without the
+   torque limits;
 4. the jerk-limited family: the kinematic plan slowed down onto the torque limits
    (``slow_down_onto``) against a knot-state search with the torque limit inside
    (``KnotStateProblem(constraints=[TorqueLimit])``, TFHO, 600 chains);
@@ -165,6 +167,24 @@ def planning_cost(robot, rows: list[list[str]], quick: bool, full: bool) -> None
             rows.append(list(line))
 
 
+def whole_plan(robot, rows: list[list[str]]) -> None:
+    """plan_case (polynomial family only, default optimizer budget) with and without torque."""
+    from planner.case import plan_case
+
+    for torque in (None, 0.5 * robot.effort_limits):
+        case = _case(robot, 0.5 * robot.effort_limits)
+        if torque is None:
+            case.torque_limits, case.torque_source = None, ""
+        res, w, c = _timed(lambda: plan_case(case, runs=0, n_jobs=1, jerk_limited=False,  # noqa: B023
+                                             toppra=False, dynamics=False))  # fmt: skip
+        what = "kinematic" if torque is None else "torque-limited"
+        line = (f"plan_case, 4-waypoint UR5 motion, {what} (15,000 TFHO evaluations, no "
+                "ablation, jerk-limited family, TOPP-RA or report)",
+                f"{res.poly_trajectory.duration:.4f} s plan; {w:.1f} s wall, {c:.1f} s CPU")
+        print(" | ".join(line))
+        rows.append(list(line))
+
+
 def jerk_limited(robot, rows: list[list[str]]) -> None:
     from planner.optimize import minimize
     from planner.timing.knot_states import KnotStateProblem, plan_jerk_limited
@@ -247,6 +267,8 @@ def main(argv: list[str] | None = None) -> int:
     hot_path(robot, rows)
     sampling_miss(robot, rows)
     planning_cost(robot, rows, args.quick, args.full_reference)
+    if not args.quick:
+        whole_plan(robot, rows)
     jerk_limited(robot, rows)
     closed_loop(rows)
     load_end = f"{os.getloadavg()[0]:.1f}"

@@ -245,6 +245,15 @@ class TorqueLimit(Constraint):
     def n(self) -> int:
         return int(self.limit.shape[0])
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop("_cache", None)  # per-batch results: not picklable, not worth sending
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._cache = weakref.WeakKeyDictionary()
+
     def with_samples(self, samples_per_piece: int) -> TorqueLimit:
         """The same limit evaluated with another number of samples per piece."""
         return TorqueLimit(self.robot, self.limit, samples_per_piece, self.upsample, self.source)
