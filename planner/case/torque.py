@@ -228,7 +228,6 @@ class TorquePlan:
             "jerk_limited": None if self.jerk_limited is None else self.jerk_limited.to_dict(),
             "ruckig_stop": None if self.ruckig_stop is None else self.ruckig_stop.to_dict(),
             "toppra_same_path": None if tp is None else tp.summary(),
-            "toppra_compute_s": self.toppra_compute_s,
             "compute_s": self.compute_s,
             "notes": list(self.notes),
         }
@@ -482,9 +481,20 @@ def torque_setup(
             method=ref.method + "; the kinematic optimum slowed onto the torque limits was shorter",
         )  # fmt: skip
     if not ref.feasible:
+        why = ""
+        lv = ref.least_violating
+        if lv is not None and np.all(np.isfinite(lv)):
+            c = limit.check(poly_trajectory(W, lv), DENSE_DT)
+            over = np.nonzero(c.gravity_peak > limit.limit)[0]
+            if over.size:
+                j = int(over[0])
+                why = (
+                    f" (along the closest path gravity alone needs {c.gravity_peak[j]:.4g} N m at "
+                    f"joint {j + 1}: no slowing down helps there)"
+                )
         raise InfeasibleError.from_search(
             f"no timing in the box [{case.lower:g}, {case.upper:g}] s keeps the torque limits "
-            f"({limit.describe()}) and the kinematic limits",
+            f"({limit.describe()}) and the kinematic limits{why}",
             ref.min_violation,
             ref.least_violating,
             list(ref.binding),
