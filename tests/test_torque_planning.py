@@ -205,6 +205,7 @@ def test_torque_limited_ur5_plan_passes_a_dense_check_and_toppra_bounds_it(ur5, 
     assert np.all(pk.qdd <= res.case.limits.acceleration * (1 + 1e-9))
 
 
+@pytest.mark.filterwarnings("ignore:The balance properties of Sobol")
 def test_torque_stage_matches_the_reference_on_the_torque_problem(ur5, ur5_plan):
     """The plan is not worse than a direct reference solve of the torque problem."""
     res, _, _ = ur5_plan
@@ -217,6 +218,7 @@ def test_torque_stage_matches_the_reference_on_the_torque_problem(ur5, ur5_plan)
     assert res.torque.total_s <= ref.total_s * (1 + 2e-3)
 
 
+@pytest.mark.filterwarnings("ignore:The balance properties of Sobol")
 def test_torque_setup_without_binding_keeps_the_kinematic_search(ur5):
     case = case_from_spec(ur5, parse_waypoints(_doc(torque=_half(ur5), velocity_rad_s=1.0)))
     kin = DurationProblem(case.waypoints, case.limits, case.bounds, objective="scaled")

@@ -110,7 +110,7 @@ def resolve_torque_limits(
                 f"{where}: torque limits must be numbers (N m) or 'robot', got {value!r}"
             )
         name = str(robot.name)
-        est = " (ESTIMATED values, see docs/dynamics.md)" if "irb2600" in name else ""
+        est = ", ESTIMATED values (docs/dynamics.md)" if "irb2600" in name else ""
         return _robot_effort(robot, where), f"the robot's effort limits{est}"
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -140,7 +140,7 @@ def apply_torque_mode(case: Any, mode: str) -> None:
         case.torque_limits, case.torque_source = None, ""
     elif mode == "robot":
         lim, src = resolve_torque_limits(case.robot, "robot", "--torque-limits robot")
-        case.torque_limits, case.torque_source = lim, src + " (--torque-limits robot)"
+        case.torque_limits, case.torque_source = lim, src + "; --torque-limits robot"
     check_torque_waypoints(case)
 
 

@@ -79,16 +79,16 @@ def section_torque(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         if sp is None:
             continue
         how = (
-            f"slowed down uniformly by {sp.factor:.6f} ({sp.kinematic_total_s:.4f} s -> "
-            f"{sp.total_s:.4f} s)"
+            f"then slowed down uniformly by {sp.factor:.6f} ({sp.kinematic_total_s:.4f} s -> "
+            f"{sp.total_s:.4f} s): a uniformly slowed jerk-limited trajectory stays within its "
+            "kinematic limits"
             if sp.factor != 1.0
-            else f"unchanged ({sp.total_s:.4f} s: it keeps the limits)"
+            else f"and keeps the torque limits as it is ({sp.total_s:.4f} s)"
         )
         L += [
             "",
-            f"{label[0].upper()}{label[1:]} was planned kinematically, then {how}: a "
-            "uniformly slowed jerk-limited trajectory stays within its kinematic limits; dense "
-            f"check {sp.check.max_ratio:.6f} x limit (joint {sp.check.joint}).",
+            f"{label[0].upper()}{label[1:]} was planned kinematically {how}; dense check "
+            f"{sp.check.max_ratio:.6f} x limit (joint {sp.check.joint}).",
         ]
     tp = tq.toppra
     if tp is not None:
