@@ -33,6 +33,8 @@ from planner.case.ablation import AblationRunner
 from planner.case.paper import solve_ik_chain
 from planner.case.results import (
     Case,
+    ClearanceCheck,
+    ClearanceReport,
     ComparisonEntry,
     IKSummary,
     PerJointResult,
@@ -42,6 +44,7 @@ from planner.case.results import (
     ToppraComparison,
 )
 from planner.case.waypoints import METHODS, WaypointSpec
+from planner.constraints import Constraint
 from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError, PlannerError
 from planner.objectives import OBJECTIVES
@@ -50,12 +53,35 @@ from planner.timing.problem import default_box, poly_trajectory
 from planner.timing.reference import polish_timing
 from planner.trajectory.piecewise import family_name
 
-__all__ = ["METHODS", "OBJECTIVES", "SAMPLE_DT", "case_from_spec", "check_timing", "plan_case"]
+__all__ = [
+    "CLEARANCE_REFERENCE",
+    "closest_approach",
+    "METHODS",
+    "OBJECTIVES",
+    "SAMPLE_DT",
+    "case_constraints",
+    "case_from_spec",
+    "check_timing",
+    "plan_case",
+]
 
 #: Sample step of the written trajectory (s); the knots are added.
 SAMPLE_DT = 0.01
 
 Progress = Callable[[str, int], Any]
+
+#: Settings of the reference solver on the coupled problem WITH the clearance constraint (each
+#: evaluation samples the arm against the obstacles, ~1000 x the cost of the kinematic limits):
+#: fewer Sobol starts, generations and pattern-search iterations than the kinematic default.
+CLEARANCE_REFERENCE: dict[str, int] = {
+    "n_sobol": 64,
+    "de_maxiter": 20,
+    "n_local": 2,
+    "local_iter": 30,
+}
+#: Looseness (m) of the certified re-check of the plan (the comparison's motions: 10 mm).
+PLAN_CLEARANCE_TOL = 0.002
+OTHER_CLEARANCE_TOL = 0.01
 
 
 # ------------------------------------------------------------------------------------------
@@ -143,6 +169,7 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
             )
             + " exceeds the robot's own limit from its model; the file's value is used."
         )
+    checker = _waypoint_checker(robot, spec, W)
     n_seg = W.shape[0] - 1
     if spec.upper is None:
         bounds = default_box(W, limits, spec.lower)
@@ -167,9 +194,39 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         notes=notes,
         method=spec.method,
         source=spec.source,
+        obstacles=tuple(spec.obstacles),
+        clearance=spec.clearance,
+        checker=checker,
     )
     case.timings["ik"] = time.perf_counter() - t0
     return case
+
+
+def _waypoint_checker(robot: Any, spec: WaypointSpec, W: np.ndarray) -> Any:
+    """The collision checker of the task's ``[[obstacles]]`` and ``[clearance]`` (``None``
+    without), with every waypoint checked against it (:class:`planner.errors.CollisionError`
+    naming the waypoint and the obstacle or links)."""
+    if spec.clearance is None:
+        return None
+    from planner.kinematics.collision import check_waypoints_clear
+
+    try:
+        checker = spec.clearance.checker(robot, spec.obstacles)
+        check_waypoints_clear(checker, W)
+    except InputError as exc:
+        raise type(exc)(f"{spec.source}: {exc}") from None
+    return checker
+
+
+def case_constraints(case: Case) -> list[Constraint]:
+    """The constraints of ``case`` beyond its joint limits: the certified clearance
+    (:class:`planner.constraints.clearance.ClearanceLimit`) when it has obstacles or a
+    ``[clearance]`` table, else none."""
+    if case.checker is None:
+        return []
+    from planner.constraints.clearance import ClearanceLimit
+
+    return [ClearanceLimit(case.checker)]
 
 
 # ------------------------------------------------------------------------------------------
@@ -188,9 +245,9 @@ def check_timing(
     """A shared timing ``(N-1,)`` checked for every joint of ``case`` (the box is not part of
     ``feasible``); ``reference`` (a :class:`planner.timing.ReferenceResult`) adds its total."""
     d = np.asarray(durations, dtype=float)
-    rep = DurationProblem(case.waypoints, case.limits, case.bounds).report(
-        d[None, :], include_box=False
-    )
+    rep = DurationProblem(
+        case.waypoints, case.limits, case.bounds, constraints=case_constraints(case)
+    ).report(d[None, :], include_box=False)
     pk = rep.peaks
     return TimingCheck(
         durations=d.copy(),
@@ -309,8 +366,8 @@ def plan_case(
 
     # ---- feasibility first: the reference optimum of the coupled problem -------------------
     t0 = time.perf_counter()
-    coupled_problem = DurationProblem(W, lim, box, objective=objective)
-    coupled_ref = reference_optimum(coupled_problem)
+    kinematic_problem = DurationProblem(W, lim, box, objective=objective)
+    coupled_ref = reference_optimum(kinematic_problem)
     if not coupled_ref.feasible:
         raise InfeasibleError.from_search(
             f"no timing in the box [{case.lower:g}, {case.upper:g}] s satisfies the limits for "
@@ -319,11 +376,17 @@ def plan_case(
             coupled_ref.least_violating,
             list(coupled_ref.binding),
         )
+    coupled_problem, unconstrained = kinematic_problem, coupled_ref
+    extra = case_constraints(case)
+    if extra:
+        coupled_problem, coupled_ref = _constrained_reference(
+            case, extra, objective, coupled_ref, timings, notes
+        )
     # the ablation depends on nothing but the case: start it now, it overlaps the other phases
     runner = AblationRunner(case, ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
     runner.start()
     try:
-        joint_problems = [coupled_problem.joint_problem(j) for j in range(n)]
+        joint_problems = [kinematic_problem.joint_problem(j) for j in range(n)]
         refs = []
         for j in range(n):
             refs.append(reference_optimum(joint_problems[j]))
@@ -342,6 +405,8 @@ def plan_case(
             notes, coupled_problem, coupled_ref, joint_problems, refs, runner,
         )  # fmt: skip
         _jerk_limited_phase(res, method, has_aj, jerk_limited, algorithm, seed, progress)
+        if extra:
+            res.clearance = _clearance_report(res, extra[0], unconstrained)
         res.pending_ablation = runner
         if not defer_ablation:
             res.finish_ablation(progress)
@@ -512,13 +577,17 @@ def _jerk_limited_phase(
         t0 = time.perf_counter()
         jl_lim, source = _jerk_limits(res)
         res.jerk_limits, res.jerk_limits_source = jl_lim, source
+        extra = case_constraints(case)
         try:
             res.jerk_limited = plan_jerk_limited(
-                case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3)
-            )
+                case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3),
+                constraints=extra,
+            )  # fmt: skip
         except PlannerError as exc:
-            if want_jl:
-                raise
+            if extra and isinstance(exc, InfeasibleError) and exc.least_violating is not None:
+                exc = _with_closest(exc, case, jl_lim)
+            if method == "jerk-limited" or (want_jl and not extra):
+                raise exc from None
             res.notes.append(f"The jerk-limited plan was skipped: {exc}")
         res.timings["jerk_limited"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -529,7 +598,12 @@ def _jerk_limited_phase(
         res.timings["ruckig_stop"] = time.perf_counter() - t0
         if progress:
             progress("jerk_limited", 1)
-    if want_jl and res.jerk_limited is not None:
+    if want_jl and res.jerk_limited is None:
+        res.method_reason = (
+            "auto: the case gives acceleration and jerk limits, but no jerk-limited plan keeps "
+            "the clearance (see the notes), so the polynomial family plans"
+        )
+    elif want_jl and res.jerk_limited is not None:
         res.trajectory = res.jerk_limited.trajectory
         res.samples = _samples(case, res.trajectory)
         res.plan_name = "jerk_limited"
@@ -547,6 +621,26 @@ def _jerk_limited_phase(
             "needs both), so the polynomial family plans"
         )
     res.comparison = _comparison(res, res.timings)
+
+
+def _with_closest(exc: InfeasibleError, case: Case, limits: JointLimits) -> InfeasibleError:
+    """The jerk-limited family's infeasibility with its least violating candidate's closest
+    approach (certified check) in the message."""
+    from planner.timing.knot_states import KnotStateProblem
+
+    try:
+        traj = KnotStateProblem(case.waypoints, limits).trajectory(exc.least_violating)
+        text = closest_approach(case.checker, traj)
+    except PlannerError:  # pragma: no cover - the candidate cannot be rebuilt
+        return exc
+    out = InfeasibleError(
+        f"no jerk-limited plan keeps the clearance margin; {text}; smallest relative violation "
+        f"{float(exc.min_violation or 0.0):.4g}",
+        exc.min_violation,
+        exc.least_violating,
+        [text],
+    )
+    return out
 
 
 def _toppra(case: Case, traj: Any) -> ToppraComparison:
@@ -682,3 +776,151 @@ def _acc_jump(traj: Any) -> float:
     left = traj.evaluate(inner - eps, 2)
     right = traj.evaluate(inner + eps, 2)
     return float(np.max(np.abs(right - left))) if inner.size else 0.0
+
+
+# ------------------------------------------------------------------------------------------
+# Clearance
+# ------------------------------------------------------------------------------------------
+def _constrained_reference(
+    case: Case,
+    extra: list[Constraint],
+    objective: str,
+    unconstrained: Any,
+    timings: dict[str, float],
+    notes: list[str],
+) -> tuple[DurationProblem, Any]:
+    """The coupled problem with the clearance constraint and its reference optimum.
+
+    The constraint only removes timings, so when the kinematic optimum ``unconstrained``
+    already keeps the margin (certified) it is the constrained optimum too; else the reference
+    solver runs on the constrained problem (:data:`CLEARANCE_REFERENCE`). Raises
+    :class:`InfeasibleError` naming the closest approach found when no timing keeps it.
+    """
+    t0 = time.perf_counter()
+    problem = DurationProblem(
+        case.waypoints, case.limits, case.bounds, objective=objective, constraints=extra
+    )
+    if problem.is_feasible(unconstrained.durations[None, :])[0]:
+        notes.append(
+            "The kinematically fastest timing keeps the clearance margin (certified): the "
+            "clearance constraint is inactive."
+        )
+        timings["clearance_reference"] = time.perf_counter() - t0
+        return problem, unconstrained
+    ref = reference_optimum(problem, **CLEARANCE_REFERENCE)
+    timings["clearance_reference"] = time.perf_counter() - t0
+    if not ref.feasible:
+        margin = float(case.checker.margin)
+        closest = closest_approach(
+            case.checker, poly_trajectory(case.waypoints, ref.least_violating)
+        )
+        binding = [closest] + [b for b in ref.binding if not b.startswith("clearance")]
+        raise InfeasibleError.from_search(
+            f"no timing in the box [{case.lower:g}, {case.upper:g}] s keeps the clearance "
+            f"margin {margin * 1e3:.4g} mm (the joint limits alone allow "
+            f"{unconstrained.total_s:.4f} s)",
+            ref.min_violation,
+            ref.least_violating,
+            binding,
+        )
+    notes.append(
+        f"The kinematically fastest timing ({unconstrained.total_s:.4f} s) breaks the clearance "
+        f"margin; with the clearance constraint the reference optimum is {ref.total_s:.4f} s."
+    )
+    return problem, ref
+
+
+def closest_approach(checker: Any, trajectory: Any, tol: float = PLAN_CLEARANCE_TOL) -> str:
+    """One line naming the closest approach of ``trajectory`` (the checker's certified
+    ``clearance_of``): ``"closest approach: link_6 - ball at 15.0 mm (t = 0.550 s), margin
+    30 mm, certified >= 14.1 mm"``."""
+    r = checker.clearance_of(trajectory, tol=tol)
+    a, b = r.pair
+    return (
+        f"closest approach: {a} - {b} at {r.min_distance * 1e3:.1f} mm (t = {r.time:.3f} s), "
+        f"margin {r.margin * 1e3:.4g} mm, certified >= {r.lower_bound * 1e3:.1f} mm"
+    )
+
+
+def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> ClearanceReport:
+    """Re-check the returned plan with the checker's certified ``clearance_of`` (and, with a
+    looser tolerance, the other motions of the comparison); raise :class:`InfeasibleError` if
+    the plan cannot be certified (never expected: the constraint certifies it)."""
+    case = res.case
+    checker = case.checker
+    t0 = time.perf_counter()
+    plan_res = checker.clearance_of(res.trajectory, tol=PLAN_CLEARANCE_TOL)
+    plan_key = "jerk_limited" if res.plan_name == "jerk_limited" else "poly"
+    labels = {e.key: e.label for e in res.comparison}
+    plan = ClearanceCheck(
+        plan_key, labels.get(plan_key, res.plan_name), plan_res, True, time.perf_counter() - t0
+    )
+    if not plan_res.clear:
+        raise InfeasibleError(
+            f"the plan ({res.plan_total_s:.4f} s) could not be certified to keep the clearance: "
+            f"{plan_res.summary()}",
+            min_violation=float(max(-plan_res.clearance_lower_bound, 0.0) / clr.reference),
+            least_violating=None,
+            binding=[plan_res.summary()],
+        )
+    methods: list[ClearanceCheck] = []
+    motions: list[tuple[str, Any, bool]] = []
+    if plan_key != "poly":
+        motions.append(("poly", res.poly_trajectory, True))
+    if plan_key != "jerk_limited" and res.jerk_limited is not None:
+        motions.append(("jerk_limited", res.jerk_limited.trajectory, True))
+    if res.ruckig_stop is not None:
+        motions.append(("ruckig_stop", res.ruckig_stop.trajectory, True))
+    if res.toppra is not None:
+        motions.append(("toppra_same_path", res.toppra.same_path, False))
+        motions.append(("toppra_spline", res.toppra.spline_path, False))
+    for key, motion, exact in motions:
+        if motion is None:
+            continue
+        t1 = time.perf_counter()
+        if exact:
+            r = checker.clearance_of(motion, tol=OTHER_CLEARANCE_TOL)
+        else:
+            r = checker.clearance_along(
+                motion.times, motion.q, _sampled_speed_bounds(motion), tol=OTHER_CLEARANCE_TOL
+            )
+        methods.append(ClearanceCheck(key, labels.get(key, key), r, exact,
+                                      time.perf_counter() - t1))  # fmt: skip
+    un_traj = poly_trajectory(case.waypoints, unconstrained.durations)
+    un_res = checker.clearance_of(un_traj, tol=PLAN_CLEARANCE_TOL)
+    constraint_s = float(
+        res.timings.get("clearance_reference", 0.0)
+    )
+    res.timings["clearance_check"] = time.perf_counter() - t0
+    n_self = int(np.count_nonzero(checker.is_self))
+    rnotes = []
+    if not un_res.clear:
+        rnotes.append(
+            f"Without the clearance constraint the polynomial plan would take "
+            f"{unconstrained.total_s:.4f} s and break the margin: {un_res.summary()}."
+        )
+    return ClearanceReport(
+        margin=float(checker.margin),
+        obstacles=tuple(case.obstacles),
+        self_collision=bool(checker.self_collision),
+        n_pairs=int(checker.n_pairs),
+        n_self_pairs=n_self,
+        constraint=clr.describe(),
+        plan=plan,
+        methods=tuple(methods),
+        unconstrained_total_s=float(unconstrained.total_s),
+        unconstrained=un_res,
+        constraint_s=constraint_s,
+        notes=tuple(rnotes),
+    )
+
+
+def _sampled_speed_bounds(motion: Any) -> np.ndarray:
+    """``(T-1, n)`` joint speed bounds (rad/s) between the samples of a sampled motion (TOPP-RA):
+    ``(|qd_a| + |qd_b| + A h) / 2`` with ``A`` the largest sampled |acceleration| of the joint
+    (the samples' own values: not a proof between them)."""
+    t = np.asarray(motion.times, dtype=float)
+    qd = np.abs(np.asarray(motion.qd, dtype=float))
+    A = np.abs(np.asarray(motion.qdd, dtype=float)).max(axis=0)
+    h = np.diff(t)[:, None]
+    return (qd[:-1] + qd[1:] + A[None, :] * h) / 2.0

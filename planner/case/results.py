@@ -9,6 +9,8 @@
 * :class:`AblationResult` -- the optimizer ablation (the paper's Table 9, Figure 8).
 * :class:`ComparisonEntry` -- one method of the comparison (3-5-3, jerk-limited, TOPP-RA,
   ruckig stopping at every waypoint).
+* :class:`ClearanceCheck`, :class:`ClearanceReport` -- the certified clearance of the plan and
+  of the other methods, when the task has obstacles or a ``[clearance]`` table.
 * :class:`PlanResult` -- all of it, plus the planned trajectory and its samples.
 """
 
@@ -27,6 +29,8 @@ __all__ = [
     "AblationResult",
     "AblationRow",
     "Case",
+    "ClearanceCheck",
+    "ClearanceReport",
     "ComparisonEntry",
     "IKSummary",
     "PaperReference",
@@ -111,6 +115,11 @@ class Case:
     waypoints_paper_convention: ``(N, n)`` the same points in the paper's joint convention
         (datasheet preset only).
     method: the trajectory family asked for (``"auto"``, ``"353"``, ``"jerk-limited"``).
+    obstacles: fixed obstacles (:class:`planner.kinematics.collision.Obstacle`) of the task.
+    clearance: its :class:`planner.case.obstacles.ClearanceSpec` (margin, self-collision), or
+        ``None``: no clearance check.
+    checker: the :class:`planner.kinematics.collision.CollisionChecker` of both (``None``
+        without); the waypoints are checked against it when the case is made.
     """
 
     name: str
@@ -130,6 +139,9 @@ class Case:
     waypoints_paper_convention: _Arr | None = None
     method: str = "auto"
     source: str = ""
+    obstacles: tuple = ()
+    clearance: Any = None
+    checker: Any = None
 
     @property
     def n(self) -> int:
@@ -300,6 +312,63 @@ class ComparisonEntry:
 
 
 @dataclass(frozen=True, eq=False)
+class ClearanceCheck:
+    """The clearance of one motion of the comparison.
+
+    ``key`` and ``label`` as in :class:`ComparisonEntry`; ``result`` the checker's
+    :class:`planner.kinematics.collision.ClearanceResult` (closest pair, its time, the closest
+    points, the lower bound); ``certified``: the bound uses the trajectory's exact peak speeds
+    and accelerations (True), or only speeds and accelerations taken from samples (TOPP-RA's
+    retimings, False); ``compute_s`` wall time (s).
+    """
+
+    key: str
+    label: str
+    result: Any
+    certified: bool
+    compute_s: float
+
+    @property
+    def keeps_margin(self) -> bool:
+        """True when the bound proves every instant clear (margin kept, no self contact)."""
+        return bool(self.result.clear)
+
+
+@dataclass(frozen=True, eq=False)
+class ClearanceReport:
+    """Clearance of a case with obstacles (SI units).
+
+    ``margin`` (m) robot-obstacle pairs keep; ``obstacles``; ``self_collision``; ``n_pairs`` and
+    ``n_self_pairs`` checked pairs; ``constraint`` the constraint's one-line description;
+    ``plan`` the certified check of the returned plan (``result.clear`` is True: a plan either
+    keeps the margin or is not returned); ``methods`` the other motions of the comparison;
+    ``unconstrained_total_s`` and ``unconstrained`` the polynomial family's optimum without the
+    clearance constraint and its clearance (what the obstacle costs, and whether the
+    constraint was active); ``constraint_s`` wall time (s) of the constrained searches;
+    ``notes`` sentences for the report.
+    """
+
+    margin: float
+    obstacles: tuple
+    self_collision: bool
+    n_pairs: int
+    n_self_pairs: int
+    constraint: str
+    plan: ClearanceCheck
+    methods: tuple[ClearanceCheck, ...] = ()
+    unconstrained_total_s: float | None = None
+    unconstrained: Any = None
+    constraint_s: float = 0.0
+    notes: tuple[str, ...] = ()
+
+    @property
+    def active(self) -> bool:
+        """True when the unconstrained optimum breaks the margin (the constraint shaped the
+        polynomial plan)."""
+        return self.unconstrained is not None and not bool(self.unconstrained.clear)
+
+
+@dataclass(frozen=True, eq=False)
 class PlanSamples:
     """The plan sampled with its knots: ``t`` ``(T,)`` s, ``q``, ``qd``, ``qdd``, ``qddd``
     ``(T, n)``, tool positions ``ee`` ``(T, 3)`` m and at the waypoints ``ee_knots`` ``(N, 3)``."""
@@ -356,6 +425,8 @@ class PlanResult:
     jerk_limits: JointLimits | None = None
     jerk_limits_source: str = ""
     extras: dict[str, Any] = field(default_factory=dict)
+    #: the certified clearance (a :class:`ClearanceReport`) when the case has obstacles
+    clearance: ClearanceReport | None = None
     #: the ablation still running (``plan_case(..., defer_ablation=True)``), else ``None``
     pending_ablation: Any = field(default=None, repr=False)
 

@@ -31,6 +31,19 @@ both ends. Format (every key is checked; an unknown key or a bad value raises
     upper_s = 4.0                   # default: max(4, 5 x the time each segment needs at rest)
     manual_durations_s = [4.0, 4.0, 4.0]   # the hand-picked baseline, N-1 values (default 4 s)
 
+    [[obstacles]]                   # optional, any number: fixed obstacles in the base frame
+    name = "fixture"
+    shape = "sphere"                # "box" | "sphere" | "cylinder" | "capsule"
+    radius_m = 0.1
+    xyz_m = [1.2, 0.0, 0.9]
+
+    [clearance]                     # optional
+    margin_m = 0.03                 # every link keeps this from every obstacle (or margin_mm)
+    self_collision = true           # default true
+
+(the obstacle and clearance keys: :mod:`planner.case.obstacles`; with either table the plan
+keeps the clearance, see docs/collisions.md).
+
 Units are converted to SI (rad, m, s) when the file is read.
 """
 
@@ -39,6 +52,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -52,7 +66,7 @@ MIN_WAYPOINTS = 2
 MAX_WAYPOINTS = 1000
 #: Trajectory families a task may ask for.
 METHODS = ("auto", "353", "jerk-limited")
-_TOP_KEYS = {"name", "robot", "method", "waypoints", "limits", "search"}
+_TOP_KEYS = {"name", "robot", "method", "waypoints", "limits", "search", "obstacles", "clearance"}
 _WP_KEYS = {
     "joints_rad",
     "joints_deg",
@@ -115,6 +129,9 @@ class WaypointSpec:
     manual_durations: ``(N-1,)`` s.
     method: ``"auto"``, ``"353"`` or ``"jerk-limited"``.
     source: the file it came from (or ``"<string>"``).
+    obstacles: the ``[[obstacles]]`` (:class:`planner.kinematics.collision.Obstacle`, SI).
+    clearance: the ``[clearance]`` table (:class:`planner.case.obstacles.ClearanceSpec`), or
+        ``None`` when the file has neither obstacles nor that table (no clearance check).
     """
 
     kind: str
@@ -132,6 +149,8 @@ class WaypointSpec:
     manual_durations: np.ndarray | None = None
     method: str = "auto"
     source: str = "<string>"
+    obstacles: tuple = ()
+    clearance: Any = None
 
     @property
     def n_points(self) -> int:
@@ -388,7 +407,18 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
         if np.any(man <= 0):
             raise _fail(src, "[search] manual_durations_s", f"must be > 0, got {man.tolist()}")
         spec_kw["manual_durations"] = man
+    spec_kw.update(_obstacle_tables(data, src))
     return WaypointSpec(**spec_kw)
+
+
+def _obstacle_tables(data: dict, src: str) -> dict[str, Any]:
+    """The ``[[obstacles]]`` and ``[clearance]`` tables (:mod:`planner.case.obstacles`)."""
+    if "obstacles" not in data and "clearance" not in data:
+        return {}
+    from planner.case.obstacles import parse_clearance, parse_obstacles  # imports this module
+
+    obstacles = parse_obstacles(data["obstacles"], src) if "obstacles" in data else ()
+    return {"obstacles": obstacles, "clearance": parse_clearance(data.get("clearance"), src)}
 
 
 def _check_count(src: str, name: str, n: int) -> None:

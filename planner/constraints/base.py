@@ -158,6 +158,16 @@ class Constraint(ABC):
         (SLSQP) constrains. Default: ``1 - max ratio`` (one entry)."""
         return 1.0 - np.asarray(self.ratio(batch)).max(axis=1, keepdims=True)
 
+    def binding_labels(self, batch: Any, row: int, tol: float = 1e-6) -> list[tuple[float, str]]:
+        """``(ratio, label)`` of what is at or beyond its limit for candidate ``row`` (default:
+        one entry per joint, ``"joint 3 velocity (1.0000 x limit)"``; a constraint of the whole
+        arm, such as clearance, names its own)."""
+        r = np.asarray(self.ratio(batch))[row]
+        return [
+            (float(r[j]), f"joint {j + 1} {self.kind} ({r[j]:.4f} x limit)")
+            for j in np.nonzero(r >= 1.0 - tol)[0]
+        ]
+
     @abstractmethod
     def describe(self) -> str:
         """One line for reports, e.g. ``"velocity <= 1.396 rad/s (all joints)"``."""
@@ -307,9 +317,7 @@ class ConstraintSet:
         self.prefetch(batch)
         items: list[tuple[float, str]] = []
         for c in self.members:
-            r = np.asarray(c.ratio(batch))[row]
-            for j in np.nonzero(r >= 1.0 - tol)[0]:
-                items.append((float(r[j]), f"joint {j + 1} {c.kind} ({r[j]:.4f} x limit)"))
+            items.extend(c.binding_labels(batch, row, tol))
         items.sort(key=lambda it: -it[0])
         return [s for _, s in items]
 

@@ -1028,8 +1028,12 @@ class CollisionChecker:
         todo = rows_all if cutoff is None else np.flatnonzero(clear < cutoff)
         if todo.size:
             # phase 1: the pair(s) with the smallest bound, exactly
-            rows = np.concatenate([todo, todo]) if has_margin else todo
-            cols = np.concatenate([cpair[todo], dpair[todo]]) if has_margin else cpair[todo]
+            if has_margin:  # both closest pairs, once where they are the same pair
+                other = dpair[todo] != cpair[todo]
+                rows = np.concatenate([todo, todo[other]])
+                cols = np.concatenate([cpair[todo], dpair[todo][other]])
+            else:
+                rows, cols = todo, cpair[todo]
             D = np.full((todo.size, LB.shape[1]), np.nan)
             local = np.searchsorted(todo, rows)
             D[local, cols] = self._exact_entries(Qa, rows, cols)

@@ -58,6 +58,9 @@ __all__ = [
     "plan_jerk_limited",
     "project_states",
     "START_NAMES",
+    "ConstrainedResult",
+    "respect_constraints",
+    "DEFAULT_CONSTRAINED_FES",
     "DEFAULT_MAX_FES",
     "DEFAULT_POLISH_FES",
     "DEFAULT_POLISH_EACH",
@@ -79,6 +82,8 @@ DEFAULT_MAX_FES = 600
 DEFAULT_POLISH_FES = 3000
 #: Default polish budget per candidate in the polish's first phase (segment calls).
 DEFAULT_POLISH_EACH = 1000
+#: Default budget (constrained chains) of the constrained search of :func:`plan_jerk_limited`.
+DEFAULT_CONSTRAINED_FES = 400
 #: Named start states of :func:`plan_jerk_limited`.
 START_NAMES = ("poly353", "spline", "chord", "zero")
 
@@ -1029,6 +1034,8 @@ def plan_jerk_limited(
     polish_starts: int = 2,
     spline_fes: int | None = None,
     sweeps: int = 4,
+    constraints: Sequence[Constraint] = (),
+    constrained_fes: int = DEFAULT_CONSTRAINED_FES,
     **options,
 ) -> JerkLimitedPlan:
     """Plan the jerk-limited via-point trajectory of minimum total time.
@@ -1048,6 +1055,14 @@ def plan_jerk_limited(
        optimizer's result and the best ``polish_starts - 1`` starts, ``polish_each`` ruckig
        segment calls each, then the best one continues until ``polish_fes`` calls in all are
        spent.
+
+    4. extra ``constraints`` (clearance, torque, ...; see :func:`respect_constraints`): the
+       best plan of stages 1-3 is checked against them; if it breaks one, the search goes on
+       with them in the problem (``constrained_fes`` evaluations of constrained chains): the
+       feasible point nearest to it on the way to each feasible start, the optimizer around
+       them, and a Nelder-Mead polish that sees the constraints. The plan returned satisfies
+       every constraint, or :class:`InfeasibleError` names what the least violating candidate
+       breaks (for clearance: the closest approach found).
 
     ``seed`` is the optimizer's RNG seed; ``seeds`` runs stages 2-3 once per seed and keeps
     the best (the starts' polishes are shared). Deterministic per seed. Raises
@@ -1151,6 +1166,25 @@ def plan_jerk_limited(
         )
         if cur_f < best_f:
             best_f, best_x, best_stage, best_seed = cur_f, cur_x, stage, s
+    if constraints and math.isfinite(best_f):
+        kept = respect_constraints(
+            problem, limits, constraints, best_x, X[feas] if feas.any() else X,
+            algorithm=algorithm, max_fes=constrained_fes, pop_size=pop_size, seed=run_seeds[0],
+            scale=scale, **options,
+        )  # fmt: skip
+        if not math.isfinite(kept.total_s):
+            err = InfeasibleError(
+                "no jerk-limited plan satisfies the constraints"
+                + (f"; binding: {', '.join(kept.binding)}" if kept.binding else "")
+                + f"; smallest relative violation {kept.violation:.4g}"
+            )
+            err.min_violation = kept.violation
+            err.least_violating = kept.x.copy()
+            err.binding = list(kept.binding)
+            raise err
+        best_f, best_x = kept.total_s, kept.x
+        best_stage = best_stage if kept.stage == "verified" else kept.stage
+        notes.append(kept.note)
     if not math.isfinite(best_f):
         v = float(problem.violation(best_x[None])[0])
         err = InfeasibleError(
@@ -1183,3 +1217,142 @@ def plan_jerk_limited(
         cpu_s=time.process_time() - c0,
         notes=tuple(notes),
     )
+
+
+# --------------------------------------------------------------------------------------------
+# Extra constraints (clearance, torque): verify, else search with them
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ConstrainedResult:
+    """Result of :func:`respect_constraints`: ``x (dim,)`` and ``total_s`` of the best plan that
+    satisfies the constraints, or the least violating ``x`` with ``total_s = inf``;
+    ``violation`` its summed relative violation (0 when feasible); ``stage`` what found it
+    (``"verified"``: the unconstrained plan already satisfied them, ``"constrained:line"``,
+    ``"constrained:optimizer"``, ``"constrained:polish"``, ``"constrained:start"``); ``nfev``
+    constrained chains evaluated; ``binding`` what the least violating candidate breaks;
+    ``note`` one sentence for the report."""
+
+    x: _Arr
+    total_s: float
+    violation: float
+    stage: str
+    nfev: int
+    binding: tuple[str, ...]
+    note: str
+
+
+def respect_constraints(
+    problem: KnotStateProblem,
+    limits: JointLimits,
+    constraints: Sequence[Constraint],
+    x_best: _Arr,
+    starts: _Arr,
+    algorithm: str = "tfho",
+    max_fes: int = DEFAULT_CONSTRAINED_FES,
+    pop_size: int = 20,
+    seed: int = 0,
+    scale: _Arr | None = None,
+    **options,
+) -> ConstrainedResult:
+    """Make the jerk-limited plan ``x_best`` satisfy extra ``constraints``.
+
+    1. ``x_best`` (the unconstrained plan) is checked with the constraints: if it satisfies
+       them it is returned (``stage="verified"``).
+    2. Else, on the segment from ``x_best`` to every start in ``starts (s, dim)`` that
+       satisfies them, a bisection finds the feasible point nearest ``x_best`` (the
+       admissible knot states form a convex set, so the segment stays admissible).
+    3. The optimizer (``algorithm``, ``max_fes / 2`` constrained chains) on the problem WITH the
+       constraints, in the hull of those points and ``x_best`` widened by 0.1 x ``scale``.
+    4. Nelder-Mead in the admissible parametrisation (every point brake-free) on the
+       constrained, penalised value from the best feasible point, with what is left of
+       ``max_fes``: every accepted point is checked with the constraints.
+
+    Returns a :class:`ConstrainedResult` (``total_s = inf`` when nothing satisfies them).
+    """
+    from planner.optimize import minimize
+
+    cp = KnotStateProblem(problem.waypoints, limits, constraints=constraints)
+    cp.chain = problem.chain
+    dim = cp.dim
+    x_best = np.asarray(x_best, dtype=float)
+    tot, viol, _ = cp.evaluate(x_best[None])
+    if viol[0] <= 0.0:
+        return ConstrainedResult(
+            x_best.copy(), float(tot[0]), 0.0, "verified", 1, (),
+            "The jerk-limited plan satisfies the extra constraints "
+            f"({', '.join(c.kind for c in constraints)}) as planned.",
+        )  # fmt: skip
+    nfev0 = cp.nfev
+    pool: list[tuple[float, float, _Arr, str]] = [(math.inf, float(viol[0]), x_best, "start")]
+
+    def add(X: _Arr, stage: str) -> None:
+        t, v, _ = cp.evaluate(X)
+        for i in range(X.shape[0]):
+            f = float(t[i]) if v[i] <= 0.0 and math.isfinite(t[i]) else math.inf
+            pool.append((f, float(v[i]), X[i].copy(), stage))
+
+    S = np.asarray(starts, dtype=float).reshape(-1, dim)
+    if S.size:
+        add(S, "constrained:start")
+    feasible = [p[2] for p in pool if math.isfinite(p[0])]
+    # 2. the feasible point nearest the fast plan, on the way to each feasible start
+    for xs in feasible[:4]:
+        lo, hi = 0.0, 1.0  # x(lam) = x_best + lam (xs - x_best); feasible at lam = 1
+        for _ in range(10):
+            mid = 0.5 * (lo + hi)
+            xm = x_best + mid * (xs - x_best)
+            t, v, _ = cp.evaluate(xm[None])
+            if v[0] <= 0.0:
+                hi = mid
+                pool.append((float(t[0]), 0.0, xm, "constrained:line"))
+            else:
+                lo = mid
+    if dim and max_fes > 0:
+        feas_pts = [p[2] for p in pool if math.isfinite(p[0])] or [x_best]
+        sc = np.ones(dim) if scale is None else np.asarray(scale, dtype=float)
+        box = _optimizer_box(cp, np.array(feas_pts + [x_best]), sc, 0.1)
+        sub = KnotStateProblem(cp.waypoints, limits, box=box, constraints=constraints)
+        sub.chain = cp.chain
+        res = minimize(sub, sub.bounds, algorithm=algorithm, pop_size=min(pop_size, 12),
+                       max_fes=max(max_fes // 2, 12), seed=seed, **options)  # fmt: skip
+        cp.nfev += sub.nfev
+        add(np.asarray(res.x, dtype=float)[None], "constrained:optimizer")
+    # 4. the polish that sees the constraints
+    best = min(pool, key=lambda p: (p[0], p[1]))
+    left = max_fes - (cp.nfev - nfev0)
+    if dim and math.isfinite(best[0]) and left > 2 * dim + 2:
+        y0 = cp.from_admissible(best[2])
+        sc = np.ones(dim) if scale is None else np.asarray(scale, dtype=float)
+
+        def f(y: _Arr) -> float:
+            return float(cp(cp.to_admissible(y)[None])[0])
+
+        yb, fb, _ = _nelder_mead(f, y0, 0.05 * np.maximum(np.abs(y0), sc), left)
+        xb = cp.to_admissible(yb)
+        add(xb[None], "constrained:polish")
+    best = min(pool, key=lambda p: (p[0], p[1]))
+    nfev = cp.nfev - nfev0
+    kinds = ", ".join(sorted({c.kind for c in constraints}))
+    if math.isfinite(best[0]):
+        return ConstrainedResult(
+            best[2].copy(), best[0], 0.0, best[3], nfev, (),
+            f"The fastest jerk-limited plan broke the {kinds} constraint; the search went on "
+            f"with it in the problem ({nfev} constrained chains, found by {best[3]}).",
+        )  # fmt: skip
+    least = min(pool, key=lambda p: p[1])
+    xl = least[2]
+    V, A = cp.decode(xl)
+    try:
+        batch = TrajectoryBatch(
+            [JerkLimitedTrajectory(cp.waypoints, V, A, cp.vmax, cp.amax, cp.jmax)]
+        )
+        binding = cp.constraints.binding(batch, 0)
+    except (RuckigError, SegmentRefused, ValueError):  # pragma: no cover - refused chain
+        binding = []
+    return ConstrainedResult(
+        xl.copy(), math.inf, float(least[1]), "infeasible", nfev, tuple(binding),
+        f"No jerk-limited plan found satisfies the {kinds} constraint ({nfev} constrained "
+        f"chains); least violating: {'; '.join(binding) or 'n/a'}.",
+    )  # fmt: skip

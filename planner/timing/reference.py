@@ -310,18 +310,27 @@ def reference_optimum(
     if not feas.any():
         viol = problem.violation(np.exp(U))
         k = int(np.argmin(viol))
-        least = np.exp(U[k])
-        rep = problem.report(least[None, :])
+        least, least_v = np.exp(U[k]), float(viol[k])
+        if ev.has_scalable and any(
+            not c.time_scalable and c.kind != "position" for c in problem.constraints
+        ):
+            # a constraint no scaling repairs (clearance): the scaled candidates keep the
+            # scalable limits, so the least violating one is searched among them too
+            Dd = np.vstack([_SCALED.decode(problem, problem.batch(np.exp(U))), cands])
+            vd = problem.violation(Dd)
+            kd = int(np.argmin(vd))
+            if vd[kd] < least_v:
+                least, least_v = Dd[kd], float(vd[kd])
         return ReferenceResult(
             durations=np.full(dim, np.nan),
             total_s=math.nan,
             feasible=False,
-            min_violation=float(viol[k]),
+            min_violation=least_v,
             least_violating=least,
             nfev=ev.nfev + nfev_extra + U.shape[0],
             compute_s=time.perf_counter() - t0,
             global_search=bool(global_search),
-            binding=tuple(_worst(problem, rep)),
+            binding=tuple(_worst(problem, least)),
             method=_method(global_search),
         )
     good = cands[feas]
@@ -404,13 +413,16 @@ def _method(global_search: bool) -> str:
     )
 
 
-def _worst(problem, rep) -> list[str]:
-    """The most violated joint limits of a one-row report, worst first (at most 3)."""
+def _worst(problem, x: _Arr) -> list[str]:
+    """The most violated limits of candidate ``x (dim,)``, worst first (at most 3, one per
+    constraint: its worst joint, or what the constraint names, e.g. the closest approach)."""
+    batch = problem.batch(x[None, :])
+    problem.constraints.prefetch(batch)
     items = []
-    for kind, r in rep.ratio.items():
-        row = np.asarray(r)[0]
-        j = int(np.argmax(row))
-        items.append((float(row[j]), f"joint {j + 1} {kind} ({row[j]:.4g} x limit)"))
+    for c in problem.constraints:
+        labels = c.binding_labels(batch, 0, tol=0.0)
+        if labels:
+            items.append(max(labels, key=lambda it: it[0]))
     items.sort(key=lambda it: -it[0])
     return [s for v, s in items[:3] if v > 1.0]
 

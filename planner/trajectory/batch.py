@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.trajectory.peaks import Peaks, peaks_353
-from planner.trajectory.piecewise import compute_peaks, sample_pieces
+from planner.trajectory.piecewise import coefficients, compute_peaks, sample_pieces
 from planner.trajectory.samples import PieceSamples
 
 __all__ = ["PolyBatch"]
@@ -51,6 +51,7 @@ class PolyBatch:
         self._pos: Any = None
         self._samples: dict[int, PieceSamples] = {}
         self._x = waypoints.T.copy() if waypoints.shape[0] == 4 else None
+        self._coef: _Arr | None = None
 
     @property
     def totals(self) -> _Arr:
@@ -83,6 +84,29 @@ class PolyBatch:
         if k not in self._samples:
             self._samples[k] = sample_pieces(self.waypoints, self.durations, k)
         return self._samples[k]
+
+    def piece_points(
+        self, rows: NDArray[np.intp], pieces: NDArray[np.intp], u: _Arr
+    ) -> tuple[_Arr, _Arr, _Arr]:
+        """Points of single pieces: candidate ``rows (r,)``, piece ``pieces (r,)`` at the
+        fraction ``u (r,)`` in [0, 1] of the piece's local time. Returns ``(t (r,) s,
+        q (r, n) rad, qd (r, n) rad/s)`` (the same values as :meth:`piece_samples` on its grid;
+        what an adaptive sampler such as the clearance constraint refines with)."""
+        if self._coef is None:
+            self._coef = coefficients(self.waypoints.T, self.durations[:, None, :])  # (m,n,P,6)
+        rows = np.asarray(rows, dtype=np.intp)
+        pieces = np.asarray(pieces, dtype=np.intp)
+        d = self.durations[rows, pieces]
+        tau = (np.asarray(u, dtype=float) * d)[:, None]  # (r, 1)
+        c = self._coef[rows, :, pieces]  # (r, n, 6)
+        q = c[..., 5] * tau + c[..., 4]
+        qd = 5.0 * c[..., 5] * tau + 4.0 * c[..., 4]
+        for k in (3, 2, 1):
+            q = q * tau + c[..., k]
+            qd = qd * tau + k * c[..., k]
+        q = q * tau + c[..., 0]
+        starts = np.cumsum(self.durations, axis=1) - self.durations
+        return starts[rows, pieces] + tau[:, 0], q, qd
 
     def scaled(self, k: _Arr) -> PolyBatch:
         """The batch with every candidate slowed down by its factor ``k`` ``(m,)``."""

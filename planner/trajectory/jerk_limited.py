@@ -812,6 +812,27 @@ class TrajectoryBatch:
             self._samples[k] = PieceSamples(t, *vals)
         return self._samples[k]
 
+    def piece_points(
+        self, rows: NDArray[np.intp], pieces: NDArray[np.intp], u: _Arr
+    ) -> tuple[_Arr, _Arr, _Arr]:
+        """Points of single segments: trajectory ``rows (r,)``, segment ``pieces (r,)`` at the
+        fraction ``u (r,)`` in [0, 1] of its duration. Returns ``(t (r,) s, q (r, n) rad,
+        qd (r, n) rad/s)``."""
+        rows = np.asarray(rows, dtype=np.intp)
+        pieces = np.asarray(pieces, dtype=np.intp)
+        u = np.asarray(u, dtype=float)
+        t = np.empty(rows.size)
+        q = np.empty((rows.size, self.n))
+        qd = np.empty((rows.size, self.n))
+        for i in np.unique(rows):
+            sel = np.flatnonzero(rows == i)
+            kn = np.asarray(self.trajectories[int(i)].knots, dtype=float)
+            ti = kn[pieces[sel]] + u[sel] * np.diff(kn)[pieces[sel]]
+            t[sel] = ti
+            q[sel] = self.trajectories[int(i)].evaluate(ti, 0)
+            qd[sel] = self.trajectories[int(i)].evaluate(ti, 1)
+        return t, q, qd
+
     def peaks(self, which: frozenset[str], pos_bounds=None) -> Peaks:
         """Exact per-joint peaks ``(m, n)`` of every trajectory."""
         if self._peaks is None:
