@@ -888,17 +888,9 @@ def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> Clearanc
                                       time.perf_counter() - t1))  # fmt: skip
     un_traj = poly_trajectory(case.waypoints, unconstrained.durations)
     un_res = checker.clearance_of(un_traj, tol=PLAN_CLEARANCE_TOL)
-    constraint_s = float(
-        res.timings.get("clearance_reference", 0.0)
-    )
+    constraint_s = float(res.timings.get("clearance_reference", 0.0))
     res.timings["clearance_check"] = time.perf_counter() - t0
     n_self = int(np.count_nonzero(checker.is_self))
-    rnotes = []
-    if not un_res.clear:
-        rnotes.append(
-            f"Without the clearance constraint the polynomial plan would take "
-            f"{unconstrained.total_s:.4f} s and break the margin: {un_res.summary()}."
-        )
     return ClearanceReport(
         margin=float(checker.margin),
         obstacles=tuple(case.obstacles),
@@ -911,7 +903,6 @@ def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> Clearanc
         unconstrained_total_s=float(unconstrained.total_s),
         unconstrained=un_res,
         constraint_s=constraint_s,
-        notes=tuple(rnotes),
     )
 
 

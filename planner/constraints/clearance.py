@@ -30,6 +30,7 @@ scalable: a uniform time scaling does not move the path.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -39,6 +40,7 @@ from numpy.typing import NDArray
 
 from planner.constraints.base import Constraint
 from planner.errors import InputError
+from planner.trajectory.batch import PolyBatch
 
 __all__ = ["ClearanceEvaluation", "ClearanceLimit", "MARGIN_REFERENCE_M"]
 
@@ -48,6 +50,8 @@ _Arr = NDArray[np.float64]
 MARGIN_REFERENCE_M = 0.01
 #: Finest resolution of the refinement: samples per piece, both ends included.
 MAX_SAMPLES_PER_PIECE = 4097
+#: Polynomial paths are evaluated with durations / total rounded to multiples of 1 / _QUANTUM.
+_QUANTUM = float(2**40)
 #: Most sub-intervals one interval is split into per refinement round.
 SUBDIVISION = 8
 
@@ -200,10 +204,24 @@ class ClearanceLimit(Constraint):
         )
 
     def evaluate(self, batch: Any) -> ClearanceEvaluation:
-        """The clearance of every candidate of ``batch`` (cached for the last batch)."""
+        """The clearance of every candidate of ``batch`` (cached for the last batch).
+
+        A polynomial batch is evaluated on its PATH: the durations divided by their total and
+        rounded to 2^-40 (about 1e-12), so that every uniform time scaling of a candidate gets
+        exactly the same value (a scaled objective evaluates ``x`` and plans ``k x``; without
+        it a candidate on the boundary could pass for one and fail for the other in the last
+        bit); times are scaled back.
+        """
         if self._last is not None and self._last[0] is batch:
             return self._last[1]
-        ev = self._evaluate(batch)
+        if isinstance(batch, PolyBatch):
+            D = np.asarray(batch.durations, dtype=float)
+            total = D.sum(axis=1)
+            Dn = np.maximum(np.round(D / total[:, None] * _QUANTUM) / _QUANTUM, 1.0 / _QUANTUM)
+            ev = self._evaluate(PolyBatch(batch.waypoints, Dn, batch.valid))
+            ev = dataclasses.replace(ev, closest_time=ev.closest_time * total)
+        else:
+            ev = self._evaluate(batch)
         self._last = (batch, ev)
         return ev
 

@@ -9,7 +9,9 @@ family), ``plan_total_s``, ``planned_by``, ``waypoints_rad`` (N x n), ``ik``, ``
 ...}, ``comparison`` (one entry per method: total time, peak ratios to the limits, largest
 acceleration jump, compute time), ``ablation`` {``runs``, ..., one entry per algorithm with
 ``best``, ``mean``, ``std``}, ``checks`` (an independent re-check of trajectory.csv),
-``timings_s``, ``notes``, and for the paper's case ``paper``.
+``timings_s``, ``notes``, ``clearance`` (``None`` without obstacles: margin, obstacles, the
+certified re-check of the plan and of the other methods, the unconstrained optimum's clearance),
+and for the paper's case ``paper``.
 """
 
 from __future__ import annotations
@@ -20,7 +22,13 @@ import numpy as np
 
 from planner.case.results import PlanResult, TimingCheck
 
-__all__ = ["limit_ratios", "report_dict", "timing_dict"]
+__all__ = [
+    "clearance_dict",
+    "clearance_result_dict",
+    "limit_ratios",
+    "report_dict",
+    "timing_dict",
+]
 
 
 def _list(a: Any) -> Any:
@@ -157,6 +165,70 @@ def _jerk_limited(res: PlanResult) -> dict[str, Any] | None:
     return d
 
 
+def clearance_result_dict(r: Any) -> dict[str, Any]:
+    """A :class:`planner.kinematics.collision.ClearanceResult` as JSON (m, s)."""
+    return {
+        "keeps_margin": bool(r.clear),
+        "violated": bool(r.violated),
+        "min_distance_m": float(r.min_distance),
+        "closest_pair": list(r.pair),
+        "time_of_closest_approach_s": float(r.time),
+        "closest_points_m": np.asarray(r.points, dtype=float).tolist(),
+        "certified_lower_bound_m": float(r.lower_bound),
+        "lower_bound_pair": list(r.lower_bound_pair),
+        "lower_bound_interval_s": [float(v) for v in r.lower_bound_interval],
+        "margin_m": float(r.margin),
+        "min_clearance_m": float(r.min_clearance),
+        "clearance_lower_bound_m": float(r.clearance_lower_bound),
+        "samples": int(r.n_samples),
+        "max_step_s": float(r.max_step),
+        "speed_bound_m_s": float(r.speed_bound),
+        "summary": r.summary(),
+    }
+
+
+def clearance_dict(res: PlanResult) -> dict[str, Any] | None:
+    """The ``clearance`` entry of report.json (``None`` when the case has no obstacles)."""
+    c = res.clearance
+    if c is None:
+        return None
+
+    def check(ch: Any) -> dict[str, Any]:
+        return {
+            "method": ch.key,
+            "label": ch.label,
+            "certified": ch.certified,
+            "compute_s": ch.compute_s,
+            **clearance_result_dict(ch.result),
+        }
+
+    return {
+        "margin_m": c.margin,
+        "self_collision": c.self_collision,
+        "obstacles": [
+            {
+                "name": o.name,
+                "shape": o.shape,
+                "size_m": list(o.size),
+                "xyz_m": o.centre.tolist(),
+                "pose": np.asarray(o.pose).tolist(),
+            }
+            for o in c.obstacles
+        ],
+        "pairs": c.n_pairs,
+        "self_pairs": c.n_self_pairs,
+        "constraint": c.constraint,
+        "constraint_active": c.active,
+        "plan": check(c.plan),
+        "methods": [check(m) for m in c.methods],
+        "unconstrained": None
+        if c.unconstrained is None
+        else {"total_s": c.unconstrained_total_s, **clearance_result_dict(c.unconstrained)},
+        "constrained_reference_s": c.constraint_s,
+        "notes": list(c.notes),
+    }
+
+
 def report_dict(res: PlanResult) -> dict[str, Any]:
     """The content of report.json (SI units)."""
     case = res.case
@@ -227,6 +299,7 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
             "segment_durations_s": res.ruckig_stop.segment_durations.tolist(),
         }
     )
+    d["clearance"] = clearance_dict(res)
     for key, value in res.extras.items():
         d[key] = value
     if case.waypoints_paper_convention is not None:

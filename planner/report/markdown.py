@@ -627,6 +627,80 @@ def section_comparison(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     return L
 
 
+def section_clearance(res: PlanResult, rd: dict[str, Any]) -> list[str]:
+    """Obstacles, the margin, the certified clearance of the plan and of the other methods."""
+    c = res.clearance
+    if c is None:
+        return []
+    p = c.plan.result
+    L = ["", "## Clearance", ""]
+    obs = ", ".join(
+        f"`{o.name}` ({o.shape} {' x '.join(f'{v * 1e3:.0f}' for v in o.size)} mm at "
+        f"[{', '.join(f'{v:.3f}' for v in o.centre)}] m)"
+        for o in c.obstacles
+    )
+    L.append(
+        f"Obstacles: {obs or 'none'}; margin {c.margin * 1e3:.4g} mm from every obstacle, "
+        f"self-collision {'checked' if c.self_collision else 'not checked'} ({c.n_pairs} "
+        f"pairs, {c.n_self_pairs} of them self pairs). Constraint: {c.constraint}."
+    )
+    L += [
+        "",
+        f"**The plan keeps the margin (certified).** Closest approach "
+        f"{p.min_distance * 1e3:.1f} mm between `{p.pair[0]}` and `{p.pair[1]}` at "
+        f"t = {p.time:.3f} s (closest points "
+        + " and ".join("[" + ", ".join(f"{v:.3f}" for v in pt) + "] m" for pt in p.points)
+        + f"); certified lower bound over every instant {p.lower_bound * 1e3:.1f} mm "
+        f"(`{p.lower_bound_pair[0]}` - `{p.lower_bound_pair[1]}`), i.e. clearance above the "
+        f"margin >= {p.clearance_lower_bound * 1e3:.1f} mm; {p.n_samples} configurations "
+        f"checked, sample step <= {p.max_step * 1e3:.2f} ms.",
+    ]
+    if c.unconstrained is not None:
+        u = c.unconstrained
+        if c.active:
+            d = u.min_distance * 1e3
+            where = (
+                f"put `{u.pair[0]}` {-d:.1f} mm inside `{u.pair[1]}`"
+                if d < 0
+                else f"bring `{u.pair[0]}` within {d:.1f} mm of `{u.pair[1]}`"
+            )
+            L += [
+                "",
+                f"Without the clearance constraint the polynomial plan would take "
+                f"{c.unconstrained_total_s:.4f} s and {where} (t = {u.time:.3f} s): the "
+                f"constraint costs {res.poly_trajectory.duration - c.unconstrained_total_s:+.4f}"
+                " s on the polynomial plan.",
+            ]
+        else:
+            L += ["", "The kinematically fastest timing already keeps the margin: the "
+                  "constraint is inactive."]  # fmt: skip
+    rows = []
+    for ch in (c.plan, *c.methods):
+        r = ch.result
+        rows.append(
+            [
+                ch.label + (" (the plan)" if ch is c.plan else ""),
+                "yes" if r.clear else ("NO (violated)" if r.violated else "not certified"),
+                f"{r.min_distance * 1e3:.1f}",
+                f"`{r.pair[0]}` - `{r.pair[1]}`",
+                f"{r.time:.3f}",
+                f"{r.lower_bound * 1e3:.1f}",
+                "exact peaks" if ch.certified else "from samples",
+            ]
+        )
+    L += [
+        "",
+        md_table(
+            ["method", "keeps the margin", "closest (mm)", "closest pair", "at t (s)",
+             "lower bound (mm)", "speed bound"],
+            rows,
+        ),
+    ]  # fmt: skip
+    for note in c.notes:
+        L += ["", note]
+    return L
+
+
 def section_timings(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     """Wall time per phase."""
     return [
@@ -646,6 +720,7 @@ SECTIONS: tuple[Callable[[PlanResult, dict[str, Any]], list[str]], ...] = (
     section_comparison,
     section_ablation,
     section_toppra,
+    section_clearance,
     section_timings,
 )
 

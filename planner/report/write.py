@@ -165,8 +165,9 @@ def write_outputs(
                 from planner.viz.animation import write_animation
 
                 write_animation(
-                    res.case.robot, s.t, s.q, tmp / "animation.html", waypoints=res.case.waypoints
-                )
+                    res.case.robot, s.t, s.q, tmp / "animation.html", waypoints=res.case.waypoints,
+                    **_animation_clearance(res),
+                )  # fmt: skip
             t_wait = time.perf_counter()
             res.finish_ablation(progress)
             t_wait = time.perf_counter() - t_wait
@@ -180,6 +181,13 @@ def write_outputs(
     finally:
         res.close()
     return rd
+
+
+def _animation_clearance(res: PlanResult) -> dict[str, Any]:
+    """The obstacles and the closest approach of the plan for the animation (none without)."""
+    if res.clearance is None:
+        return {}
+    return {"obstacles": res.clearance.obstacles, "closest": res.clearance.plan.result}
 
 
 def _make_readable(folder: Path) -> None:
