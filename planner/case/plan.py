@@ -878,12 +878,18 @@ def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> Clearanc
         if motion is None:
             continue
         t1 = time.perf_counter()
-        if exact:
-            r = checker.clearance_of(motion, tol=OTHER_CLEARANCE_TOL)
-        else:
-            r = checker.clearance_along(
-                motion.times, motion.q, _sampled_speed_bounds(motion), tol=OTHER_CLEARANCE_TOL
-            )
+        try:
+            if exact:
+                r = checker.clearance_of(motion, tol=OTHER_CLEARANCE_TOL)
+            else:
+                keep = np.concatenate([[True], np.diff(np.asarray(motion.times)) > 0])
+                r = checker.clearance_along(
+                    np.asarray(motion.times)[keep], np.asarray(motion.q)[keep],
+                    _sampled_speed_bounds(motion, keep), tol=OTHER_CLEARANCE_TOL,
+                )  # fmt: skip
+        except PlannerError as exc:  # a comparison motion that cannot be checked is noted
+            res.notes.append(f"The clearance of {labels.get(key, key)} was not checked: {exc}")
+            continue
         methods.append(ClearanceCheck(key, labels.get(key, key), r, exact,
                                       time.perf_counter() - t1))  # fmt: skip
     un_traj = poly_trajectory(case.waypoints, unconstrained.durations)
@@ -906,12 +912,12 @@ def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> Clearanc
     )
 
 
-def _sampled_speed_bounds(motion: Any) -> np.ndarray:
-    """``(T-1, n)`` joint speed bounds (rad/s) between the samples of a sampled motion (TOPP-RA):
-    ``(|qd_a| + |qd_b| + A h) / 2`` with ``A`` the largest sampled |acceleration| of the joint
-    (the samples' own values: not a proof between them)."""
-    t = np.asarray(motion.times, dtype=float)
-    qd = np.abs(np.asarray(motion.qd, dtype=float))
+def _sampled_speed_bounds(motion: Any, keep: np.ndarray) -> np.ndarray:
+    """``(T-1, n)`` joint speed bounds (rad/s) between the samples ``keep`` of a sampled motion
+    (TOPP-RA): ``(|qd_a| + |qd_b| + A h) / 2`` with ``A`` the largest sampled |acceleration|
+    of the joint (the samples' own values: not a proof between them)."""
+    t = np.asarray(motion.times, dtype=float)[keep]
+    qd = np.abs(np.asarray(motion.qd, dtype=float))[keep]
     A = np.abs(np.asarray(motion.qdd, dtype=float)).max(axis=0)
     h = np.diff(t)[:, None]
     return (qd[:-1] + qd[1:] + A[None, :] * h) / 2.0

@@ -139,6 +139,15 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
         )
     lines.append(f"    plan: {rd['plan_total_s']:.4f} s, planned by {rd.get('planned_by')}")
     lines.append(f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} %")
+    cl = rd.get("clearance")
+    if cl:
+        p = cl["plan"]
+        lines.append(
+            f"clearance: keeps {cl['margin_m'] * 1e3:.4g} mm (closest "
+            f"{p['min_distance_m'] * 1e3:.1f} mm, {' - '.join(p['closest_pair'])} at t = "
+            f"{p['time_of_closest_approach_s']:.3f} s,"
+            f" certified >= {p['certified_lower_bound_m'] * 1e3:.1f} mm)"
+        )
     tp = rd["toppra"]
     if tp.get("same_path_total_s") is not None:
         lines.append(
