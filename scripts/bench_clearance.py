@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """The cost of the clearance constraint in a plan (prints; ``--write-docs`` updates the docs).
 
-    PYTHONPATH=. python scripts/bench_clearance.py [--fes 1500] [--write-docs]
+    PYTHONPATH=. python scripts/bench_clearance.py [--fes 1500] [--repeats 2] [--write-docs]
 
 Task: robots/tasks/irb2600_obstacle.toml (IRB 2600, four waypoints, one sphere, 30 mm margin,
 no self pairs). Measured:
@@ -88,19 +88,26 @@ def bench_constraint(case, fast: np.ndarray, plan: np.ndarray, rng) -> list[list
     return rows
 
 
-def bench_plan(case, fes: int) -> tuple[list[list[str]], dict]:
+def bench_plan(case, fes: int, repeats: int) -> tuple[list[list[str]], dict]:
+    """Each plan ``repeats`` times; the smallest wall time of every stage and in total (the
+    machine is shared: the minimum is the least disturbed run) and the CPU time."""
     rows, out = [], {}
     free = dataclasses.replace(case, obstacles=(), clearance=None, checker=None)
     for label, c in (("without the obstacle", free), ("with the obstacle", case)):
-        t0 = time.perf_counter()
-        res = plan_case(c, max_fes=fes, runs=0, n_jobs=1, toppra=False, jerk_limited=False)
-        wall = time.perf_counter() - t0
-        tm = res.timings
-        kin = tm.get("reference", 0.0) - tm.get("clearance_reference", 0.0)
+        best: dict[str, float] = {}
+        for _ in range(repeats):
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = plan_case(c, max_fes=fes, runs=0, n_jobs=1, toppra=False, jerk_limited=False)
+            tm = dict(res.timings)
+            tm["kinematic"] = tm.get("reference", 0.0) - tm.get("clearance_reference", 0.0)
+            tm["wall"], tm["cpu"] = time.perf_counter() - t0, time.process_time() - c0
+            for k, v in tm.items():
+                best[k] = min(best.get(k, np.inf), v)
         rows.append(
-            [label, f"{res.plan_total_s:.4f}", f"{kin:.2f}",
-             f"{tm.get('clearance_reference', 0):.2f}", f"{tm.get('synchronize', 0):.2f}",
-             f"{tm.get('clearance_check', 0):.2f}", f"{wall:.2f}"]
+            [label, f"{res.plan_total_s:.4f}", f"{best['kinematic']:.2f}",
+             f"{best.get('clearance_reference', 0.0):.2f}", f"{best.get('synchronize', 0.0):.2f}",
+             f"{best.get('clearance_check', 0.0):.2f}", f"{best['wall']:.2f}",
+             f"{best['cpu']:.2f}"]
         )  # fmt: skip
         out[label] = res
     return rows, out
@@ -129,6 +136,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fes", type=int, default=1500, help="optimizer evaluations per plan")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=2, help="runs of each plan (min is kept)")
     ap.add_argument("--write-docs", action="store_true", help="update docs/performance.md and "
                     "docs/collisions.md")  # fmt: skip
     args = ap.parse_args()
@@ -139,14 +147,15 @@ def main() -> int:
     fast = reference_optimum(
         DurationProblem(case.waypoints, case.limits, case.bounds, objective="scaled")
     ).durations
-    plan_rows, plans = bench_plan(case, args.fes)
+    plan_rows, plans = bench_plan(case, args.fes, args.repeats)
     plan_d = plans["with the obstacle"].coupled.durations
     c_rows = bench_constraint(case, fast, plan_d, rng)
     jl_rows = bench_jerk_limited(case)
     load1 = os.getloadavg()[0]
     text = "\n".join(
         [
-            f"Command: `PYTHONPATH=. python scripts/bench_clearance.py --fes {args.fes}`; task "
+            f"Command: `PYTHONPATH=. python scripts/bench_clearance.py --fes {args.fes} "
+            f"--repeats {args.repeats}`; task "
             "`robots/tasks/irb2600_obstacle.toml` (IRB 2600, 4 waypoints, one sphere, 30 mm "
             f"margin, 12 robot-obstacle pairs). Machine: {os.cpu_count()} CPUs, "
             f"{platform.processor() or platform.machine()}, Python {platform.python_version()}; "
@@ -160,10 +169,12 @@ def main() -> int:
                   c_rows),  # fmt: skip
             "",
             f"The polynomial plan (`plan_case`, {args.fes} TFHO evaluations, no ablation, no "
-            "TOPP-RA, no jerk-limited comparison), wall time per stage (s):",
+            "TOPP-RA, no jerk-limited comparison), the smallest wall time per stage over "
+            f"{args.repeats} runs (s):",
             "",
-            table(["case", "plan (s)", "kinematic reference", "constrained reference",
-                   "optimizer + polish", "certified re-check", "total"], plan_rows),  # fmt: skip
+            table(["case", "plan (s)", "kinematic references (coupled, per joint)",
+                   "constrained reference", "optimizer + polish", "certified re-check",
+                   "total wall", "total CPU"], plan_rows),  # fmt: skip
             "",
             "The jerk-limited plan (`plan_jerk_limited`, default budgets):",
             "",

@@ -15,11 +15,13 @@ interval (see docs/collisions.md): a lower bound of the true clearance at every 
 ``s h`` is invariant under a uniform time scaling (speeds ``1/k``, steps ``k``), so the bound,
 like the path, does not change when the scaled objective slows a candidate down.
 
-**Choosing k from the bound.** Intervals whose bound is below 0 while both samples are clear are
-bisected (``k -> 2 (k - 1) + 1`` samples per piece, only the new midpoints of those intervals
-are computed) until the bound certifies them, a sample witnesses a violation, or the bound's
-looseness ``s h / 2`` is below ``tol`` (m). Far from every obstacle nothing is refined and coal
-is not even called (``min_distance``'s ``cutoff``). A candidate's clearance is then
+**Choosing k from the bound.** An interval whose bound is below 0 while both samples are clear
+is split into ``ceil(s h / (2 tol))`` parts (2 to 8 per round; only the new points are
+computed, with ``batch.piece_points``) until the bound certifies it, a sample witnesses a
+violation, or the bound's looseness ``s h / 2`` is below ``tol`` (m). A batch without
+``piece_points`` keeps the level-0 bound (valid, looser). Far from every obstacle nothing is
+refined and coal is not even called (``min_distance``'s ``cutoff``). A candidate's clearance
+is then
 
 * the certified lower bound (>= 0: certified clear), when no sample violates; else
 * the smallest sampled clearance (< 0: a witnessed violation, the closest approach found).
@@ -95,7 +97,7 @@ class ClearanceLimit(Constraint):
         margin: distance (m) robot-obstacle pairs keep; ``None`` (default) takes the checker's.
             It must equal the checker's (build the checker with the margin you want).
         samples_per_piece: samples per piece before refinement (>= 2, default 9).
-        tol: looseness (m) of the certified bound at which an interval is no longer bisected
+        tol: looseness (m) of the certified bound at which an interval is no longer split
             (default 5 mm); smaller is tighter and costlier.
 
     ``n`` is the robot's joint count (the constraint covers the whole arm; its ``excess`` and
@@ -186,23 +188,6 @@ class ClearanceLimit(Constraint):
         md = self.checker.min_distance(Q, cutoff=cutoff)
         return np.asarray(md.clearance, dtype=float), np.asarray(md.clearance_pair)
 
-    @staticmethod
-    def _points(
-        batch: Any, ii: NDArray[np.intp], pp: NDArray[np.intp], u: _Arr, k: int
-    ) -> tuple[_Arr, _Arr, _Arr]:
-        """``(t, q, qd)`` of candidates ``ii``, pieces ``pp`` at fractions ``u`` (on the grid of
-        ``k`` samples per piece): ``batch.piece_points`` when the batch has it, else its
-        ``piece_samples(k)``."""
-        if hasattr(batch, "piece_points"):
-            return batch.piece_points(ii, pp, u)
-        S = batch.piece_samples(k)
-        idx = np.rint(u * (k - 1)).astype(np.intp)
-        return (
-            np.asarray(S.t, dtype=float)[ii, pp, idx],
-            np.asarray(S.q, dtype=float)[ii, pp, idx],
-            np.asarray(S.qd, dtype=float)[ii, pp, idx],
-        )
-
     def evaluate(self, batch: Any) -> ClearanceEvaluation:
         """The clearance of every candidate of ``batch`` (cached for the last batch).
 
@@ -269,6 +254,7 @@ class ClearanceLimit(Constraint):
         best_p = pair.reshape(m, -1)[np.arange(m), kmin]
         n_checked = float(rows.size * P * k0)
         finest = 1.0 / (k0 - 1)
+        can_refine = hasattr(batch, "piece_points")  # else: the level-0 bound, looser
         settled: list[tuple[NDArray[np.intp], NDArray[np.intp], _Arr]] = []
         while ii.size:
             frac = ub - ua
@@ -281,7 +267,8 @@ class ClearanceLimit(Constraint):
             # refine where the bound is below 0 but no sample is: the intervals of candidates
             # with no witnessed violation, while the bound is looser than tol
             refine = (
-                (lb < 0.0)
+                can_refine
+                & (lb < 0.0)
                 & (np.minimum(ca, cb) >= 0.0)
                 & (s * h / 2.0 > self.tol)
                 & (best_c[ii] >= 0.0)
@@ -300,7 +287,7 @@ class ClearanceLimit(Constraint):
             grp = np.repeat(np.arange(G), f - 1)
             j = np.arange(grp.size) - np.repeat(np.cumsum(f - 1) - (f - 1), f - 1) + 1
             um = ua[grp] + (ub - ua)[grp] * j / f[grp]
-            tm, Qm, qm = self._points(batch, ii[grp], pp[grp], um, MAX_SAMPLES_PER_PIECE)
+            tm, Qm, qm = batch.piece_points(ii[grp], pp[grp], um)
             cm, pm = self._check(np.asarray(Qm, dtype=float), cutoff)
             qm = np.abs(np.asarray(qm, dtype=float))
             n_checked += cm.size
