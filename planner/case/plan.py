@@ -379,8 +379,9 @@ def plan_case(
     coupled_problem, unconstrained = kinematic_problem, coupled_ref
     extra = case_constraints(case)
     if extra:
+        want_jl = method == "jerk-limited" or (method == "auto" and has_aj)
         coupled_problem, coupled_ref = _constrained_reference(
-            case, extra, objective, coupled_ref, timings, notes
+            case, extra, objective, coupled_ref, timings, notes, allow_infeasible=want_jl
         )
     # the ablation depends on nothing but the case: start it now, it overlaps the other phases
     runner = AblationRunner(case, ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
@@ -586,7 +587,7 @@ def _jerk_limited_phase(
         except PlannerError as exc:
             if extra and isinstance(exc, InfeasibleError) and exc.least_violating is not None:
                 exc = _with_closest(exc, case, jl_lim)
-            if method == "jerk-limited" or (want_jl and not extra):
+            if method == "jerk-limited" or (want_jl and not (extra and res.coupled.feasible)):
                 raise exc from None
             res.notes.append(f"The jerk-limited plan was skipped: {exc}")
         res.timings["jerk_limited"] = time.perf_counter() - t0
@@ -788,13 +789,16 @@ def _constrained_reference(
     unconstrained: Any,
     timings: dict[str, float],
     notes: list[str],
+    allow_infeasible: bool = False,
 ) -> tuple[DurationProblem, Any]:
     """The coupled problem with the clearance constraint and its reference optimum.
 
     The constraint only removes timings, so when the kinematic optimum ``unconstrained``
     already keeps the margin (certified) it is the constrained optimum too; else the reference
     solver runs on the constrained problem (:data:`CLEARANCE_REFERENCE`). Raises
-    :class:`InfeasibleError` naming the closest approach found when no timing keeps it.
+    :class:`InfeasibleError` naming the closest approach found when no timing keeps it, unless
+    ``allow_infeasible`` (the jerk-limited family plans, and may bend around it): then the
+    kinematic optimum stays the polynomial entry of the comparison, marked infeasible.
     """
     t0 = time.perf_counter()
     problem = DurationProblem(
@@ -815,6 +819,13 @@ def _constrained_reference(
             case.checker, poly_trajectory(case.waypoints, ref.least_violating)
         )
         binding = [closest] + [b for b in ref.binding if not b.startswith("clearance")]
+        if allow_infeasible:
+            notes.append(
+                f"No polynomial timing keeps the clearance margin ({closest}); its entry in "
+                "the comparison is the kinematically fastest timing (infeasible), the "
+                "jerk-limited family plans."
+            )
+            return problem, unconstrained
         raise InfeasibleError.from_search(
             f"no timing in the box [{case.lower:g}, {case.upper:g}] s keeps the clearance "
             f"margin {margin * 1e3:.4g} mm (the joint limits alone allow "

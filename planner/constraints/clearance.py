@@ -24,7 +24,9 @@ refined and coal is not even called (``min_distance``'s ``cutoff``). A candidate
 is then
 
 * the certified lower bound (>= 0: certified clear), when no sample violates; else
-* the smallest sampled clearance (< 0: a witnessed violation, the closest approach found).
+* the smallest sampled clearance (< 0: a witnessed violation, the closest approach found;
+  intervals that may hide a point deeper by more than a quarter of it, or ``tol``, are
+  refined too, so the violation is graded within that).
 
 Relative violation: ``max(-clearance, 0) / margin`` (``/ 1 cm`` when the margin is 0). Not time
 scalable: a uniform time scaling does not move the path.
@@ -266,12 +268,15 @@ class ClearanceLimit(Constraint):
             lb = np.minimum(np.minimum((ca + cb - s * h) / 2.0, ca), cb)
             # refine where the bound is below 0 but no sample is: the intervals of candidates
             # with no witnessed violation, while the bound is looser than tol
+            # and, for a candidate with a witnessed violation, where the interval may hide a
+            # point deeper than the worst sample by more than a quarter of its depth (so that
+            # the violation, and the closest approach named, are within 25 % or tol)
+            bc = best_c[ii]
+            deeper = (bc < 0.0) & (lb < bc - np.maximum(self.tol, 0.25 * np.abs(bc)))
             refine = (
                 can_refine
-                & (lb < 0.0)
-                & (np.minimum(ca, cb) >= 0.0)
+                & (((lb < 0.0) & (np.minimum(ca, cb) >= 0.0) & (bc >= 0.0)) | deeper)
                 & (s * h / 2.0 > self.tol)
-                & (best_c[ii] >= 0.0)
                 & (frac * (MAX_SAMPLES_PER_PIECE - 1) > 1.0 + 1e-9)
             )
             settled.append((ii[~refine], pp[~refine], lb[~refine]))
