@@ -146,8 +146,13 @@ def test_constraint_is_a_certified_lower_bound_on_both_families(
     ):
         for i, tr in enumerate(trajs):
             true = oracle.along(tr, dt=1e-3) - oracle.margin  # dense clearance (m)
-            if e.witnessed[i]:  # a sample breaks the margin: a real configuration's value
-                assert e.clearance[i] < 0.0 and true <= e.clearance[i] + 1e-6
+            if e.witnessed[i]:  # a sample breaks the margin: a real configuration's value...
+                w = float(e.clearance[i])
+                q = tr.evaluate([e.closest_time[i]], 0)
+                at = float(oracle.distances(q)[0]) - oracle.margin
+                assert w < 0.0 and at == pytest.approx(w, abs=1e-6), (i, w, at)
+                # ...and no deeper point hides between the samples by more than 25 % (or tol)
+                assert true >= w - max(0.005, 0.25 * abs(w)) - 0.005, (i, w, true)
             else:  # certified: below the truth at every instant
                 assert e.clearance[i] <= true + 1e-6, (i, e.clearance[i], true)
     assert ev.witnessed[0]  # the fastest timing collides
