@@ -434,11 +434,12 @@ def _certify(limit: TorqueLimit, build: Any, what: str) -> tuple[TorqueCheck, fl
 
 
 def torque_setup(
-    case: Any, kin_problem: Any, kin_ref: Any, objective: str
+    case: Any, kin_problem: Any, kin_ref: Any, objective: str, extra: Any = ()
 ) -> tuple[TorqueContext, Any, Any]:
     """The torque-limited coupled problem of ``case`` (polynomial family) and its reference.
 
-    ``kin_problem``, ``kin_ref``: the kinematic coupled problem and its reference optimum.
+    ``kin_problem``, ``kin_ref``: the coupled problem without torque limits (kinematic, plus
+    the case's ``extra`` constraints such as the clearance) and its reference optimum.
     Returns ``(context, problem, reference)``: when the kinematic optimum keeps the torque
     limits (dense check) they are ``kin_problem`` and ``kin_ref`` (the search stays kinematic);
     otherwise a :class:`planner.timing.DurationProblem` with the :class:`TorqueLimit` in
@@ -468,7 +469,9 @@ def torque_setup(
         )
         ctx.compute_s = time.perf_counter() - t0
         return ctx, kin_problem, kin_ref
-    problem = DurationProblem(W, case.limits, case.bounds, objective=objective, constraints=[limit])
+    problem = DurationProblem(
+        W, case.limits, case.bounds, objective=objective, constraints=[*extra, limit]
+    )
     with warnings.catch_warnings():  # a small Sobol fill of the DE population: harmless
         warnings.filterwarnings("ignore", message="The balance properties of Sobol")
         ref = reference_optimum(problem, **REFERENCE_BUDGET)

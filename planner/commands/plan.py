@@ -193,6 +193,15 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
     lines.append(f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} %")
     for c in rd.get("comparison", [])[1:]:
         lines.append(f"{c['label']}: {c['total_s']:.4f} s")
+    cl = rd.get("clearance")
+    if cl:
+        p = cl["plan"]
+        lines.append(
+            f"clearance: keeps {cl['margin_m'] * 1e3:.4g} mm (closest "
+            f"{p['min_distance_m'] * 1e3:.1f} mm, {' - '.join(p['closest_pair'])} at t = "
+            f"{p['time_of_closest_approach_s']:.3f} s,"
+            f" certified >= {p['certified_lower_bound_m'] * 1e3:.1f} mm)"
+        )
     tq = rd.get("torque")
     if tq:
         lines.append(
