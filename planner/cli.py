@@ -21,6 +21,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "plan": ("plan", "plan a time-optimal 3-5-3 trajectory for a robot"),
     "animate": ("animate", "export a planned trajectory as a self-contained Meshcat HTML file"),
     "simulate": ("simulate", "simulate a trajectory CSV under computed-torque control"),
+    "batch": ("batch", "plan many task files (locally or on a Dask cluster), one summary"),
 }
 
 

@@ -1,0 +1,103 @@
+"""``planner batch``: plan many task files (any method) into one folder, on this machine or a
+Dask cluster.
+
+    planner batch TASK.toml... --out DIR [--jobs N] [--dask-scheduler ADDR] [--method M]
+
+Writes ``DIR/<task>/`` per task (the ``planner plan`` outputs and the completion marker
+``batch.json``) and ``DIR/summary.csv`` / ``DIR/summary.md`` (task, method, total time,
+feasible, compute time, error). A failing task is a row of the summary and never stops the
+others (exit code 1 when any failed); rerunning the same command skips the finished tasks.
+``@paper`` and ``@datasheet`` name the built-in IRB 2600 cases. See
+:mod:`planner.case.batch`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from planner.errors import InputError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``planner batch``."""
+    parser.add_argument(
+        "tasks", nargs="+", metavar="TASK",
+        help="task TOML files (format: planner.case.waypoints), or @paper / @datasheet",
+    )  # fmt: skip
+    parser.add_argument("--out", type=Path, required=True, help="output folder (kept, resumed)")
+    parser.add_argument(
+        "--jobs", type=int, default=1,
+        help="tasks planned at once in local processes (default 1; -1: all cores)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--dask-scheduler", default=None, metavar="ADDR",
+        help="plan on the Dask cluster of this scheduler (e.g. tcp://host:8786; needs the "
+        "'cluster' extra); --jobs is then ignored",
+    )  # fmt: skip
+    parser.add_argument(
+        "--method", choices=("auto", "353", "jerk-limited"), default=None,
+        help="trajectory family of every task (default: each task file's own method, else auto)",
+    )  # fmt: skip
+    parser.add_argument("--robot", default=None,
+                        help="robot name or URDF for every task file (default: each file's own)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of every task (default 0)")
+    parser.add_argument("--algorithm", default="tfho", help="optimizer (default tfho)")
+    parser.add_argument("--fes", type=int, default=15000,
+                        help="evaluations per optimisation (default 15000)")
+    parser.add_argument("--pop", type=int, default=30, help="population size (default 30)")
+    parser.add_argument("--runs", type=int, default=0,
+                        help="ablation runs per algorithm (default 0: no ablation)")
+    parser.add_argument("--objective", choices=("scaled", "penalty"), default="scaled",
+                        help="timing objective (default scaled)")
+    parser.add_argument("--no-toppra", action="store_true", help="skip the TOPP-RA comparison")
+    parser.add_argument("--no-animation", action="store_true", help="no animation.html")
+    parser.add_argument("--no-resume", action="store_true",
+                        help="plan every task again, even those finished earlier")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan the batch; exit code 0 when every task planned, 1 when some failed."""
+    from planner.case.batch import BatchSettings, run_batch
+    from planner.case.tasks import task_refs
+    from planner.commands._common import command_line
+
+    if args.jobs == 0 or args.jobs < -1:
+        raise InputError(f"--jobs must be a positive number or -1 (all cores), got {args.jobs}")
+    if args.out.exists() and not args.out.is_dir():
+        raise InputError(f"--out {args.out} is a file, expected a folder")
+    refs = task_refs(args.tasks, robot=args.robot)
+    settings = BatchSettings(
+        method=args.method,
+        algorithm=args.algorithm,
+        max_fes=args.fes,
+        pop_size=args.pop,
+        runs=args.runs,
+        seed=args.seed,
+        objective=args.objective,
+        toppra=not args.no_toppra,
+        animation=not args.no_animation,
+        command=command_line(),
+    )
+    res = run_batch(
+        refs,
+        args.out,
+        settings,
+        n_jobs=args.jobs,
+        dask_scheduler=args.dask_scheduler,
+        progress=not args.quiet,
+        resume=not args.no_resume,
+    )
+    if not args.quiet:
+        for r in res.rows:
+            total = f"{r.total_s:.4f} s" if r.total_s is not None else "-"
+            extra = f"  {r.error}" if r.error else ""
+            print(f"{r.task:<24} {r.status:<8} {r.method or '-':<13} {total:>12}{extra}")
+        print(f"wrote {args.out}/summary.md and summary.csv in {res.wall_s:.1f} s "
+              f"({res.layout})")
+    for r in res.failed:
+        print(f"planner batch: task {r.task} {r.status}: {r.error or 'interrupted'}",
+              file=sys.stderr)
+    return 1 if res.failed else 0
