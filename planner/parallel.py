@@ -37,6 +37,9 @@ __all__ = ["Outcome", "available_cpus", "run_items"]
 
 T = TypeVar("T")
 
+#: Seconds to wait for a Dask scheduler to answer before giving up.
+CONNECT_TIMEOUT_S = 20.0
+
 
 @dataclass(frozen=True)
 class Outcome(Generic[T]):
@@ -151,7 +154,7 @@ def _dask(
             "--dask-scheduler needs the optional 'cluster' extra: pip install '.[cluster]'"
         ) from exc
     try:
-        client = Client(address, timeout="20s", set_as_default=False)
+        client = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(
             f"cannot reach the Dask scheduler at {address!r} ({_one_line(exc)}); expected the "

@@ -1,7 +1,8 @@
 """The benchmark study of the paper's Section 4.1: runs x algorithms x functions x budgets.
 
 :func:`run_study` runs every (budget, algorithm, function) cell for ``runs`` independent seeds,
-spreads the cells over processes with joblib (``n_jobs=-1``: all cores), and :func:`write_outputs`
+spreads the cells over processes (:func:`planner.parallel.run_items`: joblib, ``n_jobs=-1``: all
+cores), and :func:`write_outputs`
 writes ``results.json``, ``report.md`` (Tables 3, 4, 5 beside the paper's values from
 ``paper_values.toml``) and the figures (Figure 4: CV boxplot; Figure 6: convergence curves;
 Figure 7: AUC boxplot) into one folder, atomically.
@@ -17,14 +18,14 @@ Seeds: run ``r`` of algorithm ``a`` on function ``f`` under budget ``b`` uses
 ``a``: index of the entry, ``f``: index in FUNCTIONS + SHIFTED): results do not depend on how
 the cells are spread over processes nor on which other cells are run.
 
-Cluster: joblib's Dask backend runs the same code on a Dask cluster (``pip install
-'.[cluster]'``): pass ``dask_scheduler="tcp://host:8786"`` (``--dask-scheduler`` on the command
-line); the cells are then sent to the cluster's workers instead of local processes.
+Cluster: the same cells run on a Dask cluster (``pip install '.[cluster]'``): pass
+``dask_scheduler="tcp://host:8786"`` (``--dask-scheduler`` on the command line); the cells are
+then sent to the cluster's workers (``Client.map``) instead of local processes, with the same
+results (``tests/test_batch.py`` checks it, and ``n_jobs`` 1 against 2).
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import platform
@@ -38,7 +39,7 @@ import numpy as np
 from planner._io import atomic_dir
 from planner.benchmarks.functions import FUNCTIONS, SHIFTED, get
 from planner.benchmarks.statistics import auc_log, auc_raw, summarize, wilcoxon
-from planner.errors import InputError
+from planner.errors import InputError, OptimizerError
 from planner.optimize import minimize
 from planner.optimize.init import nearest_neighbour_cv, pairwise_cv, random_init, tent_init
 
@@ -185,8 +186,9 @@ def _cell_cost(cfg: StudyConfig, bi: int, ai: int, fname: str) -> float:
     return cfg.runs * gens * g * _FUNC_COST.get(fname.rstrip("s"), 1.0)
 
 
-def _indexed_cell(i: int, cfg: StudyConfig, bi: int, ai: int, fname: str):
-    return i, _cell(cfg, bi, ai, fname)
+def _cell_item(item: tuple[StudyConfig, int, int, str]) -> dict[str, Any]:
+    """One cell from its ``(cfg, budget index, entry index, function)`` (a worker's task)."""
+    return _cell(*item)
 
 
 def cv_experiment(repeats: int = 30, n: int = 150, d: int = 3, seed: int = 2026) -> dict:
@@ -217,11 +219,12 @@ def run_study(
         cfg: what to run.
         n_jobs: joblib processes (-1: all cores; 1: in this process).
         progress: show a tqdm bar over the cells.
-        dask_scheduler: address of a Dask scheduler; runs the cells through joblib's Dask
-            backend (needs the ``cluster`` extra).
+        dask_scheduler: address of a Dask scheduler; runs the cells on its cluster (needs the
+            ``cluster`` extra).
+
+    Raises :class:`OptimizerError` when a cell fails (its key and the error in the message).
     """
-    from joblib import Parallel, delayed, parallel_config
-    from tqdm import tqdm
+    from planner.parallel import run_items
 
     cfg.validate()
     cells = [
@@ -231,33 +234,22 @@ def run_study(
         for f in cfg.functions
     ]
     t0 = time.perf_counter()
-    ctx: Any = contextlib.nullcontext()
-    client = None
-    if dask_scheduler:
-        try:
-            from dask.distributed import Client
-        except ImportError as exc:  # pragma: no cover - optional extra
-            raise InputError(
-                "dask_scheduler needs the optional 'cluster' extra: pip install '.[cluster]'"
-            ) from exc
-        client = Client(dask_scheduler)
-        ctx = parallel_config(backend="dask")
-    try:
-        with ctx:
-            # Longest cells first, one cell per task: both cores stay busy to the end.
-            order = sorted(range(len(cells)), key=lambda i: -_cell_cost(cfg, *cells[i]))
-            ret = "generator" if client is not None else "generator_unordered"
-            gen = Parallel(n_jobs=n_jobs, return_as=ret, batch_size=1, pre_dispatch="all")(
-                delayed(_indexed_cell)(i, cfg, *cells[i]) for i in order
-            )
-            done: dict[int, dict[str, Any]] = {}
-            for i, res in tqdm(gen, total=len(cells), disable=not progress,
-                               desc="benchmark cells"):
-                done[i] = res
-            cell_results = [done[i] for i in range(len(cells))]
-    finally:
-        if client is not None:
-            client.close()
+    # Longest cells first, one cell per task: both cores stay busy to the end.
+    order = sorted(range(len(cells)), key=lambda i: -_cell_cost(cfg, *cells[i]))
+    outs = run_items(
+        _cell_item,
+        [(cfg, *c) for c in cells],
+        keys=[f"{cfg.budgets[bi]}/{cfg.entries[ai].label}/{f}" for bi, ai, f in cells],
+        n_jobs=n_jobs,
+        dask_scheduler=dask_scheduler,
+        progress=progress,
+        desc="benchmark cells",
+        order=order,
+    )
+    failed = [o for o in outs if not o.ok]
+    if failed:
+        raise OptimizerError(f"benchmark cell {failed[0].key} failed: {failed[0].error}")
+    cell_results = [o.value for o in outs]
     elapsed = time.perf_counter() - t0
     return {
         "config": {

@@ -31,6 +31,7 @@ Units: rad, rad/s, rad/s^2, rad/s^3, s.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -259,19 +260,24 @@ class SegmentChain:
         """Position range ``(lo (n,), hi (n,))`` of the last computed segment ``k``.
 
         First the bound ``|q(t) - W[k]| <= vmax t`` and ``|q(t) - W[k+1]| <= vmax (T - t)``,
-        i.e. ``q`` within ``(W[k] + W[k+1] -+ vmax T) / 2`` (and the waypoints); where that
-        already lies inside ``[lower, upper]`` for every joint it is returned (a bound that
-        proves the range check passes), otherwise the exact extrema from the profiles
-        (:func:`profile_position_range`). Call right after :meth:`segment`.
+        i.e. ``q`` within ``(W[k] + W[k+1] -+ vmax T) / 2`` (and the waypoints); a joint whose
+        bound already lies inside ``[lower, upper]`` keeps it (a bound that proves its range
+        check passes), the others get the exact extrema from their profiles
+        (:func:`profile_position_range`, only for those joints). Call right after
+        :meth:`segment`.
         """
         w0, w1 = self.waypoints[k], self.waypoints[k + 1]
         half = 0.5 * self.velocity * duration
         mid = 0.5 * (w0 + w1)
         lo = np.minimum(np.minimum(w0, w1), mid - half)
         hi = np.maximum(np.maximum(w0, w1), mid + half)
-        if np.all(lo >= lower) and np.all(hi <= upper):
+        need = np.nonzero((lo < lower) | (hi > upper))[0]
+        if need.size == 0:
             return lo, hi
-        return profile_position_range(self._out)
+        elo, ehi = profile_position_range(self._out, need)
+        lo[need] = elo
+        hi[need] = ehi
+        return lo, hi
 
     def batch(
         self,
@@ -500,19 +506,66 @@ def phase_extrema(
     return qmin, qmax, vel, acc, jerk
 
 
-def profile_position_range(trajectory: _RuckigTrajectory) -> tuple[_Arr, _Arr]:
-    """Exact ``(q_min (n,), q_max (n,))`` of one ruckig trajectory from its profiles.
+def _phases_position_range(
+    ts: list, ps: list, vs: list, as_: list, js: list, duration: float
+) -> tuple[float, float]:
+    """Exact position range of one joint's phase table (:func:`_phase_table`), the same closed
+    forms as :func:`phase_extrema` in plain floats (no numpy overhead for 11 phases)."""
+    qmin = math.inf
+    qmax = -math.inf
+    last = len(ts) - 1
+    for i in range(last + 1):
+        end = ts[i + 1] if i < last else duration
+        dt = end - ts[i]
+        if dt < 0.0:
+            dt = 0.0
+        p0, v0, a0, j = ps[i], vs[i], as_[i], js[i]
+        p1 = p0 + dt * (v0 + dt * (0.5 * a0 + dt * j / 6.0))
+        lo, hi = (p0, p1) if p0 <= p1 else (p1, p0)
+        qa = 0.5 * j
+        disc = a0 * a0 - 4.0 * qa * v0
+        if disc >= 0.0:
+            qq = -0.5 * (a0 + math.copysign(math.sqrt(disc), a0))
+            if qa != 0.0:
+                r1 = qq / qa
+            elif a0 != 0.0:
+                r1 = -v0 / a0
+            else:
+                r1 = -1.0
+            r2 = v0 / qq if qq != 0.0 else -1.0
+            for r in (r1, r2):
+                if 0.0 < r < dt:
+                    pr = p0 + r * (v0 + r * (0.5 * a0 + r * j / 6.0))
+                    if pr < lo:
+                        lo = pr
+                    if pr > hi:
+                        hi = pr
+        if lo < qmin:
+            qmin = lo
+        if hi > qmax:
+            qmax = hi
+    return qmin, qmax
 
-    Uses :func:`phase_extrema` on the brake, main and accel phases (ruckig's own
+
+def profile_position_range(
+    trajectory: _RuckigTrajectory, joints: Sequence[int] | NDArray[np.intp] | None = None
+) -> tuple[_Arr, _Arr]:
+    """Exact ``(q_min, q_max)`` of one ruckig trajectory from its profiles: ``(n,)`` each, or
+    ``(len(joints),)`` for the given joint indices only.
+
+    The closed forms of :func:`phase_extrema` on the brake, main and accel phases (ruckig's own
     ``position_extrema`` misses extrema inside constant-acceleration phases).
     """
-    rows = [_phase_table(pr, 0.0) for pr in trajectory.profiles[0]]
-    S = np.array([r[0] for r in rows])
-    P0, V0, A0, J = (np.array([r[i] for r in rows]) for i in (1, 2, 3, 4))
-    ends = np.concatenate([S[:, 1:], np.full((S.shape[0], 1), trajectory.duration)], axis=1)
-    dt = np.maximum(ends - S, 0.0)
-    qmin, qmax, _, _, _ = phase_extrema(P0, V0, A0, J, dt)
-    return qmin.min(axis=1), qmax.max(axis=1)
+    profiles = trajectory.profiles[0]
+    if joints is not None:
+        profiles = [profiles[int(j)] for j in joints]
+    duration = trajectory.duration
+    lo, hi = [], []
+    for pr in profiles:
+        a, b = _phases_position_range(*_phase_table(pr, 0.0), duration)
+        lo.append(a)
+        hi.append(b)
+    return np.array(lo), np.array(hi)
 
 
 class JerkLimitedTrajectory:
