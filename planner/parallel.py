@@ -15,10 +15,14 @@ study (:mod:`planner.benchmarks.study`) run on:
 
 Whatever the layout, item ``i`` is computed by ``func(items[i])`` and nothing else: a result
 depends on its item only (seeds come from the item, never from the worker or the order), so a
-local run and a cluster run give the same values. An exception raised by ``func`` is caught in
-the worker and returned as data (:attr:`Outcome.error`, one line, and the traceback): one failing
-item never loses the others. ``on_result`` is called in this process as each item finishes
-(completion order), e.g. to write its output folder at once.
+local run and a cluster run give the same values. Every item runs with one BLAS / OpenMP
+thread (threadpoolctl), whatever the layout: a multi-threaded BLAS sums in another order, and the
+same item gave results differing in the last bits between a process with two BLAS threads and a
+worker with one (1e-15 s on a 3-5-3 plan's total, 1e-10 s further down the pipeline); with the
+cores already shared by the items, one thread each is also the fastest. An exception raised by
+``func`` is caught in the worker and returned as data (:attr:`Outcome.error`, one line, and the
+traceback): one failing item never loses the others. ``on_result`` is called in this process as
+each item finishes (completion order), e.g. to write its output folder at once.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ __all__ = ["Outcome", "available_cpus", "run_items"]
 
 T = TypeVar("T")
 
+#: BLAS / OpenMP threads of every item, in every layout (see the module docstring).
+ITEM_THREADS = 1
 #: Seconds to wait for a Dask scheduler to answer before giving up.
 CONNECT_TIMEOUT_S = 20.0
 
@@ -81,10 +87,13 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _call(func: Callable[[Any], Any], index: int, key: str, item: Any, where: str) -> Outcome:
-    """Run ``func(item)`` and wrap it (this runs in the worker)."""
+    """Run ``func(item)`` with one BLAS / OpenMP thread and wrap it (this runs in the worker)."""
+    from threadpoolctl import threadpool_limits
+
     w0, c0 = time.perf_counter(), time.thread_time()
     try:
-        value = func(item)
+        with threadpool_limits(limits=ITEM_THREADS):
+            value = func(item)
     except Exception as exc:  # noqa: BLE001 - every item error is data, never lost
         return Outcome(
             index=index,
