@@ -133,11 +133,6 @@ def read_toml(path: str | os.PathLike[str], what: str, max_bytes: int = MAX_TOML
     """
     from planner.errors import FileFormatError
 
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-        import tomli as tomllib  # type: ignore[no-redef]
-
     p = Path(path)
     try:
         text = read_text_capped(p, max_bytes, what, "TOML")
@@ -145,9 +140,23 @@ def read_toml(path: str | os.PathLike[str], what: str, max_bytes: int = MAX_TOML
         raise FileFormatError(f"{p}: {what} not found") from exc
     except IsADirectoryError as exc:
         raise FileFormatError(f"{p}: is a folder, expected a {what} (TOML)") from exc
+    return parse_toml_text(text, str(p), what)
+
+
+def parse_toml_text(text: str, source: str, what: str) -> dict:
+    """Parse TOML text read from ``source`` (a name for messages; a UTF-8 byte-order mark is
+    dropped). Raises :class:`planner.errors.FileFormatError` naming ``source`` when it is not
+    valid TOML."""
+    from planner.errors import FileFormatError
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+        import tomli as tomllib  # type: ignore[no-redef]
+
     if text.startswith("\ufeff"):
         text = text[1:]  # a UTF-8 byte-order mark (Windows editors) is not TOML
     try:
         return tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError, RecursionError) as exc:
-        raise FileFormatError(f"{p}: {what} is not valid TOML: {str(exc)[:200]}") from exc
+        raise FileFormatError(f"{source}: {what} is not valid TOML: {str(exc)[:200]}") from exc

@@ -95,9 +95,17 @@ def test_the_written_plans_pass_an_independent_check(local_run, arm2_tasks):
         _fd_check(out / name, arm2_tasks / f"{name}.toml")
 
 
-def test_dask_cluster_gives_the_local_results(local_run, dask_scheduler, tmp_path):
+def test_dask_cluster_gives_the_local_results(local_run, arm2_tasks, dask_scheduler, tmp_path):
     refs, out, res = local_run
-    good = [r for r in refs if r.name != "bad"]
+    # the workers plan from the task files' bytes, read here: the files may be gone
+    copies = tmp_path / "tasks"
+    copies.mkdir()
+    for name in ("a3", "b2", "arm2"):
+        ext = ".urdf" if name == "arm2" else ".toml"
+        (copies / f"{name}{ext}").write_bytes((arm2_tasks / f"{name}{ext}").read_bytes())
+    good = task_refs([str(copies / "a3.toml"), str(copies / "b2.toml")])
+    for name in ("a3", "b2"):
+        (copies / f"{name}.toml").unlink()
     dres = run_batch(good, tmp_path / "dask", SETTINGS, dask_scheduler=dask_scheduler)
     assert dres.layout == f"dask {dask_scheduler}"
     local = {r.task: r for r in res.rows}

@@ -492,6 +492,18 @@ def _jerk_limits(res: PlanResult) -> tuple[JointLimits, str]:
     )
 
 
+def _jerk_limited_starts(res: PlanResult, jl_lim: JointLimits) -> tuple:
+    """The jerk-limited planner's starts: its defaults, with the ``"poly353"`` start taken from
+    the polynomial plan already made (the time-optimal shared-duration plan under these limits:
+    the case's own, or its peaks), which saves that start's timing search (0.3-0.4 s)."""
+    from planner.timing.knot_states import START_NAMES, KnotStateProblem, knot_states_of
+
+    if res.case.n_points < 3 or not res.coupled.feasible:
+        return START_NAMES
+    x = knot_states_of(KnotStateProblem(res.case.waypoints, jl_lim), res.poly_trajectory)
+    return tuple(("poly353", x) if s == "poly353" else s for s in START_NAMES)
+
+
 def _jerk_limited_phase(
     res: PlanResult,
     method: str,
@@ -514,8 +526,9 @@ def _jerk_limited_phase(
         res.jerk_limits, res.jerk_limits_source = jl_lim, source
         try:
             res.jerk_limited = plan_jerk_limited(
-                case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3)
-            )
+                case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3),
+                starts=_jerk_limited_starts(res, jl_lim),
+            )  # fmt: skip
         except PlannerError as exc:
             if want_jl:
                 raise

@@ -4,20 +4,23 @@ built-in IRB 2600 cases, as given on a command line.
 ``@paper`` is the paper's case (:func:`planner.case.load_paper_case` ``("paper")``: 80 deg/s,
 no acceleration or jerk limit) and ``@datasheet`` the same poses with the ABB datasheet speeds
 and the documented acceleration/jerk ASSUMPTIONS (``load_paper_case("datasheet")``); anything
-else is a path to a task TOML file. A :class:`TaskRef` is small and picklable: workers load the
-case themselves (:meth:`TaskRef.load_case`).
+else is a path to a task TOML file. A :class:`TaskRef` is small and picklable and carries the
+task file's bytes, read once where the command runs: workers (other processes, other machines
+of a Dask cluster) load the case from them (:meth:`TaskRef.load_case`) and need no access to the
+file; they need the planner installed (its robot data and the robots it loads by name), and a
+URDF the task names by path.
 """
 
 from __future__ import annotations
 
 import hashlib
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from planner._io import REPO_ROOT, robots_dir
+from planner._io import REPO_ROOT, parse_toml_text, robots_dir
 from planner.case.results import Case
-from planner.errors import InputError
+from planner.errors import FileFormatError, InputError
 
 __all__ = ["BUILTIN_TASKS", "TaskRef", "task_ref", "task_refs"]
 
@@ -40,6 +43,7 @@ class TaskRef:
     name: str
     preset: str | None = None
     robot: str | None = None
+    data: bytes | None = field(default=None, repr=False)
 
     @property
     def display(self) -> str:
@@ -58,7 +62,10 @@ class TaskRef:
         return None if self.preset is not None else Path(self.spec)
 
     def source_bytes(self) -> bytes:
-        """The bytes the task is read from (the task file, or ``paper_case.toml``)."""
+        """The bytes the task is read from (the task file as read by :func:`task_ref`, or
+        ``paper_case.toml``)."""
+        if self.data is not None:
+            return self.data
         p = robots_dir() / "irb2600" / "paper_case.toml" if self.path is None else self.path
         return p.read_bytes()
 
@@ -79,10 +86,23 @@ class TaskRef:
 
         if self.preset is not None:
             return load_paper_case(self.preset)
-        from planner.case.waypoints import load_waypoints
+        from planner.case.waypoints import MAX_FILE_BYTES, parse_waypoints
         from planner.commands._common import load_robot
 
-        spec = load_waypoints(self.spec)
+        raw = self.source_bytes()
+        if len(raw) > MAX_FILE_BYTES:
+            raise FileFormatError(
+                f"{self.spec}: waypoint file is over {MAX_FILE_BYTES} bytes (the file is "
+                "larger than allowed)"
+            )
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise FileFormatError(
+                f"{self.spec}: waypoint file is not UTF-8 text (byte {exc.start}: "
+                f"{exc.reason}); expected TOML"
+            ) from None
+        spec = parse_waypoints(parse_toml_text(text, self.spec, "waypoint file"), self.spec)
         robot_spec = self.robot or spec.robot
         if robot_spec is None:
             raise InputError(
@@ -112,7 +132,11 @@ def task_ref(spec: str, robot: str | None = None) -> TaskRef:
     if not p.is_file():
         raise InputError(f"task file {s!r} not found (expected a task TOML file, or "
                          f"{' / '.join(BUILTIN_TASKS)})")
-    return TaskRef(spec=s, name=p.stem, preset=None, robot=robot)
+    from planner.case.waypoints import MAX_FILE_BYTES
+
+    with p.open("rb") as fh:  # capped: a huge file fails as its task, in the worker
+        data = fh.read(MAX_FILE_BYTES + 1)
+    return TaskRef(spec=s, name=p.stem, preset=None, robot=robot, data=data)
 
 
 def task_refs(specs: Sequence[str], robot: str | None = None) -> list[TaskRef]:

@@ -61,6 +61,7 @@ __all__ = [
     "DEFAULT_MAX_FES",
     "DEFAULT_POLISH_FES",
     "DEFAULT_POLISH_EACH",
+    "knot_states_of",
     "spline_states",
 ]
 
@@ -479,6 +480,29 @@ def _start_poly353(problem: KnotStateProblem) -> tuple[_Arr, _Arr] | None:
     return tr.evaluate(k, 1)[1:-1], tr.evaluate(k, 2)[1:-1]
 
 
+def knot_states_of(problem: KnotStateProblem, trajectory) -> _Arr:
+    """The start ``x (dim,)`` made of another trajectory's states at its inner knots.
+
+    ``trajectory``: any trajectory through ``problem.waypoints`` (the trajectory contract:
+    ``knots (N,)``, ``evaluate(t, order)``), e.g. the time-optimal 3-5-...-5-3 plan a caller
+    already has (then ``starts=(("poly353", x), ...)`` replaces the ``"poly353"`` start's own
+    timing search). Rest is kept next to dwells; the states are projected onto the admissible
+    set (:func:`project_states`) and normalised (:meth:`KnotStateProblem.encode`).
+    """
+    kn = np.asarray(trajectory.knots, dtype=float)
+    if kn.shape != (problem.n_waypoints,):
+        raise InputError(
+            f"the trajectory has {kn.size} knots; the problem has {problem.n_waypoints} waypoints"
+        )
+    V = np.asarray(trajectory.evaluate(kn, 1), dtype=float)[1:-1]
+    A = np.asarray(trajectory.evaluate(kn, 2), dtype=float)[1:-1]
+    dwell = _dwell_mask(problem.waypoints)
+    V = np.where(dwell[:, None], 0.0, V)
+    A = np.where(dwell[:, None], 0.0, A)
+    V, A = project_states(V, A, problem.vmax, problem.amax, problem.jmax)
+    return problem.encode(V, A)
+
+
 def spline_states(waypoints: _Arr, knot_times: _Arr) -> tuple[_Arr, _Arr]:
     """Inner knot velocities and accelerations of the clamped C2 cubic spline.
 
@@ -579,13 +603,16 @@ def _starts(
             out = [("zero", np.zeros(0))]
             break
         if not isinstance(item, str):
+            label = "given"
+            if isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str):
+                label, item = item  # a named array: ("poly353", x)
             x = np.asarray(item, dtype=float).reshape(-1)
             if x.shape != (problem.dim,):
                 raise InputError(
                     f"a start given as an array must have {problem.dim} entries (normalised "
                     f"knot states), got shape {np.shape(item)}"
                 )
-            out.append(("given", x))
+            out.append((label, x))
             continue
         if item not in START_NAMES:
             raise InputError(f"unknown start {item!r}; expected one of {START_NAMES} or arrays")
@@ -1039,7 +1066,8 @@ def plan_jerk_limited(
        knot states of the time-optimal shared-duration 3-5-3 plan under the same limits),
        ``"spline"`` (a clamped cubic spline through the waypoints with its segment times
        searched), ``"chord"`` (velocity along the neighbours' chord, zero acceleration),
-       ``"zero"`` (stop at every waypoint) — and/or ``(dim,)`` arrays of normalised states;
+       ``"zero"`` (stop at every waypoint) — and/or ``(dim,)`` arrays of normalised states
+       (or ``(name, array)`` pairs, e.g. :func:`knot_states_of` a plan the caller has);
     2. the optimizer (:func:`planner.optimize.minimize`, ``algorithm``, ``pop_size``,
        ``max_fes`` chains, ``**options``) on a :class:`KnotStateProblem` whose box is the hull
        of the feasible starts widened by ``box_radius`` x a per-coordinate scale
