@@ -11,7 +11,9 @@
    limits and position ranges, ASSUMED acceleration 6 rad/s^2 and jerk 60 rad/s^3 on every
    joint (UR publishes neither). Per seed: total against the stop-at-every-waypoint baseline,
    wall and CPU time. Target: <= 5 s.
-4. ``--ablation``: what each stage contributes on the paper case (starts only, no optimizer,
+4. The paper's case through ``plan_case`` (what the default ``planner plan`` runs), per master
+   seed: the jerk-limited plan's total, wall and CPU time of the planner.
+5. ``--ablation``: what each stage contributes on the paper case (starts only, no optimizer,
    no polish, no sweeps, other algorithms, TFHO alone on the full box).
 
 Wall-clock times depend on the load of this shared machine (the load average is printed);
@@ -96,6 +98,30 @@ def paper_case(seeds: list[int]) -> tuple:
     )
     print("starts:", ", ".join(f"{p.name} {p.total_s:.4f} s" for p in plan.starts))
     return W, lim
+
+
+def paper_case_via_plan(seeds: list[int]) -> None:
+    """The jerk-limited plan as the default ``planner plan`` makes it: ``plan_case`` on the
+    paper's case (its jerk limits = the polynomial plan's own peaks, its polynomial plan as the
+    poly353 start, the child seed of the master seed)."""
+    from planner.case import load_paper_case, plan_case
+
+    case = load_paper_case()
+    print("## Paper case through plan_case (what `planner plan` runs; master seed per row)")
+    print("seed | total s | stage | planner wall s | planner CPU s | ok (<= 6.40 s, CPU <= 1 s)")
+    rows = []
+    for s in seeds:
+        res = plan_case(case, runs=0, toppra=False, n_jobs=1, seed=s)
+        jl = res.jerk_limited
+        wall = res.timings["jerk_limited"]
+        ok = jl.total_s <= 6.40 and jl.cpu_s <= 1.0
+        rows.append((jl.total_s, wall, jl.cpu_s))
+        print(f"{s:4d} | {jl.total_s:.4f} | {jl.stage} | {wall:.3f} | {jl.cpu_s:.3f} | "
+              f"{'yes' if ok else 'NO'}")
+    t = np.array(rows)
+    print(f"over {len(seeds)} seeds: total worst {t[:, 0].max():.4f} s; wall mean "
+          f"{t[:, 1].mean():.3f} max {t[:, 1].max():.3f} s; CPU mean {t[:, 2].mean():.3f} max "
+          f"{t[:, 2].max():.3f} s")
 
 
 def batch_speed(W, lim, m: int = 600) -> None:
@@ -222,6 +248,7 @@ def main() -> int:
     print(f"# Jerk-limited planner benchmark ({cpu_model()}, {nproc()} CPUs, load average "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     W, lim = paper_case(seeds)
+    paper_case_via_plan(seeds)
     if args.quick:
         return 0
     batch_speed(W, lim)

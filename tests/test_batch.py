@@ -146,10 +146,20 @@ def test_resume_skips_finished_tasks_and_replans_changed_ones(local_run, arm2_ta
     st3 = {r.task: r for r in third.rows}
     assert st3["a3"].status == "resumed" and st3["b2"].status == "planned"
     assert st3["b2"].total_s > st["b2"].total_s  # slower joint 1: a longer plan
-    # other settings plan every task again
-    fourth = run_batch(changed[1:], work, BatchSettings(max_fes=301, animation=False,
-                                                        toppra=False), n_jobs=1)  # fmt: skip
-    assert fourth.rows[0].status == "planned"
+    # other settings (anything a plan depends on) do not match the marker: planned again
+    from planner.case.batch import _job_key
+
+    key = _job_key(changed[0], SETTINGS)
+    assert key == json.loads((work / "a3" / MARKER).read_text())["key"]
+    assert _job_key(changed[0], SETTINGS) == _job_key(task_refs([str(tasks / "a3.toml")])[0],
+                                                      SETTINGS)  # fmt: skip
+    for other in (BatchSettings(max_fes=301, animation=False, toppra=False),
+                  BatchSettings(max_fes=300, animation=False, toppra=False, seed=1),
+                  BatchSettings(max_fes=300, animation=True, toppra=False)):  # fmt: skip
+        assert _job_key(changed[0], other) != key
+    # the command line is not part of it
+    assert _job_key(changed[0], BatchSettings(max_fes=300, animation=False, toppra=False,
+                                              command="other")) == key  # fmt: skip
 
 
 def test_an_interrupted_batch_keeps_what_finished(arm2_tasks, tmp_path, monkeypatch):

@@ -493,12 +493,15 @@ def _jerk_limits(res: PlanResult) -> tuple[JointLimits, str]:
 
 
 def _jerk_limited_starts(res: PlanResult, jl_lim: JointLimits) -> tuple:
-    """The jerk-limited planner's starts: its defaults, with the ``"poly353"`` start taken from
-    the polynomial plan already made (the time-optimal shared-duration plan under these limits:
-    the case's own, or its peaks), which saves that start's timing search (0.3-0.4 s)."""
+    """The jerk-limited planner's starts: its defaults, with (N = 4) the ``"poly353"`` start
+    taken from the 3-5-3 plan already made (the time-optimal shared-duration plan under these
+    limits: the case's own, or its peaks), which saves that start's timing search (0.3 s; the
+    same plans on the paper's case and the datasheet preset). For other N the planner's own
+    coarse start is kept: the finer plan as a start changed the suite's results by up to 0.2 %
+    (either way: a different start of a stochastic search)."""
     from planner.timing.knot_states import START_NAMES, KnotStateProblem, knot_states_of
 
-    if res.case.n_points < 3 or not res.coupled.feasible:
+    if res.case.n_points != 4 or not res.coupled.feasible:
         return START_NAMES
     x = knot_states_of(KnotStateProblem(res.case.waypoints, jl_lim), res.poly_trajectory)
     return tuple(("poly353", x) if s == "poly353" else s for s in START_NAMES)
