@@ -499,12 +499,13 @@ def _jerk_limited_starts(res: PlanResult, jl_lim: JointLimits) -> tuple:
     same plans on the paper's case and the datasheet preset). For other N the planner's own
     coarse start is kept: the finer plan as a start changed the suite's results by up to 0.2 %
     (either way: a different start of a stochastic search)."""
-    from planner.timing.knot_states import START_NAMES, KnotStateProblem, knot_states_of
+    from planner.timing.knot_states import KnotStateProblem, default_starts, knot_states_of
 
+    names = default_starts(res.case.n_points)
     if res.case.n_points != 4 or not res.coupled.feasible:
-        return START_NAMES
+        return names
     x = knot_states_of(KnotStateProblem(res.case.waypoints, jl_lim), res.poly_trajectory)
-    return tuple(("poly353", x) if s == "poly353" else s for s in START_NAMES)
+    return tuple(("poly353", x) if s == "poly353" else s for s in names)
 
 
 def _jerk_limited_phase(

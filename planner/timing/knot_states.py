@@ -58,6 +58,7 @@ __all__ = [
     "plan_jerk_limited",
     "project_states",
     "START_NAMES",
+    "default_starts",
     "DEFAULT_MAX_FES",
     "DEFAULT_POLISH_FES",
     "DEFAULT_POLISH_EACH",
@@ -82,6 +83,16 @@ DEFAULT_POLISH_FES = 3000
 DEFAULT_POLISH_EACH = 1000
 #: Named start states of :func:`plan_jerk_limited`.
 START_NAMES = ("poly353", "spline", "chord", "zero")
+
+
+def default_starts(n_waypoints: int) -> tuple[str, ...]:
+    """The default start names, in polish priority: N = 4 ``poly353`` first (on the paper's
+    case the 3-5-3 states polish best, the spline start sits in a poorer basin), otherwise
+    ``spline`` first (measured on the comparison suite's tasks with N = 3, 6, 10: never
+    worse, 0.1-0.7 % shorter on 14 of 18 runs than with poly353 first)."""
+    if n_waypoints == 4:
+        return START_NAMES
+    return ("spline", "poly353", "chord", "zero")
 
 
 def _limits_of(limits: JointLimits, n: int) -> tuple[_Arr, _Arr, _Arr]:
@@ -1049,7 +1060,7 @@ def plan_jerk_limited(
     seeds: list[int] | tuple[int, ...] | None = None,
     polish: bool = True,
     pop_size: int = 20,
-    starts=START_NAMES,
+    starts=None,
     box_radius: float = 0.05,
     polish_fes: int = DEFAULT_POLISH_FES,
     polish_each: int = DEFAULT_POLISH_EACH,
@@ -1062,8 +1073,9 @@ def plan_jerk_limited(
 
     Stages (docs/jerk-limited.md has the measurements behind the defaults):
 
-    1. start states (``starts``): names from :data:`START_NAMES` — ``"poly353"`` (N = 4: the
-       knot states of the time-optimal shared-duration 3-5-3 plan under the same limits),
+    1. start states (``starts``, default :func:`default_starts`): names from
+       :data:`START_NAMES` — ``"poly353"`` (the knot states of the time-optimal
+       shared-duration 3-5-...-5-3 plan under the same limits),
        ``"spline"`` (a clamped cubic spline through the waypoints with its segment times
        searched), ``"chord"`` (velocity along the neighbours' chord, zero acceleration),
        ``"zero"`` (stop at every waypoint) — and/or ``(dim,)`` arrays of normalised states
@@ -1097,6 +1109,8 @@ def plan_jerk_limited(
         raise InputError(f"box_radius must be in (0, 2], got {box_radius!r}")
     if spline_fes is None:
         spline_fes = 40 * problem.n_waypoints
+    if starts is None:
+        starts = default_starts(problem.n_waypoints)
     run_seeds = [int(seed)] if seeds is None else [int(s) for s in seeds]
     if not run_seeds:
         raise InputError("seeds must hold at least one integer seed")
