@@ -496,7 +496,7 @@ def _jerk_limited_starts(res: PlanResult, jl_lim: JointLimits) -> tuple:
     """The jerk-limited planner's starts: its defaults, with (N = 4) the ``"poly353"`` start
     taken from the 3-5-3 plan already made (the time-optimal shared-duration plan under these
     limits: the case's own, or its peaks), which saves that start's timing search (0.3 s; the
-    same plans on the paper's case and the datasheet preset). For other N the planner's own
+    same totals on the paper's case and the datasheet preset). For other N the planner's own
     coarse start is kept: the finer plan as a start changed the suite's results by up to 0.2 %
     (either way: a different start of a stochastic search)."""
     from planner.timing.knot_states import KnotStateProblem, default_starts, knot_states_of
