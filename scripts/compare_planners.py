@@ -13,7 +13,8 @@ Tasks run in parallel through joblib (``--jobs``, default 2) or on a Dask cluste
 (``--dask-scheduler``, the ``cluster`` extra); the numbers are the same either way.
 
 Writes results.md, results.json and figure.png into ``--out`` (replaced whole, atomically) and
-prints the summary; ``--write-docs`` also rewrites the measured section of docs/comparison.md.
+prints the summary; ``--write-docs`` also rewrites the measured section of docs/comparison.md;
+``--from-results out/compare/results.json`` rewrites them from an earlier run (no planning).
 Bad arguments: one line on stderr, exit 2; exit 1 when a task failed.
 """
 
@@ -46,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--write-docs", action="store_true",
                    help="also rewrite the measured section of docs/comparison.md")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--from-results", type=Path, default=None, metavar="JSON",
+                   help="plan nothing: rewrite the outputs (and with --write-docs the docs) from "
+                   "an earlier results.json")
     args = p.parse_args(argv)
     if args.jobs == 0 or args.jobs < -1:
         p.error(f"--jobs must be a positive number or -1, got {args.jobs}")
@@ -55,17 +59,26 @@ def main(argv: list[str] | None = None) -> int:
     from planner.report.compare import write_suite
 
     try:
-        refs = task_refs(args.tasks) if args.tasks else default_tasks()
-        settings = SuiteSettings(algorithm=args.algorithm, max_fes=args.fes, seed=args.seed)
-        res = run_suite(refs, settings, n_jobs=args.jobs, dask_scheduler=args.dask_scheduler,
-                        progress=not args.quiet)
-        command = command_line()
+        if args.from_results is not None:
+            import json
+
+            from planner.report.compare import suite_from_dict
+
+            data = json.loads(args.from_results.read_text(encoding="utf-8"))
+            res = suite_from_dict(data)
+            command = data.get("command") or command_line()
+        else:
+            refs = task_refs(args.tasks) if args.tasks else default_tasks()
+            settings = SuiteSettings(algorithm=args.algorithm, max_fes=args.fes, seed=args.seed)
+            res = run_suite(refs, settings, n_jobs=args.jobs,
+                            dask_scheduler=args.dask_scheduler, progress=not args.quiet)
+            command = command_line()
         write_suite(res, args.out, command=command)
         if args.write_docs:
             from planner.report.compare import update_docs
 
             update_docs(res, command)
-    except (PlannerError, ValueError, OSError) as exc:
+    except (PlannerError, ValueError, OSError, KeyError, TypeError) as exc:
         print(f"compare_planners.py: error: {exc}", file=sys.stderr)
         return 2
     if not args.quiet:

@@ -24,7 +24,14 @@ from planner.case.compare import (
 )
 from planner.case.tasks import task_refs
 from planner.errors import FileFormatError
-from planner.report.compare import DOC_BEGIN, DOC_END, suite_dict, update_docs, write_suite
+from planner.report.compare import (
+    DOC_BEGIN,
+    DOC_END,
+    suite_dict,
+    suite_from_dict,
+    update_docs,
+    write_suite,
+)
 
 SETTINGS = SuiteSettings(max_fes=300)
 
@@ -95,7 +102,9 @@ def test_outputs(suite, tmp_path):
     d = write_suite(res, tmp_path / "cmp", command="test")
     assert (tmp_path / "cmp" / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     data = json.loads((tmp_path / "cmp" / "results.json").read_text())
-    assert data == json.loads(json.dumps(d))
+    assert data == json.loads(json.dumps(d)) and data["command"] == "test"
+    # results.json gives the same result back (--from-results rewrites the outputs from it)
+    assert suite_dict(suite_from_dict(data), "test") == data
     for t in data["tasks"]:
         jl = next(m for m in t["methods"] if m["method"] == "jerk_limited")
         for m in t["methods"]:

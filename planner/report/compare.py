@@ -2,11 +2,12 @@
 (one table per task and the summary tables), ``results.json`` and ``figure.png``, written
 atomically into one folder (:func:`write_suite`).
 
-``results.json`` keys: ``settings``, ``layout``, ``wall_s``, ``cpu_s``, ``load_average``,
-``machine``, ``tasks`` (per task: ``task``, ``source``, ``robot``, ``n_points``, ``n_joints``,
-``limits_source``, ``methods`` (one :meth:`ComparisonEntry.to_dict` per method, with
-``ratio_to_jerk_limited``), ``plan_wall_s``, ``plan_cpu_s``, ``jerk_limited_wall_s``,
-``jerk_limited_cpu_s``, ``jerk_limited_stage``, ``notes``, ``targets``), ``failures``.
+``results.json`` keys: ``command``, ``settings``, ``layout``, ``wall_s``, ``cpu_s``,
+``load_average``, ``machine``, ``tasks`` (per task: ``task``, ``source``, ``robot``,
+``n_points``, ``n_joints``, ``limits_source``, ``methods`` (one
+:meth:`ComparisonEntry.to_dict` per method, with ``ratio_to_jerk_limited``), ``plan_wall_s``,
+``plan_cpu_s``, ``jerk_limited_wall_s``, ``jerk_limited_cpu_s``, ``jerk_limited_stage``,
+``notes``, ``targets``), ``failures``.
 """
 
 from __future__ import annotations
@@ -31,7 +32,15 @@ from planner.case.compare import (
 )
 from planner.report.markdown import md_table
 
-__all__ = ["SUITE_FILES", "plot_suite", "suite_dict", "suite_md", "write_suite"]
+__all__ = [
+    "SUITE_FILES",
+    "plot_suite",
+    "suite_dict",
+    "suite_from_dict",
+    "suite_md",
+    "update_docs",
+    "write_suite",
+]
 
 #: Files :func:`write_suite` writes.
 SUITE_FILES = ("results.md", "results.json", "figure.png")
@@ -66,9 +75,10 @@ def _task_dict(tc: TaskComparison) -> dict[str, Any]:
     }
 
 
-def suite_dict(res: SuiteResult) -> dict[str, Any]:
+def suite_dict(res: SuiteResult, command: str = "") -> dict[str, Any]:
     """What results.json holds (see the module docstring)."""
     return {
+        "command": command,
         "settings": asdict(res.settings),
         "layout": res.layout,
         "wall_s": res.wall_s,
@@ -113,7 +123,9 @@ def _summary_tables(res: SuiteResult) -> list[str]:
         "Per method over the tasks: duration ratio to the jerk-limited plan (geometric mean, "
         "range), smoothness (largest acceleration jump at a knot, largest peak jerk over its "
         "limit; TOPP-RA's jerk is unbounded where its acceleration jumps) and compute time "
-        "(mean wall-clock per task, in the worker):"
+        "(mean wall-clock per task, in the worker; for the 3-5-...-5-3 plan its coupled timing "
+        "optimisation and polish: the reference optimum that `plan_case` solves first, most of "
+        "its time, is not counted):"
     )
     L.append("")
     rows = []
@@ -262,6 +274,8 @@ def plot_suite(res: SuiteResult, path: str | Path) -> Path:
         ax1.bar(x + off, r, w, label=METHOD_NAMES.get(k, k))
         ax2.bar(x + off, c, w, label=METHOD_NAMES.get(k, k))
     ax1.axhline(1.0, color="k", lw=0.8)
+    top = max((t.ratio(k) or 0.0 for t in res.tasks for k in keys), default=1.0)
+    ax1.set_ylim(0.0, 1.35 * max(top, 1.0))  # room for the legend above the bars
     ax1.set_ylabel("duration / jerk-limited plan")
     ax1.set_title("Duration of each method relative to the jerk-limited plan (lower is faster)")
     ax1.legend(loc="upper left", fontsize=8, ncols=3)
@@ -279,7 +293,7 @@ def plot_suite(res: SuiteResult, path: str | Path) -> Path:
 def write_suite(res: SuiteResult, out_dir: str | Path, command: str = "") -> dict[str, Any]:
     """Write results.md, results.json and figure.png into ``out_dir`` (replaced whole,
     atomically); return results.json's dict."""
-    d = suite_dict(res)
+    d = suite_dict(res, command)
     with atomic_dir(out_dir) as tmp:
         tmp = Path(tmp)
         (tmp / "results.json").write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
@@ -325,3 +339,41 @@ def update_docs(res: SuiteResult, command: str = "", docs_dir: str | Path | None
     plot_suite(res, folder / "comparison.png")
     write_text_atomic(path, head + DOC_BEGIN + "\n" + docs_section(res, command) + DOC_END + tail)
     return path
+
+
+def suite_from_dict(d: dict[str, Any]) -> SuiteResult:
+    """The :class:`SuiteResult` back from results.json's dict (to rewrite the outputs or the
+    docs without planning again)."""
+    from planner.case.compare import SuiteFailure, SuiteSettings
+    from planner.case.results import ComparisonEntry
+
+    tasks = []
+    for t in d["tasks"]:
+        entries = tuple(
+            ComparisonEntry(
+                key=m["method"], label=m["label"], total_s=m["total_s"],
+                velocity_ratio=m["peak_velocity_ratio"],
+                acceleration_ratio=m["peak_acceleration_ratio"], jerk_ratio=m["peak_jerk_ratio"],
+                max_acceleration_jump=m["max_acceleration_jump_rad_s2"],
+                jerk_bounded=m["jerk_bounded"], compute_s=m["compute_s"], feasible=m["feasible"],
+                note=m["note"],
+            )  # fmt: skip
+            for m in t["methods"]
+        )
+        tasks.append(TaskComparison(
+            task=t["task"], source=t["source"], robot=t["robot"], n_points=t["n_points"],
+            n_joints=t["n_joints"], limits_source=t["limits_source"], entries=entries,
+            plan_wall_s=t["plan_wall_s"], plan_cpu_s=t["plan_cpu_s"],
+            jerk_limited_wall_s=t["jerk_limited_wall_s"],
+            jerk_limited_cpu_s=t["jerk_limited_cpu_s"],
+            jerk_limited_stage=t["jerk_limited_stage"], poly_planned_by=t["poly_planned_by"],
+            notes=tuple(t["notes"]),
+        ))  # fmt: skip
+    la = d.get("load_average") or [None, None]
+    return SuiteResult(
+        tasks=tuple(tasks),
+        failures=tuple(SuiteFailure(**f) for f in d.get("failures", [])),
+        settings=SuiteSettings(**d["settings"]),
+        layout=d["layout"], wall_s=d["wall_s"], cpu_s=d["cpu_s"],
+        load_average=(la[0], la[1]), machine=dict(d.get("machine", {})),
+    )  # fmt: skip
