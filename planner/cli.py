@@ -27,6 +27,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "simulate a trajectory CSV under computed-torque control"),
     "export": ("export", "convert a trajectory CSV to a ROS 2 JointTrajectory (YAML or JSON)"),
     "pareto": ("pareto", "plan the Pareto front of time, energy and smoothness, and its knee"),
+    "batch": ("batch", "plan many task files (locally or on a Dask cluster), one summary"),
 }
 
 

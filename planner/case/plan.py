@@ -624,6 +624,22 @@ def _jerk_limits(res: PlanResult) -> tuple[JointLimits, str]:
     )
 
 
+def _jerk_limited_starts(res: PlanResult, jl_lim: JointLimits) -> tuple:
+    """The jerk-limited planner's starts: its defaults, with (N = 4) the ``"poly353"`` start
+    taken from the 3-5-3 plan already made (the time-optimal shared-duration plan under these
+    limits: the case's own, or its peaks), which saves that start's timing search (0.3 s; the
+    same totals on the paper's case and the datasheet preset). For other N the planner's own
+    coarse start is kept: the finer plan as a start changed the suite's results by up to 0.2 %
+    (either way: a different start of a stochastic search)."""
+    from planner.timing.knot_states import KnotStateProblem, default_starts, knot_states_of
+
+    names = default_starts(res.case.n_points)
+    if res.case.n_points != 4 or not res.coupled.feasible:
+        return names
+    x = knot_states_of(KnotStateProblem(res.case.waypoints, jl_lim), res.poly_trajectory)
+    return tuple(("poly353", x) if s == "poly353" else s for s in names)
+
+
 def _jerk_limited_phase(
     res: PlanResult,
     method: str,
@@ -650,6 +666,7 @@ def _jerk_limited_phase(
             res.jerk_limited = plan_jerk_limited(
                 case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3),
                 constraints=extra,
+                starts=_jerk_limited_starts(res, jl_lim),
             )  # fmt: skip
         except PlannerError as exc:
             if extra and isinstance(exc, InfeasibleError) and exc.least_violating is not None:

@@ -61,9 +61,11 @@ __all__ = [
     "ConstrainedResult",
     "respect_constraints",
     "DEFAULT_CONSTRAINED_FES",
+    "default_starts",
     "DEFAULT_MAX_FES",
     "DEFAULT_POLISH_FES",
     "DEFAULT_POLISH_EACH",
+    "knot_states_of",
     "spline_states",
 ]
 
@@ -86,6 +88,16 @@ DEFAULT_POLISH_EACH = 1000
 DEFAULT_CONSTRAINED_FES = 400
 #: Named start states of :func:`plan_jerk_limited`.
 START_NAMES = ("poly353", "spline", "chord", "zero")
+
+
+def default_starts(n_waypoints: int) -> tuple[str, ...]:
+    """The default start names, in polish priority: N = 4 ``poly353`` first (on the paper's
+    case the 3-5-3 states polish best, the spline start sits in a poorer basin), otherwise
+    ``spline`` first (measured on the comparison suite's tasks with N = 3, 6, 10: never
+    worse, 0.1-0.7 % shorter on 14 of 18 runs than with poly353 first)."""
+    if n_waypoints == 4:
+        return START_NAMES
+    return ("spline", "poly353", "chord", "zero")
 
 
 def _limits_of(limits: JointLimits, n: int) -> tuple[_Arr, _Arr, _Arr]:
@@ -484,6 +496,29 @@ def _start_poly353(problem: KnotStateProblem) -> tuple[_Arr, _Arr] | None:
     return tr.evaluate(k, 1)[1:-1], tr.evaluate(k, 2)[1:-1]
 
 
+def knot_states_of(problem: KnotStateProblem, trajectory) -> _Arr:
+    """The start ``x (dim,)`` made of another trajectory's states at its inner knots.
+
+    ``trajectory``: any trajectory through ``problem.waypoints`` (the trajectory contract:
+    ``knots (N,)``, ``evaluate(t, order)``), e.g. the time-optimal 3-5-...-5-3 plan a caller
+    already has (then ``starts=(("poly353", x), ...)`` replaces the ``"poly353"`` start's own
+    timing search). Rest is kept next to dwells; the states are projected onto the admissible
+    set (:func:`project_states`) and normalised (:meth:`KnotStateProblem.encode`).
+    """
+    kn = np.asarray(trajectory.knots, dtype=float)
+    if kn.shape != (problem.n_waypoints,):
+        raise InputError(
+            f"the trajectory has {kn.size} knots; the problem has {problem.n_waypoints} waypoints"
+        )
+    V = np.asarray(trajectory.evaluate(kn, 1), dtype=float)[1:-1]
+    A = np.asarray(trajectory.evaluate(kn, 2), dtype=float)[1:-1]
+    dwell = _dwell_mask(problem.waypoints)
+    V = np.where(dwell[:, None], 0.0, V)
+    A = np.where(dwell[:, None], 0.0, A)
+    V, A = project_states(V, A, problem.vmax, problem.amax, problem.jmax)
+    return problem.encode(V, A)
+
+
 def spline_states(waypoints: _Arr, knot_times: _Arr) -> tuple[_Arr, _Arr]:
     """Inner knot velocities and accelerations of the clamped C2 cubic spline.
 
@@ -584,13 +619,16 @@ def _starts(
             out = [("zero", np.zeros(0))]
             break
         if not isinstance(item, str):
+            label = "given"
+            if isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str):
+                label, item = item  # a named array: ("poly353", x)
             x = np.asarray(item, dtype=float).reshape(-1)
             if x.shape != (problem.dim,):
                 raise InputError(
                     f"a start given as an array must have {problem.dim} entries (normalised "
                     f"knot states), got shape {np.shape(item)}"
                 )
-            out.append(("given", x))
+            out.append((label, x))
             continue
         if item not in START_NAMES:
             raise InputError(f"unknown start {item!r}; expected one of {START_NAMES} or arrays")
@@ -1027,7 +1065,7 @@ def plan_jerk_limited(
     seeds: list[int] | tuple[int, ...] | None = None,
     polish: bool = True,
     pop_size: int = 20,
-    starts=START_NAMES,
+    starts=None,
     box_radius: float = 0.05,
     polish_fes: int = DEFAULT_POLISH_FES,
     polish_each: int = DEFAULT_POLISH_EACH,
@@ -1042,11 +1080,13 @@ def plan_jerk_limited(
 
     Stages (docs/jerk-limited.md has the measurements behind the defaults):
 
-    1. start states (``starts``): names from :data:`START_NAMES` — ``"poly353"`` (N = 4: the
-       knot states of the time-optimal shared-duration 3-5-3 plan under the same limits),
+    1. start states (``starts``, default :func:`default_starts`): names from
+       :data:`START_NAMES` — ``"poly353"`` (the knot states of the time-optimal
+       shared-duration 3-5-...-5-3 plan under the same limits),
        ``"spline"`` (a clamped cubic spline through the waypoints with its segment times
        searched), ``"chord"`` (velocity along the neighbours' chord, zero acceleration),
-       ``"zero"`` (stop at every waypoint) — and/or ``(dim,)`` arrays of normalised states;
+       ``"zero"`` (stop at every waypoint) — and/or ``(dim,)`` arrays of normalised states
+       (or ``(name, array)`` pairs, e.g. :func:`knot_states_of` a plan the caller has);
     2. the optimizer (:func:`planner.optimize.minimize`, ``algorithm``, ``pop_size``,
        ``max_fes`` chains, ``**options``) on a :class:`KnotStateProblem` whose box is the hull
        of the feasible starts widened by ``box_radius`` x a per-coordinate scale
@@ -1084,6 +1124,8 @@ def plan_jerk_limited(
         raise InputError(f"box_radius must be in (0, 2], got {box_radius!r}")
     if spline_fes is None:
         spline_fes = 40 * problem.n_waypoints
+    if starts is None:
+        starts = default_starts(problem.n_waypoints)
     run_seeds = [int(seed)] if seeds is None else [int(s) for s in seeds]
     if not run_seeds:
         raise InputError("seeds must hold at least one integer seed")
