@@ -8,6 +8,8 @@
 from __future__ import annotations
 
 import json
+import os
+import select
 import signal
 import subprocess
 import sys
@@ -80,13 +82,26 @@ def test_benchmark_study_is_identical_for_the_same_seed(tmp_path):
 def test_interrupted_run_leaves_no_partial_outputs(tmp_path):
     out = tmp_path / "irb2600"
     proc = subprocess.Popen(
-        [sys.executable, str(REPO_ROOT / "scripts" / "plan_irb2600.py"), "--out", str(out),
-         "--quiet"],
-        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [sys.executable, str(REPO_ROOT / "scripts" / "plan_irb2600.py"), "--out", str(out)],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
     )
-    time.sleep(3.0)  # well inside the run (imports, reference optima, ablation)
+    # interrupt inside the planning, not during the imports (a third-party module's bare
+    # ``except:`` around an import may swallow a KeyboardInterrupt there): wait for the first
+    # progress line on stderr, which the planner prints once it has started planning
+    seen = b""
+    deadline = time.monotonic() + 120
+    while b"reference" not in seen and time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stderr], [], [], 1.0)
+        if ready:
+            chunk = os.read(proc.stderr.fileno(), 4096)
+            if not chunk:
+                break
+            seen += chunk
+    assert b"reference" in seen, f"no progress line before the deadline: {seen[-500:]!r}"
+    time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    _, rest = proc.communicate(timeout=120)
+    err = (seen + rest).decode("utf-8", "replace")
     assert proc.returncode != 0, "the run finished before it was interrupted"
     assert "Traceback" not in err
     assert not out.exists()

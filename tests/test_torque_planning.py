@@ -481,3 +481,41 @@ def test_energy_objectives_are_vectorised_and_match_a_dense_integration(ur5, ora
     # a slower motion holds against gravity for longer: more heat, here less work
     assert vt[1] > vt[0]
     assert math.isfinite(vm[0])
+
+
+def test_cli_closed_loop_with_model_error_and_a_urdf_beside_the_task(arm2_tasks, tmp_path):
+    """``planner plan --torque-limits robot --closed-loop --closed-loop-model-error 0.1`` (as in
+    docs/dynamics.md), run from another folder: the task's ``robot = "arm2.urdf"`` is found
+    beside the task file, the torque limits are the URDF's efforts, the closed loop runs with
+    the controller's model 10 % off."""
+    out = tmp_path / "out"
+    r = subprocess.run(
+        [sys.executable, "-m", "planner", "plan", "--quiet", "--waypoints",
+         str(arm2_tasks / "a3.toml"), "--torque-limits", "robot", "--closed-loop",
+         "--closed-loop-model-error", "0.1", "--runs", "0", "--fes", "300", "--no-animation",
+         "--out", str(out)],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    rd = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    cl = rd["dynamics"]["closed_loop"]
+    assert cl["settings"]["model_error"] == pytest.approx(0.1)
+    assert cl["settings"]["effort_limits_Nm"] == [50.0, 30.0]  # tests/data/arm2.urdf
+    entries = {e["method"]: e for e in cl["entries"]}
+    assert {"poly", "jerk_limited"} <= set(entries)
+    for e in entries.values():
+        assert 0 < e["rms_error_rad"] <= e["max_error_rad"] < 0.05
+
+
+def test_cli_missing_urdf_is_one_line_exit_2(tmp_path):
+    task = tmp_path / "t.toml"
+    task.write_text('robot = "nowhere.urdf"\n[waypoints]\njoints_rad = [[0, 0], [0.5, 0.5]]\n'
+                    "[limits]\nvelocity_rad_s = 1.0\n", encoding="utf-8")  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-m", "planner", "plan", "--quiet", "--waypoints", str(task), "--out",
+         str(tmp_path / "o")],
+        cwd=tmp_path, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "nowhere.urdf does not exist" in r.stderr

@@ -109,11 +109,8 @@ class TaskRef:
                 f"{self.spec}: no robot: give robot = \"...\" in the task file or a robot "
                 "override"
             )
-        if self.robot is None:  # the file's own robot: a URDF path is relative to the file
-            beside = Path(self.spec).parent / robot_spec
-            if Path(robot_spec).suffix.lower() == ".urdf" and beside.is_file():
-                robot_spec = str(beside)
-        robot = load_robot(robot_spec)
+        # the file's own robot: a URDF path is relative to the file
+        robot = load_robot(robot_spec, relative_to=None if self.robot else Path(self.spec))
         return case_from_spec(robot, spec, robot_name=robot.name)
 
 

@@ -119,7 +119,7 @@ def _case(args: argparse.Namespace):
             raise InputError(
                 f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in {args.waypoints}"
             )
-        robot = load_robot(spec.robot)
+        robot = load_robot(spec.robot, relative_to=Path(args.waypoints))
     return case_from_spec(robot, spec, robot_name=robot.name)
 
 

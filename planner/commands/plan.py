@@ -295,7 +295,7 @@ def run(args: argparse.Namespace) -> int:
                     f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in "
                     f"{args.waypoints}"
                 )
-            robot = load_robot(spec.robot)
+            robot = load_robot(spec.robot, relative_to=Path(args.waypoints))
         case = case_from_spec(robot, spec, robot_name=robot.name)
         out = args.out or Path("out") / Path(robot.name).stem
     if args.out is None:  # the default folder, checked before the planning starts
