@@ -51,7 +51,8 @@ def test_irb2600_case_is_byte_identical_for_the_same_seed(tmp_path):
     outs = []
     for name in ("a", "b"):
         out = tmp_path / name
-        _run([script, "--out", str(out), "--runs", "2", "--seed", "7", "--quiet"], tmp_path)
+        _run([script, "--out", str(out), "--runs", "2", "--fes", "3000", "--seed", "7", "--quiet"],
+             tmp_path)
         outs.append(out)
     a, b = outs
     assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()

@@ -3,9 +3,21 @@
 On cases with acceleration and jerk limits (the IRB 2600 with the datasheet preset, UR5, Panda;
 N = 4, 6, 10) its total is <= the best of TFHO, PSO and scipy's differential evolution over 5
 seeds each (within 1e-6 s), and its timing passes an independent dense check.
+
+The 135 competitor runs (9 cases x 3 algorithms x 5 seeds, 15,000 evaluations each) take about
+6 minutes of CPU, too long for every CI run: their feasible totals are stored in
+``tests/data/reference_competitors.json``, written by
+``PYTHONPATH=. python tests/test_reference.py --write``
+(the same ``_competitor_runs`` below). The reference solver runs in full in every test; a second
+test re-runs every algorithm's seed 0 on two cases and asserts that the stored totals are what
+the competitors still give, so that the file cannot silently go stale.
 """
 
 from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +31,13 @@ from planner.timing import DurationProblem, reference_optimum
 from planner.timing.problem import poly_trajectory
 
 TASKS = ("ur5_4", "ur5_6", "ur5_10", "panda_4", "panda_6", "panda_10", "irb2600_6", "irb2600_10")
+CASES = ("irb2600-datasheet", *TASKS)
 SEEDS = range(5)
 BUDGET = 15000
+ALGORITHMS = ("tfho", "pso", "differential evolution")
+DATA_FILE = Path(__file__).parent / "data" / "reference_competitors.json"
+#: cases whose seed-0 runs are re-run by the staleness check (the two cheapest families of cases)
+RECHECK = ("irb2600-datasheet", "ur5_6")
 
 
 def _case(name: str):
@@ -44,14 +61,13 @@ def _dense_ok(case, durations: np.ndarray) -> bool:
     return bool(np.all(q >= lim.lower - 1e-12) and np.all(q <= lim.upper + 1e-12))
 
 
-def _competitors(problem: DurationProblem) -> dict[str, float]:
-    best: dict[str, float] = {}
-    for seed in SEEDS:
-        for alg in ("tfho", "pso"):
-            r = minimize(problem, problem.bounds, algorithm=alg, max_fes=BUDGET, seed=seed)
-            d = problem.decode(r.x)
-            if problem.is_feasible(d[None, :])[0]:
-                best[alg] = min(best.get(alg, np.inf), float(d.sum()))
+def _problem(case) -> DurationProblem:
+    return DurationProblem(case.waypoints, case.limits, case.bounds, objective="scaled")
+
+
+def _competitor_run(problem: DurationProblem, alg: str, seed: int) -> float | None:
+    """Total (s) of one competitor run's decoded timing, or ``None`` when it is infeasible."""
+    if alg == "differential evolution":
         de = differential_evolution(
             lambda X: problem(X.T),
             bounds=[tuple(b) for b in problem.bounds],
@@ -62,25 +78,80 @@ def _competitors(problem: DurationProblem) -> dict[str, float]:
             seed=seed,
             polish=True,
         )
-        d = problem.decode(de.x)
-        if problem.is_feasible(d[None, :])[0]:
-            best["differential evolution"] = min(
-                best.get("differential evolution", np.inf), float(d.sum())
-            )
-    return best
+        x = de.x
+    else:
+        x = minimize(problem, problem.bounds, algorithm=alg, max_fes=BUDGET, seed=seed).x
+    d = problem.decode(x)
+    return float(d.sum()) if problem.is_feasible(d[None, :])[0] else None
 
 
-@pytest.mark.parametrize("name", ["irb2600-datasheet", *TASKS])
+def _competitor_runs(name: str, seeds=SEEDS) -> dict[str, list[float | None]]:
+    problem = _problem(_case(name))
+    return {alg: [_competitor_run(problem, alg, s) for s in seeds] for alg in ALGORITHMS}
+
+
+def _stored() -> dict:
+    return json.loads(DATA_FILE.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("name", CASES)
 def test_reference_is_never_beaten(name):
     case = _case(name)
     assert case.limits.acceleration is not None and case.limits.jerk is not None
-    problem = DurationProblem(case.waypoints, case.limits, case.bounds, objective="scaled")
+    problem = _problem(case)
     ref = reference_optimum(problem)
     assert ref.feasible
     assert _dense_ok(case, ref.durations)
-    best = _competitors(problem)
+    data = _stored()
+    assert data["budget"] == BUDGET and data["seeds"] == list(SEEDS)
+    runs = data["cases"][name]
+    best = {
+        alg: min(t for t in runs[alg] if t is not None)
+        for alg in ALGORITHMS
+        if any(t is not None for t in runs[alg])
+    }
     assert best, "no competitor found a feasible timing"
     winner = min(best, key=best.get)
     assert ref.total_s <= best[winner] + 1e-6, (
         f"{name}: reference {ref.total_s:.9f} s beaten by {winner} {best[winner]:.9f} s"
     )
+
+
+@pytest.mark.parametrize("name", RECHECK)
+def test_stored_competitor_totals_are_what_the_competitors_give(name):
+    stored = _stored()["cases"][name]
+    fresh = _competitor_runs(name, seeds=[0])
+    for alg in ALGORITHMS:
+        a, b = fresh[alg][0], stored[alg][0]
+        assert (a is None) == (b is None), f"{name}/{alg}: feasibility changed ({a} vs {b})"
+        if a is not None:
+            assert a == pytest.approx(b, rel=1e-9, abs=1e-9), (
+                f"{name}/{alg} seed 0: {a!r} s now, {b!r} s stored: rerun "
+                "`PYTHONPATH=. python tests/test_reference.py --write`"
+            )
+
+
+def _write(jobs: int) -> None:
+    from joblib import Parallel, delayed
+
+    results = Parallel(n_jobs=jobs)(delayed(_competitor_runs)(n) for n in CASES)
+    data = {
+        "what": "feasible totals (s) of TFHO, PSO and scipy's differential evolution on the "
+        "scaled coupled timing problem (null: infeasible), per seed; written by "
+        "`PYTHONPATH=. python tests/test_reference.py --write`",
+        "budget": BUDGET,
+        "seeds": list(SEEDS),
+        "cases": dict(zip(CASES, results, strict=True)),
+    }
+    DATA_FILE.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    for n, r in data["cases"].items():
+        best = min((t for v in r.values() for t in v if t is not None), default=None)
+        print(f"{n:18s} best competitor {best}")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description="rewrite tests/data/reference_competitors.json")
+    ap.add_argument("--write", action="store_true", required=True)
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args()
+    _write(a.jobs)
