@@ -22,7 +22,7 @@ from planner.errors import PlannerError
 #: subcommand name -> (module under planner.commands, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "urdf": ("urdf", "generate a URDF from a DH table (TOML)"),
-    "plan": ("plan", "plan a time-optimal 3-5-3 trajectory for a robot"),
+    "plan": ("plan", "plan a time-optimal, smooth trajectory through N waypoints"),
     "animate": ("animate", "export a planned trajectory as a self-contained Meshcat HTML file"),
     "simulate": ("simulate", "simulate a trajectory CSV under computed-torque control"),
     "export": ("export", "convert a trajectory CSV to a ROS 2 JointTrajectory (YAML or JSON)"),
@@ -79,7 +79,11 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser with every available subcommand."""
-    parser = _Parser(prog="planner", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="planner",
+        description="Time-optimal, smooth joint trajectories for industrial robots "
+        "(also python -m planner).",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name, (module, help_text) in SUBCOMMANDS.items():
