@@ -221,9 +221,10 @@ def test_family_peaks_against_dense_samples(label, w, d):
                 # never below the samples, and equal to the refined maximum
                 assert ex >= sampled - 1e-12 * scale, (label, j, f, p, ex, sampled)
                 assert abs(ex - refined) <= 1e-9 * scale, (label, j, f, p, ex, refined)
-            # the reduction over the pieces
+            # the reduction over the pieces (to rounding: the reduced velocity and
+            # acceleration skip the roots of pieces that cannot hold the peak)
             red = exact.min() if f == "q_min" else exact.max()
-            assert getattr(pk_all, f)[0, j] == red
+            assert abs(getattr(pk_all, f)[0, j] - red) <= 1e-14 * scale, (label, j, f)
 
 
 # ======================================================================= 3-5-3 fast path
@@ -307,3 +308,89 @@ def test_compute_peaks_batches():
     part = piecewise.compute_peaks(w, big[2900:], which=("qd", "qdd"))
     np.testing.assert_array_equal(whole.qd[2900:], part.qd)
     assert isinstance(whole, Peaks) and whole.qd.shape == (3000, 3)
+
+
+# ======================================================= pruned reduction == exact per piece
+def _pruning_cases():
+    rng = np.random.default_rng(31)
+    cases = []
+    for n_w in (2, 3, 5, 10, 20):  # random walks, random durations
+        w = np.cumsum(rng.uniform(-0.9, 0.9, (n_w, 6)), axis=0)
+        cases.append((f"random N={n_w}", w, rng.uniform(0.05, 3.0, (60, n_w - 1))))
+    # equal peaks in different pieces: a ramp of equal steps and a zig-zag, equal durations
+    # (the motion is symmetric in time, so mirrored pieces have the same peaks)
+    ramp = np.outer(np.arange(9.0), [1.0, -0.5, 0.25])
+    zig = np.outer(np.arange(9) % 2, [1.0, 2.0, -1.0])
+    even = np.full((3, 8), 0.7) * np.array([[1.0], [0.5], [2.0]])
+    cases.append(("equal peaks, ramp", ramp, even))
+    cases.append(("equal peaks, zig-zag", zig, even))
+    # a joint that does not move, and dwell segments (two equal waypoints in a row)
+    w = rng.uniform(-2.0, 2.0, (8, 4))
+    w[:, 1] = 0.3
+    w[3, 2] = w[2, 2]
+    w[5:7, 3] = w[4, 3]
+    cases.append(("still joint and dwells", w, rng.uniform(0.1, 2.0, (40, 7))))
+    # tiny and huge durations, alone and mixed in one candidate
+    d = rng.choice([1e-3, 1e-2, 1.0, 1e2, 1e3], size=(40, 7))
+    d[0], d[1] = 1e-3, 1e3
+    cases.append(("tiny and huge durations", w, d))
+    return cases
+
+
+_PRUNING_CASES = _pruning_cases()
+
+
+@pytest.mark.parametrize("label, w, d", _PRUNING_CASES, ids=[c[0] for c in _PRUNING_CASES])
+def test_reduced_peaks_equal_the_exact_path_without_pruning(label, w, d):
+    """The reduced velocity / acceleration peaks skip the exact roots of the pieces whose
+    Bernstein bound cannot reach the entry's peak; the result equals the exact per-piece
+    path (every piece's roots, no pruning) reduced over the pieces, to 1e-12."""
+    lower = np.full(w.shape[1], -2.5)
+    upper = np.full(w.shape[1], 2.5)
+    for bounds in (None, (lower, upper)):
+        fast = piecewise.compute_peaks(w, d, validate=False, pos_bounds=bounds)
+        full = piecewise.compute_peaks(w, d, per_piece=True)
+        for f in ("qd", "qdd", "qddd"):
+            a, b = getattr(fast, f), getattr(full, f).max(axis=-1)
+            scale = np.maximum(np.abs(b), 1e-300)
+            assert np.all(np.abs(a - b) <= 1e-12 * scale), (label, f, np.max(np.abs(a - b) / scale))
+        if bounds is None:
+            np.testing.assert_allclose(fast.q_min, full.q_min.min(axis=-1), rtol=1e-12, atol=0)
+            np.testing.assert_allclose(fast.q_max, full.q_max.max(axis=-1), rtol=1e-12, atol=0)
+    # the same through the general kernel on the coefficients, with the joints as rows
+    c = piecewise.coefficients(w.T, d[:, None, :])
+    fast = piece_peaks(c, d[:, None, :])
+    full = piece_peaks(c, d[:, None, :], per_piece=True)
+    for f in ("qd", "qdd"):
+        np.testing.assert_allclose(getattr(fast, f), getattr(full, f).max(axis=-1), rtol=1e-12)
+
+
+def test_pruning_keeps_the_peak_on_random_pieces():
+    """Random pieces of mixed degrees (double roots, huge / tiny magnitudes, constants) in
+    rows of 7 pieces: the reduced peaks equal the per-piece maxima to 1e-12."""
+    rng = np.random.default_rng(32)
+    c, h = _random_pieces(rng, 700)
+    c, h = c.reshape(100, 7, 6), h.reshape(100, 7)
+    fast = piece_peaks(c, h)
+    full = piece_peaks(c, h, per_piece=True)
+    for f in FIELDS:
+        red = getattr(full, f).min(axis=-1) if f == "q_min" else getattr(full, f).max(axis=-1)
+        np.testing.assert_allclose(getattr(fast, f), red, rtol=1e-12, atol=0, err_msg=f)
+
+
+def test_split_bernstein_rows_bound_the_derivatives():
+    """The matrices behind the pruning bounds: rows at 0, 1/2 and 1 are the values of p, p',
+    p'' there (numpy.polynomial), and the split hull bounds a dense sampling from above."""
+    rng = np.random.default_rng(33)
+    b = rng.normal(size=(6, 200)) * 10.0 ** rng.integers(-3, 4, size=(1, 200))
+    s = np.linspace(0.0, 1.0, 2001)
+    for r in (0, 1, 2):
+        rows = peaks._HALVES[r] @ b  # (2 (6 - r), 200)
+        nr = rows.shape[0]
+        for i in range(b.shape[1]):
+            coef = npoly.polyder(b[:, i], r) if r else b[:, i]
+            vals = npoly.polyval(s, coef)
+            tol = 1e-13 * np.abs(coef).sum()
+            for row, at in ((0, 0.0), (nr // 2 - 1, 0.5), (nr // 2, 0.5), (nr - 1, 1.0)):
+                assert abs(rows[row, i] - npoly.polyval(at, coef)) <= tol
+            assert rows[:, i].max() >= vals.max() - tol and rows[:, i].min() <= vals.min() + tol

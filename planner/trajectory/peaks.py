@@ -33,7 +33,7 @@ the paper's 3-5-3 trajectory (four waypoints), which exploits its closed form; b
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -234,32 +234,46 @@ _BERN = np.array(
 
 
 def _quintic_range(
-    b0, b1, b2, b3, b4, b5, extra: _Arr | None, pos_bounds: tuple[_Arr, _Arr] | None = None
+    b0,
+    b1,
+    b2,
+    b3,
+    b4,
+    b5,
+    extra: _Arr | Callable[[NDArray[np.intp]], _Arr] | None,
+    pos_bounds: tuple[_Arr, _Arr] | None = None,
+    hull: tuple[_Arr, _Arr] | None = None,
 ) -> tuple[_Arr, _Arr]:
     """Min and max of ``p(s) = sum b_k s^k`` on ``[0, 1]``, broadcast shape ``(m, n)``.
 
     Roots of the quartic ``p'`` from batched companion matrices, polished by Newton steps;
     ``extra`` candidate points (e.g. roots of ``p''``) are added (harmless, any point of
-    ``[0, 1]`` is a valid candidate). With ``pos_bounds = (lower (n,), upper (n,))`` the
+    ``[0, 1]`` is a valid candidate); ``extra`` may also be a function of the flat indices
+    of the entries that need exact roots returning their ``(c, k)`` candidates (so that it is
+    computed only there). With ``pos_bounds = (lower (n,), upper (n,))`` the
     Bernstein hull (min / max of the Bernstein coefficients of the two halves ``[0, 1/2]``,
     ``[1/2, 1]``, which bounds ``p``) is computed first, and the exact roots only where the
     hull leaves ``[lower, upper]``; elsewhere the returned values are the hull (a bound that
-    already proves the range check passes).
+    already proves the range check passes). ``hull``: that hull ``(lo, hi)`` (flat) when
+    the caller has it already.
     """
     shape = np.broadcast_shapes(*(np.shape(v) for v in (b0, b1, b2, b3, b4, b5)))
     bs_full = [np.broadcast_to(v, shape).ravel() for v in (b0, b1, b2, b3, b4, b5)]
-    bern = _BERN @ np.stack(bs_full)  # (6, K) Bernstein coefficients, contiguous rows
-    # one de Casteljau split at s = 1/2: the two halves' hulls are much tighter
-    rows = list(bern)
-    pts = [rows[0], rows[5]]
-    for _ in range(5):
-        rows = [0.5 * (u + v) for u, v in zip(rows[:-1], rows[1:], strict=True)]
-        pts.extend((rows[0], rows[-1]))
-    halves = np.stack(pts)  # (12, K)
-    hull_lo = halves.min(axis=0)
-    hull_hi = halves.max(axis=0)
+    if hull is None:
+        bern = _BERN @ np.stack(bs_full)  # (6, K) Bernstein coefficients, contiguous rows
+        # one de Casteljau split at s = 1/2: the two halves' hulls are much tighter
+        rows = list(bern)
+        pts = [rows[0], rows[5]]
+        for _ in range(5):
+            rows = [0.5 * (u + v) for u, v in zip(rows[:-1], rows[1:], strict=True)]
+            pts.extend((rows[0], rows[-1]))
+        halves = np.stack(pts)  # (12, K)
+        hull_lo = halves.min(axis=0)
+        hull_hi = halves.max(axis=0)
+    else:
+        hull_lo, hull_hi = hull
     if pos_bounds is None:
-        sel = np.arange(bern.shape[1])
+        sel = np.arange(hull_lo.shape[0])
     else:
         lo = np.broadcast_to(pos_bounds[0], shape).ravel()
         up = np.broadcast_to(pos_bounds[1], shape).ravel()
@@ -269,7 +283,9 @@ def _quintic_range(
     if sel.size == 0:
         return out_lo.reshape(shape), out_hi.reshape(shape)
     bs = [v[sel] for v in bs_full]
-    if extra is not None:
+    if callable(extra):
+        extra = extra(sel)
+    elif extra is not None:
         extra = extra.reshape(extra.shape[0], -1)[:, sel]
     k = sel.size
     # derivative coefficients, ascending: p'(s) = sum_{k=0}^{4} e_k s^k
@@ -542,6 +558,164 @@ def _kernel_quintic(b: _Arr, h: _Arr, names: frozenset[str], bounds) -> dict[str
     return out
 
 
+def _bernstein_matrix(deg: int) -> _Arr:
+    """``(deg + 1, deg + 1)``: power coefficients on ``[0, 1]`` -> Bernstein coefficients."""
+    return np.array(
+        [
+            [math.comb(j, k) / math.comb(deg, k) if k <= j else 0.0 for k in range(deg + 1)]
+            for j in range(deg + 1)
+        ]
+    )
+
+
+def _split_halves(rows: _Arr) -> _Arr:
+    """Bernstein rows ``(d + 1, c)`` -> ``(2 d + 2, c)``: the Bernstein coefficients of the two
+    halves ``[0, 1/2]`` then ``[1/2, 1]`` (one de Casteljau split; linear maps stay linear)."""
+    cur = list(rows)
+    left, right = [cur[0]], [cur[-1]]
+    for _ in range(len(rows) - 1):
+        cur = [0.5 * (u + v) for u, v in zip(cur[:-1], cur[1:], strict=True)]
+        left.append(cur[0])
+        right.append(cur[-1])
+    return np.array(left + right[::-1])
+
+
+def _derivative_matrix(order: int) -> _Arr:
+    """``(6 - order, 6)``: quintic power coefficients -> those of the ``order``-th derivative."""
+    out = np.zeros((6 - order, 6))
+    for k in range(6 - order):
+        out[k, k + order] = math.factorial(k + order) / math.factorial(k)
+    return out
+
+
+#: Linear maps of the normalised quintic coefficients ``b (6,)`` to the Bernstein coefficients
+#: of the two halves of ``p`` (12 rows), ``p'`` (10) and ``p''`` (8). In each, row 0 is the
+#: value at 0, row ``d`` (= row ``d + 1``) the value at 1/2 and the last row the value at 1.
+_HALVES = {r: _split_halves(_bernstein_matrix(5 - r) @ _derivative_matrix(r)) for r in (0, 1, 2)}
+_STACKED: dict[tuple[int, ...], _Arr] = {}
+
+
+def _stacked_halves(orders: tuple[int, ...]) -> _Arr:
+    """The rows of :data:`_HALVES` for ``orders``, stacked (cached)."""
+    mat = _STACKED.get(orders)
+    if mat is None:
+        mat = _STACKED[orders] = np.ascontiguousarray(np.concatenate([_HALVES[r] for r in orders]))
+    return mat
+
+
+def _quintic_qd_exact(b: _Arr, h: _Arr) -> _Arr:
+    """Exact ``max |q'|`` (rad/s) of quintic pieces, as :func:`_kernel_quintic` computes it."""
+    L = h.shape[0]
+    j = (6.0 * b[3], 24.0 * b[4], 60.0 * b[5])
+    s_j = _quadratic_candidates(j[2], j[1], j[0])
+    s_a = _cubic_candidates(20.0 * b[5], 12.0 * b[4], 6.0 * b[3], 2.0 * b[2], newton=False)
+    v = (b[1], 2.0 * b[2], 3.0 * b[3], 4.0 * b[4], 5.0 * b[5])
+    return np.abs(_poly_at(v, _ends([s_a, s_j], L))).max(axis=0) / h
+
+
+def _quintic_qdd_exact(b: _Arr, h: _Arr) -> _Arr:
+    """Exact ``max |q''|`` (rad/s^2) of quintic pieces, as :func:`_kernel_quintic`."""
+    L = h.shape[0]
+    s_j = _quadratic_candidates(60.0 * b[5], 24.0 * b[4], 6.0 * b[3])
+    a = (2.0 * b[2], 6.0 * b[3], 12.0 * b[4], 20.0 * b[5])
+    return np.abs(_poly_at(a, _ends([s_j], L))).max(axis=0) / (h * h)
+
+
+#: Relative margin of the pruning test (a piece is skipped only when its bound is below the
+#: entry's lower bound by this much: rounding cannot make a skipped piece the peak).
+_PRUNE_MARGIN = 1e-12
+
+#: Columns per ``(30, 6) x (6, K)`` product: small enough for OpenBLAS's single-threaded path
+#: (at K = 8192 it went multi-threaded and was measured 20x slower on the busy 2-core machine).
+_PRODUCT_BLOCK = 2048
+
+
+def _quintic_pruned(
+    b: _Arr,
+    h: _Arr,
+    names: frozenset[str],
+    bounds,
+    lead_max: Callable[[str, _Arr], _Arr],
+) -> dict[str, _Arr]:
+    """Quintic pieces whose results are only REDUCED over the pieces of each batch entry.
+
+    ``b`` ``(6, L)`` normalised coefficients, ``h`` ``(L,)`` (s), ``bounds`` as
+    :func:`_kernel_quintic`. ``qd`` and ``qdd``: per piece first a lower bound of its peak
+    (``|p^(r)|`` at 0, 1/2 and 1) and an upper bound (the largest absolute Bernstein
+    coefficient of ``p^(r)`` on the two halves ``[0, 1/2]``, ``[1/2, 1]``), from one small
+    matrix product; ``lead_max(f, lower)`` returns, per piece, the largest lower bound of its
+    batch entry (over these pieces and the exact values of the entry's other pieces). A piece
+    whose upper bound does not exceed it (nor its own lower bound) cannot hold the entry's peak
+    and keeps its lower bound; the others get the exact value (:func:`_quintic_qd_exact`,
+    :func:`_quintic_qdd_exact`). The maximum over an entry's pieces is therefore the exact peak
+    (to rounding, ~1e-15 relative), while the per-piece values are not all exact. ``qddd`` and
+    ``q`` are exact per piece as in :func:`_kernel_quintic` (``q`` with the same hull shortcut
+    when ``bounds`` is given; the roots of ``p''`` only for the entries that need roots).
+
+    Works in blocks of :data:`_PRODUCT_BLOCK` pieces (small temporaries stay in cache and in
+    the allocator's heap, and the product on OpenBLAS's single-threaded path).
+    """
+    total = h.shape[0]
+    out: dict[str, _Arr] = {}
+    derivs = [(f, r) for f, r in (("qd", 1), ("qdd", 2)) if f in names]
+    orders = ([0] if "q" in names else []) + [r for _, r in derivs]
+    mat = _stacked_halves(tuple(orders))
+    offs = dict(zip(orders, np.cumsum([0] + [_HALVES[r].shape[0] for r in orders]), strict=False))
+    lower = {f: np.empty(total) for f, _ in derivs}
+    upper = {f: np.empty(total) for f, _ in derivs}
+    if "qddd" in names:
+        out["qddd"] = np.empty(total)
+    if "q" in names:
+        hull = (np.empty(total), np.empty(total))
+    for a0 in range(0, total, _PRODUCT_BLOCK):
+        sl = slice(a0, min(a0 + _PRODUCT_BLOCK, total))
+        bl, hl = b[:, sl], h[sl]
+        if "qddd" in names:
+            j0, j1, j2 = 6.0 * bl[3], 24.0 * bl[4], 60.0 * bl[5]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                sv = np.fmin(np.fmax(-0.5 * j1 / j2, 0.0), 1.0)
+            jv = np.maximum(
+                np.maximum(np.abs(j0), np.abs(j0 + j1 + j2)), np.abs(j0 + (j1 + j2 * sv) * sv)
+            )
+            np.divide(jv, hl * hl * hl, out=out["qddd"][sl])
+        rows = mat @ bl
+        for f, r in derivs:
+            o, nr = int(offs[r]), _HALVES[r].shape[0]
+            beta = rows[o : o + nr]
+            lo_f = lower[f][sl]
+            np.maximum(np.abs(beta[0]), np.abs(beta[nr - 1]), out=lo_f)
+            np.maximum(lo_f, np.abs(beta[nr // 2]), out=lo_f)
+            np.maximum(beta.max(axis=0), -beta.min(axis=0), out=upper[f][sl])
+        if "q" in names:
+            o = int(offs[0])
+            rows[o : o + 12].min(axis=0, out=hull[0][sl])
+            rows[o : o + 12].max(axis=0, out=hull[1][sl])
+    for f, r in derivs:
+        hr = h if r == 1 else h * h
+        vals = lower[f] / hr
+        thr = lead_max(f, vals)
+        thr *= hr
+        thr *= 1.0 - _PRUNE_MARGIN
+        np.maximum(thr, lower[f], out=thr)
+        idx = np.flatnonzero(upper[f] > thr)
+        exact = _quintic_qd_exact if r == 1 else _quintic_qdd_exact
+        for i0 in range(0, idx.size, _PRODUCT_BLOCK):
+            ib = idx[i0 : i0 + _PRODUCT_BLOCK]
+            vals[ib] = exact(np.take(b, ib, axis=1), h[ib])
+        out[f] = vals
+    if "q" in names:
+
+        def extra(sel: NDArray[np.intp]) -> _Arr:
+            bs = np.take(b, sel, axis=1)
+            return _cubic_candidates(
+                20.0 * bs[5], 12.0 * bs[4], 6.0 * bs[3], 2.0 * bs[2], newton=False
+            )
+
+        # the hull leaves the range for a few pieces only: their exact roots in one batch
+        out["q_min"], out["q_max"] = _quintic_range(*b, extra, bounds, hull=hull)
+    return out
+
+
 def _kernel_quartic(b: _Arr, h: _Arr, names: frozenset[str], bounds) -> dict[str, _Arr]:
     """Peaks of pieces of degree <= 4 (``b[5]`` ignored); arguments as :func:`_kernel_quintic`.
     The position range is always exact (``bounds`` unused)."""
@@ -657,7 +831,11 @@ def piece_peaks(
     deg = np.where(top[:, 1], 5, np.where(top[:, 0], 4, 3))
     want = [f for f in _FIELDS if (f[0:2] == "q_" and "q" in names) or f in names]
     res = {f: np.empty((k, n_pieces)) for f in want}
-    for dg, kernel in _KERNELS.items():
+    # reduced over the pieces: the quintic pieces prune their velocity / acceleration roots
+    # against the exact values of the other pieces, so they come last
+    prune = not per_piece and names & {"qd", "qdd"} and bool(np.any(deg == 5))
+    order = (3, 4, 5)
+    for dg in order:
         cols = np.nonzero(deg == dg)[0]
         if cols.size == 0:
             continue
@@ -672,10 +850,24 @@ def piece_peaks(
         b[0] = cc[:, 0]
         hk = hh
         for j in range(1, 6):
-            b[j] = cc[:, j] * hk
+            np.multiply(cc[:, j], hk, out=b[j])
             if j < 5:
                 hk = hk * hh
         bb = None if bounds is None else tuple(np.repeat(v, pc) for v in bounds)
+        if dg == 5 and prune:
+            other = np.delete(np.arange(n_pieces), cols)
+
+            def lead_max(f: str, ends: _Arr, pc=pc, other=other) -> _Arr:
+                best = ends.reshape(k, pc).max(axis=1)
+                if other.size:
+                    np.maximum(best, res[f][:, other].max(axis=1), out=best)
+                return np.repeat(best, pc)
+
+            got = _quintic_pruned(b, hh, names, bb, lead_max)
+            for f in want:
+                res[f][:, cols] = got[f].reshape(k, pc)
+            continue
+        kernel = _KERNELS[dg]
         parts: dict[str, list[_Arr]] = {f: [] for f in want}
         for a0 in range(0, total, _PIECE_BLOCK):
             sl = slice(a0, min(a0 + _PIECE_BLOCK, total))
