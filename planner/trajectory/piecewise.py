@@ -43,7 +43,14 @@ from scipy.interpolate import PPoly
 from scipy.linalg import solveh_banded
 
 from planner.errors import InputError
-from planner.trajectory.peaks import QUANTITIES, Peaks, check_which, peaks_353, piece_peaks
+from planner.trajectory.peaks import (
+    QUANTITIES,
+    Peaks,
+    _quintic_pruned,
+    check_which,
+    peaks_353,
+    piece_peaks,
+)
 from planner.trajectory.samples import PieceSamples, Samples
 
 __all__ = [
@@ -380,6 +387,24 @@ def coefficients(x: ArrayLike, durations: ArrayLike) -> _Arr:
     return np.ascontiguousarray(arr.transpose([pos[i] for i in range(nd)] + [0, 1]))
 
 
+def _end_states(xs: _Arr, ds: _Arr, dx: _Arr) -> tuple[_Arr, _Arr]:
+    """N >= 4: velocity and acceleration ``(P - 1, R, B)`` at the knots 1 .. N-2 (the end
+    cubics fix knots 1 and N-2, the banded solve the others). Arguments as
+    :func:`_coefficients_353`."""
+    n_p = ds.shape[0]
+    h0, hl = ds[0], ds[n_p - 1]
+    dl = dx[n_p - 1]
+    v = np.empty((n_p - 1, *dx.shape[1:]))
+    a = np.empty_like(v)
+    v[0] = 3.0 * dx[0] / h0
+    a[0] = 6.0 * dx[0] / (h0 * h0)
+    v[-1] = 3.0 * dl / hl
+    a[-1] = -6.0 * dl / (hl * hl)
+    if n_p > 3:
+        v[1:-1], a[1:-1] = _knot_states(dx, ds, v[0], a[0], v[-1], a[-1])
+    return v, a
+
+
 def _coefficients_353(xs: _Arr, ds: _Arr, dx: _Arr, out: _Arr) -> None:
     """N >= 4 into ``out`` ``(P, 6, R, B)``: the two cubics, the knot states (banded solve),
     the Hermite quintics. ``xs`` ``(N, R, B)``, ``ds`` ``(P, 1, B)``, ``dx`` ``(P, R, B)``."""
@@ -393,15 +418,7 @@ def _coefficients_353(xs: _Arr, ds: _Arr, dx: _Arr, out: _Arr) -> None:
     out[n_p - 1, 1] = 3.0 * dl / hl
     out[n_p - 1, 2] = -3.0 * dl / (hl * hl)
     out[n_p - 1, 3] = dl / (hl * hl * hl)
-    # knot states (v, a) at knots 1 .. N-2
-    v = np.empty((n_p - 1, *xs.shape[1:]))
-    a = np.empty_like(v)
-    v[0] = 3.0 * dx[0] / h0
-    a[0] = 6.0 * dx[0] / (h0 * h0)
-    v[-1] = 3.0 * dl / hl
-    a[-1] = -6.0 * dl / (hl * hl)
-    if n_p > 3:
-        v[1:-1], a[1:-1] = _knot_states(dx, ds, v[0], a[0], v[-1], a[-1])
+    v, a = _end_states(xs, ds, dx)  # (v, a) at knots 1 .. N-2
     q = slice(1, n_p - 1)  # the quintic pieces 1 .. P-2, from knot p to knot p + 1
     out[q, 0] = xs[q]
     out[q, 1] = v[:-1]
@@ -592,10 +609,13 @@ def compute_peaks(
     x = w.T  # (n, N)
     m = d.shape[0]
     step = max(1, _PEAK_CHUNK // (n * n_p))
-    parts = [
-        piece_peaks(coefficients(x, db), db, names, per_piece, bounds)
-        for db in (d[i : i + step] for i in range(0, m, step))
-    ]
+
+    def kernel(db: _Arr) -> Peaks:
+        if n_w >= 5 and not per_piece:  # reduced: the fused kernel, no coefficients
+            return _family_peaks(x, db, names, bounds)
+        return piece_peaks(coefficients(x, db), db, names, per_piece, bounds)
+
+    parts = [kernel(db) for db in (d[i : i + step] for i in range(0, m, step))]
     if len(parts) == 1:
         return parts[0]
     cat = lambda f: (  # noqa: E731
@@ -604,6 +624,94 @@ def compute_peaks(
         else np.concatenate([getattr(pp, f) for pp in parts], axis=0)
     )
     return Peaks(cat("q_min"), cat("q_max"), cat("qd"), cat("qdd"), cat("qddd"))
+
+
+def _family_peaks(
+    x: _Arr, d: _Arr, names: frozenset[str], bounds: tuple[_Arr, _Arr] | None
+) -> Peaks:
+    """Reduced exact peaks ``(m, n)`` of the family for ``N >= 5``, without the coefficients.
+
+    ``x`` ``(n, N)`` (rad), ``d`` ``(m, 1, P)`` shared or ``(m, n, P)`` per joint (s). The end
+    cubics have closed-form peaks (``x0 + D (tau/h)^3``: velocity ``3|D|/h``, acceleration
+    ``6|D|/h^2``, jerk ``6|D|/h^3``, a monotone position; the last cubic mirrored). The
+    quintics' normalised coefficients come straight from the knot states (the Hermite form in
+    normalised time), laid out ``(piece, joint or 1, candidate)``, and go through
+    :func:`planner.trajectory.peaks._quintic_pruned`, which skips the velocity and
+    acceleration roots where a piece's bound cannot reach the peak of its (candidate, joint).
+    """
+    n, n_w = x.shape
+    n_p = n_w - 1
+    m = d.shape[0]
+    shared = d.shape[1] == 1
+    if shared:  # right-hand sides = joints, matrices = candidates
+        xs = np.ascontiguousarray(x.T)[:, :, None]  # (N, n, 1)
+        ds = np.ascontiguousarray(d[:, 0, :].T)[:, None, :]  # (P, 1, m)
+    else:  # one matrix per (candidate, joint), flat index i n + j
+        xs = np.tile(x.T, (1, m))[:, None, :]  # (N, 1, m n)
+        ds = np.ascontiguousarray(d.reshape(m * n, n_p).T)[:, None, :]  # (P, 1, m n)
+    r_n, b_n = xs.shape[1], ds.shape[2]
+    xs = np.broadcast_to(xs, (n_w, r_n, b_n))
+    dx = xs[1:] - xs[:-1]  # (P, R, B)
+    v, a = _end_states(xs, ds, dx)  # (P - 1, R, B)
+    q_n = n_p - 2
+    h = ds[1 : n_p - 1]  # (Q, 1, B)
+    # normalised coefficients b_k = c_k h^k of the quintics 1 .. P-2 (knot p to knot p + 1),
+    # with the arithmetic of coefficients() + piece_peaks() (the same bits as the per-piece
+    # path: the reduced and per-piece peaks then agree to the pruning's rounding)
+    c3, c4, c5 = _hermite(xs[1 : n_p - 1], v[:-1], a[:-1], xs[2:n_p], v[1:], a[1:], h)
+    bq = np.empty((6, q_n, r_n, b_n))
+    bq[0] = xs[1 : n_p - 1]
+    hk = h
+    np.multiply(v[:-1], hk, out=bq[1])
+    hk = hk * h
+    np.multiply(0.5 * a[:-1], hk, out=bq[2])
+    for j, cj in ((3, c3), (4, c4), (5, c5)):
+        hk = hk * h
+        np.multiply(cj, hk, out=bq[j])
+    rb = r_n * b_n
+    b_flat = bq.reshape(6, q_n * rb)
+    h_flat = np.broadcast_to(h, (q_n, r_n, b_n)).reshape(-1)
+    # the end cubics, per (joint or 1, candidate): (R B,)
+    ad0 = np.abs(dx[0]).reshape(rb)
+    adl = np.abs(dx[n_p - 1]).reshape(rb)
+    h0 = np.broadcast_to(ds[0], (r_n, b_n)).reshape(rb)
+    hl = np.broadcast_to(ds[n_p - 1], (r_n, b_n)).reshape(rb)
+    ends: dict[str, _Arr] = {}
+    if "qd" in names:
+        ends["qd"] = np.maximum(3.0 * ad0 / h0, 3.0 * adl / hl)
+    if "qdd" in names:
+        ends["qdd"] = np.maximum(6.0 * ad0 / (h0 * h0), 6.0 * adl / (hl * hl))
+    if "qddd" in names:
+        ends["qddd"] = np.maximum(6.0 * ad0 / (h0 * h0 * h0), 6.0 * adl / (hl * hl * hl))
+    bb = None
+    if bounds is not None and "q" in names:
+        if shared:
+            bb = tuple(
+                np.broadcast_to(u[None, :, None], (q_n, r_n, b_n)).reshape(-1) for u in bounds
+            )
+        else:
+            bb = tuple(np.tile(u, q_n * m) for u in bounds)
+
+    def lead_max(f: str, vals: _Arr) -> _Arr:
+        best = vals.reshape(q_n, rb).max(axis=0)
+        np.maximum(best, ends[f], out=best)
+        return np.tile(best, q_n)
+
+    got = _quintic_pruned(b_flat, h_flat, names, bb, lead_max)
+    fields: dict[str, _Arr | None] = dict.fromkeys(("q_min", "q_max", "qd", "qdd", "qddd"))
+    for f in ("qd", "qdd", "qddd"):
+        if f in names:
+            fields[f] = np.maximum(got[f].reshape(q_n, rb).max(axis=0), ends[f])
+    if "q" in names:
+        xf = xs.reshape(n_w, rb)
+        lo_c = np.minimum(np.minimum(xf[0], xf[1]), np.minimum(xf[n_p - 1], xf[n_p]))
+        hi_c = np.maximum(np.maximum(xf[0], xf[1]), np.maximum(xf[n_p - 1], xf[n_p]))
+        fields["q_min"] = np.minimum(got["q_min"].reshape(q_n, rb).min(axis=0), lo_c)
+        fields["q_max"] = np.maximum(got["q_max"].reshape(q_n, rb).max(axis=0), hi_c)
+    for f, val in fields.items():
+        if val is not None:
+            fields[f] = val.reshape(n, m).T if shared else val.reshape(m, n)
+    return Peaks(**fields)
 
 
 _FACT = np.array([math.factorial(k) for k in range(6)], dtype=float)
