@@ -321,7 +321,7 @@ def _pruning_cases():
     # (the motion is symmetric in time, so mirrored pieces have the same peaks)
     ramp = np.outer(np.arange(9.0), [1.0, -0.5, 0.25])
     zig = np.outer(np.arange(9) % 2, [1.0, 2.0, -1.0])
-    even = np.full((3, 8), 0.7) * np.array([[1.0], [0.5], [2.0]])
+    even = np.repeat(np.array([[0.7], [0.35], [1.4]]), 40, axis=0) * np.ones((1, 8))
     cases.append(("equal peaks, ramp", ramp, even))
     cases.append(("equal peaks, zig-zag", zig, even))
     # a joint that does not move, and dwell segments (two equal waypoints in a row)
@@ -334,6 +334,8 @@ def _pruning_cases():
     d = rng.choice([1e-3, 1e-2, 1.0, 1e2, 1e3], size=(40, 7))
     d[0], d[1] = 1e-3, 1e3
     cases.append(("tiny and huge durations", w, d))
+    # a batch too small for the bounds (every piece's roots)
+    cases.append(("small batch", w, rng.uniform(0.1, 2.0, (2, 7))))
     return cases
 
 

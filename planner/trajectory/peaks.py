@@ -625,6 +625,10 @@ def _quintic_qdd_exact(b: _Arr, h: _Arr) -> _Arr:
 #: entry's lower bound by this much: rounding cannot make a skipped piece the peak).
 _PRUNE_MARGIN = 1e-12
 
+#: Fewest quintic pieces for which the velocity / acceleration bounds are computed first
+#: (below, every piece's roots: fewer numpy calls).
+_PRUNE_MIN = 256
+
 #: Columns per ``(30, 6) x (6, K)`` product: small enough for OpenBLAS's single-threaded path
 #: (at K = 8192 it went multi-threaded and was measured 20x slower on the busy 2-core machine).
 _PRODUCT_BLOCK = 2048
@@ -653,13 +657,16 @@ def _quintic_pruned(
     when ``bounds`` is given; the roots of ``p''`` only for the entries that need roots).
 
     Works in blocks of :data:`_PRODUCT_BLOCK` pieces (small temporaries stay in cache and in
-    the allocator's heap, and the product on OpenBLAS's single-threaded path).
+    the allocator's heap, and the product on OpenBLAS's single-threaded path). Below
+    :data:`_PRUNE_MIN` pieces every piece gets its exact value (no bounds).
     """
     total = h.shape[0]
     out: dict[str, _Arr] = {}
-    derivs = [(f, r) for f, r in (("qd", 1), ("qdd", 2)) if f in names]
+    every = [(f, r) for f, r in (("qd", 1), ("qdd", 2)) if f in names]
+    # a small batch: the bounds would cost more numpy calls than the roots they save
+    derivs = every if total >= _PRUNE_MIN else []
     orders = ([0] if "q" in names else []) + [r for _, r in derivs]
-    mat = _stacked_halves(tuple(orders))
+    mat = _stacked_halves(tuple(orders)) if orders else None
     offs = dict(zip(orders, np.cumsum([0] + [_HALVES[r].shape[0] for r in orders]), strict=False))
     lower = {f: np.empty(total) for f, _ in derivs}
     upper = {f: np.empty(total) for f, _ in derivs}
@@ -678,6 +685,8 @@ def _quintic_pruned(
                 np.maximum(np.abs(j0), np.abs(j0 + j1 + j2)), np.abs(j0 + (j1 + j2 * sv) * sv)
             )
             np.divide(jv, hl * hl * hl, out=out["qddd"][sl])
+        if mat is None:
+            continue
         rows = mat @ bl
         for f, r in derivs:
             o, nr = int(offs[r]), _HALVES[r].shape[0]
@@ -690,7 +699,10 @@ def _quintic_pruned(
             o = int(offs[0])
             rows[o : o + 12].min(axis=0, out=hull[0][sl])
             rows[o : o + 12].max(axis=0, out=hull[1][sl])
-    for f, r in derivs:
+    for f, r in every:
+        if not derivs:
+            out[f] = (_quintic_qd_exact if r == 1 else _quintic_qdd_exact)(b, h)
+            continue
         hr = h if r == 1 else h * h
         vals = lower[f] / hr
         thr = lead_max(f, vals)
