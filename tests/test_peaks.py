@@ -359,6 +359,17 @@ def test_reduced_peaks_equal_the_exact_path_without_pruning(label, w, d):
         if bounds is None:
             np.testing.assert_allclose(fast.q_min, full.q_min.min(axis=-1), rtol=1e-12, atol=0)
             np.testing.assert_allclose(fast.q_max, full.q_max.max(axis=-1), rtol=1e-12, atol=0)
+    # per-joint durations (m, n, N-1): every joint its own timing
+    dj = d[:, None, :] * np.linspace(0.5, 2.0, w.shape[1])[None, :, None]
+    fast = piecewise.compute_peaks(w, dj, validate=False, pos_bounds=(lower, upper))
+    full = piecewise.compute_peaks(w, dj, per_piece=True)
+    for f in ("qd", "qdd", "qddd"):
+        np.testing.assert_allclose(getattr(fast, f), getattr(full, f).max(axis=-1), rtol=1e-12)
+    # with the range: the excess over it is exact (the hull only where it stays inside)
+    lo_e, hi_e = full.q_min.min(axis=-1), full.q_max.max(axis=-1)
+    ex_fast = np.maximum(np.maximum(lower - fast.q_min, fast.q_max - upper), 0.0)
+    ex_full = np.maximum(np.maximum(lower - lo_e, hi_e - upper), 0.0)
+    np.testing.assert_allclose(ex_fast, ex_full, rtol=1e-12, atol=1e-12)
     # the same through the general kernel on the coefficients, with the joints as rows
     c = piecewise.coefficients(w.T, d[:, None, :])
     fast = piece_peaks(c, d[:, None, :])
