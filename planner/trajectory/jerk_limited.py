@@ -41,7 +41,7 @@ from ruckig import Trajectory as _RuckigTrajectory
 
 from planner.errors import InputError
 from planner.trajectory.peaks import Peaks
-from planner.trajectory.samples import PieceSamples, Samples
+from planner.trajectory.samples import MAX_SAMPLES, PieceSamples, Samples, sample_times
 
 __all__ = [
     "JerkLimitedTrajectory",
@@ -63,8 +63,6 @@ _Arr = NDArray[np.float64]
 #: Relative tolerance of the knot-state check for states given by hand (rounding of a state
 #: exactly on the boundary ``|v| + a^2/(2 jmax) = vmax``; ruckig itself uses ~2e-14 absolute).
 KNOT_TOLERANCE = 1e-12
-#: Most samples :meth:`JerkLimitedTrajectory.sample` returns.
-MAX_SAMPLES = 10_000_000
 #: Phases per joint and segment in the phase table: 2 brake, 7 main, 2 accel (post) phases.
 PHASES_PER_SEGMENT = 11
 
@@ -773,21 +771,7 @@ class JerkLimitedTrajectory:
         Returns :class:`Samples` ``(t (T,), q, qd, qdd, qddd (T, n))``. A zero-length segment
         (a dwell) contributes its knot once.
         """
-        if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
-            raise InputError(f"dt must be a finite step > 0 s, got {dt!r}")
-        bps = np.unique(self._knots)
-        count = float(bps[-1] - bps[0]) / dt + bps.size
-        if count > MAX_SAMPLES:
-            raise InputError(
-                f"dt = {dt!r} s gives about {count:.3g} samples over {bps[-1] - bps[0]:g} s; "
-                f"expected at most {MAX_SAMPLES:,} (a larger step)"
-            )
-        pieces = []
-        for a, b in zip(bps[:-1], bps[1:], strict=True):
-            k = max(1, math.ceil((b - a) / dt - 1e-12))
-            pieces.append(np.linspace(a, b, k + 1)[:-1])
-        pieces.append(bps[-1:])
-        t = np.concatenate(pieces)
+        t = sample_times(self._knots, dt)
         return Samples(t, *(self.evaluate(t, o) for o in range(4)))
 
     def phase_table(self) -> tuple[_Arr, _Arr, _Arr, _Arr, _Arr, _Arr]:

@@ -51,7 +51,7 @@ from planner.trajectory.peaks import (
     peaks_353,
     piece_peaks,
 )
-from planner.trajectory.samples import PieceSamples, Samples
+from planner.trajectory.samples import MAX_SAMPLES, PieceSamples, Samples, sample_times
 
 __all__ = [
     "MAX_SAMPLES",
@@ -69,8 +69,6 @@ __all__ = [
 
 _Arr = NDArray[np.float64]
 
-#: Most samples :meth:`PolyTrajectory.sample` returns (10 ms steps for ~28 hours).
-MAX_SAMPLES = 10_000_000
 
 #: Largest number of (candidate, joint, piece) triples :func:`compute_peaks` builds at once.
 _PEAK_CHUNK = 65_536
@@ -910,26 +908,7 @@ class PolyTrajectory:
         Returns :class:`Samples` ``(t (T,), q, qd, qdd, qddd (T, n))``. Refuses (InputError)
         a grid of more than :data:`MAX_SAMPLES` points.
         """
-        if not (
-            isinstance(dt, (int, float, np.floating))
-            and not isinstance(dt, bool)
-            and math.isfinite(dt)
-            and dt > 0
-        ):
-            raise InputError(f"dt must be a finite step > 0 s, got {dt!r}")
-        bps = np.unique(self._knots.ravel())
-        count = float(bps[-1] - bps[0]) / dt + bps.size
-        if count > MAX_SAMPLES:
-            raise InputError(
-                f"dt = {dt!r} s gives about {count:.3g} samples over {bps[-1] - bps[0]:g} s; "
-                f"expected at most {MAX_SAMPLES:,} (a larger step)"
-            )
-        pieces = []
-        for a, b in zip(bps[:-1], bps[1:], strict=True):
-            k = max(1, math.ceil((b - a) / dt - 1e-12))
-            pieces.append(np.linspace(a, b, k + 1)[:-1])
-        pieces.append(bps[-1:])
-        times = np.concatenate(pieces)
+        times = sample_times(self._knots, dt)
         return Samples(times, *(self.evaluate(times, r) for r in range(4)))
 
     def to_ppoly(self) -> PPoly:

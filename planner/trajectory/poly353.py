@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import PPoly
 
 from planner.errors import InputError
+from planner.trajectory.samples import sample_times
 
 __all__ = [
     "coefficients",
@@ -44,8 +45,6 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 
 
-#: Most samples :meth:`Trajectory353.sample` returns (10 ms steps for ~28 hours).
-MAX_SAMPLES = 10_000_000
 
 def validate_waypoints(waypoints: ArrayLike, name: str = "waypoints") -> NDArray[np.float64]:
     """Return ``waypoints`` as a float array of shape ``(4,)`` or ``(4, n)`` (rad).
@@ -413,21 +412,7 @@ class Trajectory353:
 
         Returns ``(times (T,), q, qd, qdd, qddd)``, each of the last four ``(T, n)``.
         """
-        if not (isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0):
-            raise InputError(f"dt must be a finite step > 0 s, got {dt!r}")
-        bps = np.unique(self._knots.ravel())
-        count = float(bps[-1] - bps[0]) / dt + bps.size
-        if count > MAX_SAMPLES:
-            raise InputError(
-                f"dt = {dt!r} s gives about {count:.3g} samples over {bps[-1] - bps[0]:g} s; "
-                f"expected at most {MAX_SAMPLES:,} (a larger step)"
-            )
-        pieces = []
-        for a, b in zip(bps[:-1], bps[1:], strict=True):
-            k = max(1, math.ceil((b - a) / dt - 1e-12))
-            pieces.append(np.linspace(a, b, k + 1)[:-1])
-        pieces.append(bps[-1:])
-        times = np.concatenate(pieces)
+        times = sample_times(self._knots, dt)
         return (
             times,
             self.evaluate(times, 0),
