@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["command_line", "load_robot"]
+__all__ = ["case_from_args", "command_line", "load_robot"]
 
 
 def load_robot(spec: str, tool_frame: str = "tool0", relative_to: Path | None = None) -> Any:
@@ -32,6 +32,59 @@ def load_robot(spec: str, tool_frame: str = "tool0", relative_to: Path | None = 
             )
         return Robot.from_urdf(p, tool_frame=tool_frame)
     return Robot.load(spec)
+
+
+def case_from_args(robot: str | None, waypoints: Path | None, limits: str | None) -> Any:
+    """The :class:`planner.case.Case` of ``--robot``, ``--waypoints`` and ``--limits``.
+
+    Without a task file: the paper's IRB 2600 case with the ``paper`` or ``datasheet`` limits
+    (the robot, if given, must be that preset's model). With one: its waypoints and limits for
+    ``--robot`` or, without it, the file's own ``robot = ...`` (a URDF path is looked up beside
+    the file). Bad combinations raise :class:`planner.errors.InputError` naming them.
+    """
+    from planner.case import case_from_spec, load_paper_case
+    from planner.case.paper import PAPER_ROBOTS
+    from planner.errors import InputError
+
+    if waypoints is None:
+        robot_name = robot or ("irb2600" if limits == "datasheet" else "irb2600-paper")
+        if robot_name not in PAPER_ROBOTS:
+            from planner.kinematics.robot import robot_names
+
+            if robot_name not in robot_names() and not Path(robot_name).is_file():
+                raise InputError(
+                    f"unknown robot {robot_name!r}; valid names: {', '.join(robot_names())} "
+                    "or a URDF file"
+                )
+            raise InputError(
+                f"--waypoints FILE.toml is required for robot {robot_name!r} (only the IRB 2600 "
+                "has a built-in case)"
+            )
+        preset = limits or ("datasheet" if robot_name == "irb2600" else "paper")
+        wanted = "irb2600-paper" if preset == "paper" else "irb2600"
+        if robot_name != wanted:
+            raise InputError(
+                f"--limits {preset} plans the model {wanted!r} (the paper's joint convention for "
+                f"'paper', the ABB one for 'datasheet'), not {robot_name!r}; use --robot "
+                f"{wanted} or --limits {'datasheet' if preset == 'paper' else 'paper'}"
+            )
+        return load_paper_case(preset)
+    if limits is not None:
+        raise InputError(
+            "--limits applies to the built-in IRB 2600 case only; the limits of "
+            f"{waypoints} come from its [limits] table"
+        )
+    from planner.case.waypoints import load_waypoints
+
+    rob = load_robot(robot) if robot else None  # a bad name fails first
+    spec = load_waypoints(waypoints)
+    if rob is None:
+        if spec.robot is None:
+            raise InputError(
+                f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in {waypoints}"
+            )
+        rob = load_robot(spec.robot, relative_to=Path(waypoints))
+    return case_from_spec(rob, spec, robot_name=rob.name)
 
 
 def command_line() -> str:

@@ -86,41 +86,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _case(args: argparse.Namespace):
     """The planning case of the arguments (the paper's, or a task file's)."""
-    from planner.case import case_from_spec, load_paper_case
-    from planner.case.paper import PAPER_ROBOTS
+    from planner.commands._common import case_from_args
 
-    if args.waypoints is None:
-        name = args.robot or ("irb2600" if args.limits == "datasheet" else "irb2600-paper")
-        if name not in PAPER_ROBOTS:
-            raise InputError(
-                f"--waypoints FILE.toml is required for robot {name!r} (only the IRB 2600 has a "
-                "built-in case)"
-            )
-        preset = args.limits or ("datasheet" if name == "irb2600" else "paper")
-        wanted = "irb2600-paper" if preset == "paper" else "irb2600"
-        if name != wanted:
-            raise InputError(
-                f"--limits {preset} plans the model {wanted!r}, not {name!r}; use --robot "
-                f"{wanted} or the other --limits"
-            )
-        return load_paper_case(preset)
-    if args.limits is not None:
-        raise InputError(
-            f"--limits applies to the built-in IRB 2600 case only; the limits of "
-            f"{args.waypoints} come from its [limits] table"
-        )
-    from planner.case.waypoints import load_waypoints
-    from planner.commands._common import load_robot
-
-    robot = load_robot(args.robot) if args.robot else None
-    spec = load_waypoints(args.waypoints)
-    if robot is None:
-        if spec.robot is None:
-            raise InputError(
-                f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in {args.waypoints}"
-            )
-        robot = load_robot(spec.robot, relative_to=Path(args.waypoints))
-    return case_from_spec(robot, spec, robot_name=robot.name)
+    return case_from_args(args.robot, args.waypoints, args.limits)
 
 
 def _summary(rd: dict, out: Path, wall: float) -> str:

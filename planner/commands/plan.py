@@ -237,9 +237,8 @@ def run(args: argparse.Namespace) -> int:
     # an explicit output folder is checked before anything is read or planned
     if args.out is not None:
         prepare_output_dir(args.out, force=getattr(args, "force", False))
-    from planner.case import case_from_spec, load_paper_case, plan_case
+    from planner.case import plan_case
     from planner.case.ablation import ABLATION_ALGORITHMS
-    from planner.case.paper import PAPER_ROBOTS
 
     if args.fes < 1:
         raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
@@ -252,52 +251,13 @@ def run(args: argparse.Namespace) -> int:
     e = args.closed_loop_model_error
     if not (-1.0 < e <= 10.0):
         raise InputError(f"--closed-loop-model-error must be in (-1, 10], got {e!r}")
-    if args.waypoints is None:
-        robot_name = args.robot or (
-            "irb2600" if args.limits == "datasheet" else "irb2600-paper"
-        )
-        if robot_name not in PAPER_ROBOTS:
-            from planner.kinematics.robot import robot_names
+    from planner.commands._common import case_from_args
 
-            if robot_name not in robot_names() and not Path(robot_name).is_file():
-                raise InputError(
-                    f"unknown robot {robot_name!r}; valid names: {', '.join(robot_names())} "
-                    "or a URDF file"
-                )
-            raise InputError(
-                f"--waypoints FILE.toml is required for robot {robot_name!r} (only the IRB 2600 "
-                "has a built-in case)"
-            )
-        preset = args.limits or ("datasheet" if robot_name == "irb2600" else "paper")
-        wanted = "irb2600-paper" if preset == "paper" else "irb2600"
-        if robot_name != wanted:
-            raise InputError(
-                f"--limits {preset} plans the model {wanted!r} (the paper's joint convention for "
-                f"'paper', the ABB one for 'datasheet'), not {robot_name!r}; use --robot "
-                f"{wanted} or --limits {'datasheet' if preset == 'paper' else 'paper'}"
-            )
-        case = load_paper_case(preset)
+    case = case_from_args(args.robot, args.waypoints, args.limits)
+    if args.waypoints is None:
         out = args.out or Path("out") / "irb2600"
     else:
-        if args.limits is not None:
-            raise InputError(
-                "--limits applies to the built-in IRB 2600 case only; the limits of "
-                f"{args.waypoints} come from its [limits] table"
-            )
-        from planner.case.waypoints import load_waypoints
-        from planner.commands._common import load_robot
-
-        robot = load_robot(args.robot) if args.robot else None  # a bad name fails first
-        spec = load_waypoints(args.waypoints)
-        if robot is None:
-            if spec.robot is None:
-                raise InputError(
-                    f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in "
-                    f"{args.waypoints}"
-                )
-            robot = load_robot(spec.robot, relative_to=Path(args.waypoints))
-        case = case_from_spec(robot, spec, robot_name=robot.name)
-        out = args.out or Path("out") / Path(robot.name).stem
+        out = args.out or Path("out") / Path(case.robot.name).stem
     if args.out is None:  # the default folder, checked before the planning starts
         prepare_output_dir(out, force=getattr(args, "force", False))
     from planner.case.torque import apply_torque_mode
