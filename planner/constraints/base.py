@@ -58,6 +58,37 @@ def as_joint_array(value: ArrayLike, n: int | None, name: str, positive: bool) -
     return a.copy()
 
 
+class BindingLabels(Sequence):
+    """Per candidate, the labels of the limits at (or beyond) their limit, worst first
+    (``labels[i]`` is a ``list[str]``): built when read, since naming them is a Python loop per
+    row and a report of thousands of candidates is usually asked about a few."""
+
+    def __init__(self, constraints: ConstraintSet, batch: Any, near: NDArray[np.bool_]):
+        self._cs, self._batch, self._near = constraints, batch, near
+        self._cache: dict[int, list[str]] = {}
+
+    def __len__(self) -> int:
+        return int(self._near.shape[0])
+
+    def _row(self, i: int) -> list[str]:
+        if i not in self._cache:
+            self._cache[i] = self._cs.binding(self._batch, i) if self._near[i] else []
+        return self._cache[i]
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self._row(k) for k in range(len(self))[i]]
+        k = int(i)
+        if k < 0:
+            k += len(self)
+        if not 0 <= k < len(self):
+            raise IndexError(f"candidate {i} out of range for {len(self)} candidates")
+        return list(self._row(k))
+
+    def __repr__(self) -> str:
+        return f"BindingLabels({len(self)} candidates)"
+
+
 @dataclass(frozen=True, eq=False)
 class FeasibilityReport:
     """Every constraint checked on ``m`` candidates, per joint.
@@ -65,7 +96,8 @@ class FeasibilityReport:
     ``feasible`` ``(m,)`` (all constraints, and the box when the problem checks it),
     ``violation`` ``(m,)`` summed relative violation, ``excess`` kind -> ``(m, n)`` absolute
     excess, ``ratio`` kind -> ``(m, n)`` peak / limit, ``peaks`` the exact peaks ``(m, n)`` (a
-    :class:`planner.trajectory.peaks.Peaks`), ``binding`` per candidate the joint limits at (or
+    :class:`planner.trajectory.peaks.Peaks`; ``q_min``/``q_max`` only when a joint range is
+    checked, else None), ``binding`` per candidate the joint limits at (or
     beyond) their limit, worst first. ``excess_position``, ``excess_velocity``,
     ``excess_acceleration``, ``excess_jerk`` are ``(m, n)`` (zeros where not limited).
     """
@@ -75,7 +107,7 @@ class FeasibilityReport:
     excess: dict[str, _Arr]
     ratio: dict[str, _Arr]
     peaks: Any
-    binding: list[list[str]]
+    binding: Sequence[list[str]]
 
     def _ex(self, kind: str) -> _Arr:
         e = self.excess.get(kind)
@@ -332,13 +364,22 @@ class ConstraintSet:
         """Every member checked on ``batch`` (``extra_violation`` ``(m,)``, e.g. the box, is
         added to the violation and to ``feasible``)."""
         v = self.violation(batch) + extra_violation
+        which = {"qd", "qdd", "qddd"} | ({"q"} if self.pos_bounds is not None else set())
+        ratios = [np.asarray(c.ratio(batch)) for c in self.members]
+        # only rows with some ratio at (or beyond) 1 - tol name a binding limit: the labels are
+        # built (a Python loop) for those rows alone
+        near = np.zeros(batch.m, dtype=bool)
+        for r in ratios:
+            near |= (r >= 1.0 - 1e-6).any(axis=1)
         return FeasibilityReport(
             feasible=v <= 0.0,
             violation=v,
             excess={c.kind: c.excess(batch) for c in self.members},
-            ratio={c.kind: c.ratio(batch) for c in self.members},
-            peaks=batch.peaks(frozenset({"q", "qd", "qdd", "qddd"}), self.pos_bounds),
-            binding=[self.binding(batch, i) for i in range(batch.m)],
+            ratio={c.kind: r for c, r in zip(self.members, ratios, strict=True)},
+            # the position extrema only where a joint range is checked (exact roots of every
+            # piece otherwise: the most expensive of the four, for nothing)
+            peaks=batch.peaks(frozenset(which), self.pos_bounds),
+            binding=BindingLabels(self, batch, near),
         )
 
     def subset(self, joints: Sequence[int] | NDArray[np.int_]) -> ConstraintSet:

@@ -199,7 +199,6 @@ def check_feasibility(
     if limits.n != n:
         raise InputError(f"limits are for {limits.n} joints but waypoints have {n} joints")
     cs = ConstraintSet(limits.constraints())
-    pk = compute_peaks(
-        w, durations, which=("q", "qd", "qdd", "qddd"), validate=validate, pos_bounds=cs.pos_bounds
-    )
+    which = ("q", "qd", "qdd", "qddd") if cs.pos_bounds is not None else ("qd", "qdd", "qddd")
+    pk = compute_peaks(w, durations, which=which, validate=validate, pos_bounds=cs.pos_bounds)
     return cs.report(PeaksBatch(pk))
