@@ -131,6 +131,23 @@ def ppoly_objective(problem: JointTimingProblem, t: np.ndarray) -> np.ndarray:
     return out
 
 
+def _targets_text(facts: dict) -> str:
+    """The paragraph on the 1 M/s and 100 us targets, from the measured numbers."""
+    v, f, c = facts["rates"]
+    ok = lambda x, t: "met" if x >= t else "missed"  # noqa: E731
+    return (
+        f"Targets on this machine (CPU): velocity-limit checks {v:.2f} M/s per joint "
+        f"({ok(v, 1.0)}), all four limits {f:.2f} M/s ({ok(f, 1.0)}), the coupled 6-joint check "
+        f"{c:.2f} M/s ({ok(c, 1.0)}); the per-joint objective on a population of 100 "
+        f"{facts['objective_us']:.0f} us ({ok(100.0, facts['objective_us'])} against 100 us). "
+        "The round-1 figures (10.1, 1.24, 7.5 M/s, 80 us) were measured on an AMD EPYC machine; "
+        "the round-1 code on this Intel Xeon @ 2.0 GHz gives 2.99, 0.47, 2.53 M/s and 248 us "
+        "(eigenvalues of 4096 3x3 companions: 5.9 ms there, 14 ms here). The rest of the gap is "
+        "round 2's general constraint layout on the N = 4 check path (a feasibility report "
+        "computes every quantity of every limit kind): a known regression, not yet won back.\n"
+    )
+
+
 def run(repeat: int, facts: dict | None = None) -> list[tuple[str, str, str, str]]:
     """Run all measurements; rows of (what, wall, cpu, target). ``facts`` (if given) receives
     the peer comparisons: CPU-time ratios and the sampled check's misclassifications."""
@@ -188,20 +205,22 @@ def run(repeat: int, facts: dict | None = None) -> list[tuple[str, str, str, str
     full = JointLimits(
         lower=[-np.pi], upper=[np.pi], velocity=[1.4], acceleration=[5.0], jerk=[50.0]
     )
-    rate(
+    full_cpu = rate(
         lambda: check_feasibility(w1, t4096, full, validate=False),
         4096,
         "checks/s per joint, 4096 triples, pos+vel+acc+jerk",
         ">= 1 M/s",
     )
-    rate(
+    coupled_cpu = rate(
         lambda: check_feasibility(w, t4096, lim, validate=False),
         4096 * 6,
         "checks/s per joint, 4096 triples x 6 joints (coupled)",
         ">= 1 M/s",
     )
+    facts["rates"] = (4096 / exact_cpu / 1e6, 4096 / full_cpu / 1e6, 4096 * 6 / coupled_cpu / 1e6)
     p1 = JointTimingProblem(w1, l1)
     obj_cpu = per_call(lambda: p1(t100), "objective call, per-joint problem, pop 100", "<= 100 us")
+    facts["objective_us"] = obj_cpu * 1e6
     facts["ppoly_ratio"] = per_call(
         lambda: ppoly_objective(p1, t100),
         "peer: scipy PPoly per candidate, same pop 100",
@@ -439,11 +458,11 @@ def main(argv: list[str] | None = None) -> int:
         text = (
             f"{SECTION}\n\n"
             "Measured by `python scripts/bench_trajectory.py` on the shared machine: "
-            f"{machine()}. Load average {load:.1f} at the start (other engineers' jobs and a "
-            "CI check were running, so wall-clock figures are pessimistic; CPU time is this "
-            "process's own). One thread, numpy vectorised, paper case (Table 8 waypoints, "
-            "80 deg/s). A check is one duration triple of one joint, with exact peaks (no "
-            "sampling). Rows marked *peer* are the comparison measured in the same run.\n\n"
+            f"{machine()}. Load average {load:.1f} at the start (wall-clock figures are "
+            "pessimistic when the machine is shared; CPU time is this process's own). One "
+            "thread, numpy vectorised, paper case (Table 8 waypoints, 80 deg/s). A check is "
+            "one duration triple of one joint, with exact peaks (no sampling). Rows marked "
+            "*peer* are the comparison measured in the same run.\n\n"
             + table
             + "\n"
             "Peers. The naive check samples each piece's velocity at 1,000 instants (ends "
@@ -457,15 +476,7 @@ def main(argv: list[str] | None = None) -> int:
             "the roots of its acceleration and at the breakpoints (a Python loop): the same "
             f"objective values (max difference {facts['ppoly_dev']:.1e}) at "
             f"{facts['ppoly_ratio']:.0f}x the CPU time of the batched call.\n\n"
-            "The paper's case (velocity limit only) and the coupled 6-joint check meet the "
-            "1 M/s target. With all four limits on random triples the rate is lower (in "
-            "measurements under load it fell below 1 M/s, on a quieter machine above): the "
-            "position check is exact, so every candidate whose quintic may leave the range "
-            "(Bernstein hull of the two halves outside it; ~15% here, ~14% truly outside "
-            "[-pi, pi]) needs the roots of its quartic velocity (batched 4 x 4 companion "
-            "eigenvalues + Newton). The per-joint objective on a population of 100 is at the "
-            "100 us target (80-150 us depending on the load; ~60% of it is fixed numpy "
-            "per-call overhead, so it barely grows with the population).\n"
+            + _targets_text(facts)
         )
         write_section(text)
         print("updated docs/performance.md")
