@@ -290,6 +290,14 @@ class ConstraintSet:
         self.needs: frozenset[str] = frozenset().union(*(c.needs for c in self.members))
         self.scalable = tuple(c for c in self.members if c.time_scalable)
         self.fixed = tuple(c for c in self.members if not c.time_scalable)
+        self._fixed_needs: frozenset[str] = frozenset().union(*(c.needs for c in self.fixed))
+        # the derivative limits' factors in one pass where the batch can (max_scale)
+        derivs = [c for c in self.scalable if isinstance(c, DerivativeLimit)]
+        self._fused: dict[str, _Arr] = {}
+        for c in derivs:
+            old = self._fused.get(c.peak_key)
+            self._fused[c.peak_key] = c.limit if old is None else np.minimum(old, c.limit)
+        self._unfused = tuple(c for c in self.scalable if not isinstance(c, DerivativeLimit))
         pos = [c for c in self.members if c.kind == "position"]
         self.pos_bounds: tuple[_Arr, _Arr] | None = (
             (pos[0].lower, pos[0].upper) if pos else None
@@ -328,7 +336,8 @@ class ConstraintSet:
 
     def fixed_violation(self, batch: Any) -> _Arr:
         """``(m,)`` summed relative violation of the members no time scaling repairs."""
-        self.prefetch(batch)
+        if self._fixed_needs:
+            batch.peaks(self._fixed_needs, self.pos_bounds)
         v = np.zeros(batch.m)
         for c in self.fixed:
             v = v + c.violation(batch)
@@ -336,10 +345,21 @@ class ConstraintSet:
 
     def min_scale(self, batch: Any) -> _Arr:
         """``(m,)`` largest :meth:`Constraint.min_scale` over the time-scalable members (0 when
-        there is none)."""
-        self.prefetch(batch)
-        k = np.zeros(batch.m)
-        for c in self.scalable:
+        there is none). The derivative limits go through ``batch.max_scale`` when the batch has
+        it (one pass over all joints and limits: the same values, fewer exact roots); a joint
+        range is then computed in that pass too."""
+        fused = getattr(batch, "max_scale", None) if self._fused else None
+        k = None
+        if fused is not None:
+            pos = self.pos_bounds if "q" in self._fixed_needs else None
+            k = fused(self._fused, pos)
+        if k is None:
+            self.prefetch(batch)
+            k = np.zeros(batch.m)
+            for c in self.scalable:
+                k = np.maximum(k, c.min_scale(batch))
+            return k
+        for c in self._unfused:
             k = np.maximum(k, c.min_scale(batch))
         return k
 

@@ -17,7 +17,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.trajectory.peaks import Peaks, peaks_353
-from planner.trajectory.piecewise import coefficients, compute_peaks, sample_pieces
+from planner.trajectory.piecewise import (
+    coefficients,
+    compute_peaks,
+    sample_pieces,
+    scale_factors,
+)
 from planner.trajectory.samples import PieceSamples
 
 __all__ = ["PolyBatch"]
@@ -76,6 +81,21 @@ class PolyBatch:
         self._which = want
         self._pos = pos
         return self._peaks
+
+    def max_scale(
+        self, limits: dict[str, _Arr], pos_bounds: Any = None
+    ) -> NDArray[np.float64] | None:
+        """``(m,)`` the smallest uniform slow-down meeting the derivative ``limits``
+        (``{"qd" | "qdd" | "qddd": (n,)}``) in one pass for ``N >= 5``
+        (:func:`planner.trajectory.piecewise.scale_factors`); with ``pos_bounds`` the position
+        range is computed in the same pass and cached for :meth:`peaks`. None for ``N < 5``
+        (the caller then reduces :meth:`peaks` itself)."""
+        if self.n_pieces < 4:
+            return None
+        k, pk = scale_factors(self.waypoints, self.durations, limits, pos_bounds)
+        if pk is not None and self._peaks is None:
+            self._peaks, self._which, self._pos = pk, frozenset({"q"}), pos_bounds
+        return k
 
     def piece_peaks(self, which: frozenset[str]) -> Peaks:
         """Exact peaks per piece, ``(m, n, P)`` arrays (cached; a later request for more

@@ -287,7 +287,15 @@ def _quintic_range(
         extra = extra(sel)
     elif extra is not None:
         extra = extra.reshape(extra.shape[0], -1)[:, sel]
-    k = sel.size
+    out_lo[sel], out_hi[sel] = _range_exact(bs, extra)
+    return out_lo.reshape(shape), out_hi.reshape(shape)
+
+
+def _range_exact(bs: list[_Arr], extra: _Arr | None) -> tuple[_Arr, _Arr]:
+    """Exact ``(min, max)`` ``(k,)`` on ``[0, 1]`` of the quintics ``sum bs[i] s^i`` (``bs``
+    six ``(k,)`` arrays): the roots of ``p'`` (batched companion eigenvalues + Newton polish),
+    the end points and the ``extra`` ``(c, k)`` candidates (see :func:`_quintic_range`)."""
+    k = bs[0].shape[0]
     # derivative coefficients, ascending: p'(s) = sum_{k=0}^{4} e_k s^k
     e = np.stack([bs[1], 2 * bs[2], 3 * bs[3], 4 * bs[4], 5 * bs[5]], axis=1)  # (k, 5)
     scale = np.abs(e).max(axis=1)
@@ -327,9 +335,58 @@ def _quintic_range(
     allc = np.concatenate([np.stack(cands, axis=1), roots], axis=1)  # (k, c)
     c0, c1, c2, c3, c4, c5 = (v[:, None] for v in bs)
     vals = c0 + allc * (c1 + allc * (c2 + allc * (c3 + allc * (c4 + allc * c5))))
-    out_lo[sel] = vals.min(axis=1)
-    out_hi[sel] = vals.max(axis=1)
-    return out_lo.reshape(shape), out_hi.reshape(shape)
+    return vals.min(axis=1), vals.max(axis=1)
+
+
+def _range_bracketed(bs: list[_Arr], crit: _Arr) -> tuple[_Arr, _Arr]:
+    """As :func:`_range_exact` (exact ``(min, max)`` ``(k,)`` on ``[0, 1]`` of the quintics
+    ``sum bs[i] s^i``), without eigenvalues: ``crit`` ``(c, k)`` are the roots of ``p''`` in
+    ``[0, 1]`` (:func:`_cubic_candidates`), so ``p'`` is monotone between consecutive ones and
+    each of those intervals where ``p'`` changes sign holds exactly one root of ``p'``, found
+    by Newton steps kept inside the shrinking bracket (bisection when a step leaves it) until
+    the step or the bracket is below 1e-12 (at most 40 steps: the bracket alone is then below
+    1e-12). The
+    candidates are the end points, ``crit`` and those roots; a value's error is quadratic in
+    its root's (~1e-24 relative)."""
+    k = bs[0].shape[0]
+    e0, e1, e2, e3, e4 = bs[1], 2.0 * bs[2], 3.0 * bs[3], 4.0 * bs[4], 5.0 * bs[5]
+    knots = np.sort(np.concatenate([np.zeros((1, k)), crit, np.ones((1, k))]), axis=0)
+    lo, hi = knots[:-1], knots[1:]  # (c + 1, k)
+
+    def dp(s, c0, c1, c2, c3, c4):
+        return c0 + s * (c1 + s * (c2 + s * (c3 + s * c4)))
+
+    flo = dp(lo, e0, e1, e2, e3, e4)
+    fhi = dp(hi, e0, e1, e2, e3, e4)
+    roots = lo.copy()
+    ii = np.nonzero(flo * fhi < 0.0)
+    if ii[0].size:
+        cols = ii[1]
+        c = [v[cols] for v in (e0, e1, e2, e3, e4)]
+        a, b, fa = lo[ii], hi[ii], flo[ii]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = a - fa * (b - a) / (fhi[ii] - fa)  # secant start, inside the bracket
+            s = np.where((s > a) & (s < b), s, 0.5 * (a + b))
+            for _ in range(40):
+                f = dp(s, *c)
+                left = (f > 0.0) == (fa > 0.0)
+                a = np.where(left, s, a)
+                fa = np.where(left, f, fa)
+                b = np.where(left, b, s)
+                fp = c[1] + s * (2.0 * c[2] + s * (3.0 * c[3] + s * 4.0 * c[4]))
+                step = f / fp
+                # converged: the Newton step (or the bracket) is below 1e-12 (NaN stops too)
+                done = ~(np.abs(step) > 1e-12) | ~(b - a > 1e-12)
+                sn = s - step
+                sn = np.where((sn > a) & (sn < b), sn, 0.5 * (a + b))
+                s = np.where(done, s, sn)
+                if done.all():
+                    break
+        roots[ii] = s
+    allc = np.concatenate([knots, roots])  # (2 c + 3, k)
+    c0, c1, c2, c3, c4, c5 = bs
+    vals = c0 + allc * (c1 + allc * (c2 + allc * (c3 + allc * (c4 + allc * c5))))
+    return vals.min(axis=0), vals.max(axis=0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -592,14 +649,30 @@ def _derivative_matrix(order: int) -> _Arr:
 #: of the two halves of ``p`` (12 rows), ``p'`` (10) and ``p''`` (8). In each, row 0 is the
 #: value at 0, row ``d`` (= row ``d + 1``) the value at 1/2 and the last row the value at 1.
 _HALVES = {r: _split_halves(_bernstein_matrix(5 - r) @ _derivative_matrix(r)) for r in (0, 1, 2)}
-_STACKED: dict[tuple[int, ...], _Arr] = {}
 
 
-def _stacked_halves(orders: tuple[int, ...]) -> _Arr:
-    """The rows of :data:`_HALVES` for ``orders``, stacked (cached)."""
-    mat = _STACKED.get(orders)
+def _whole_rows(r: int) -> _Arr:
+    """``(6 - r [+ 1], 6)``: the Bernstein coefficients of ``p^(r)`` on the whole ``[0, 1]``
+    (row 0 the value at 0, row ``5 - r`` the value at 1), then (for ``r >= 1``) the value at
+    1/2: a looser hull than :data:`_HALVES` from half the rows."""
+    bern = _bernstein_matrix(5 - r) @ _derivative_matrix(r)
+    if r == 0:
+        return bern
+    return np.vstack([bern, (0.5 ** np.arange(6 - r)) @ _derivative_matrix(r)])
+
+
+#: As :data:`_HALVES`, on the whole interval (:func:`_whole_rows`).
+_WHOLE = {r: _whole_rows(r) for r in (0, 1, 2)}
+_STACKED: dict[tuple[bool, tuple[int, ...]], _Arr] = {}
+
+
+def _stacked_halves(orders: tuple[int, ...], whole: bool = False) -> _Arr:
+    """The rows of :data:`_HALVES` (or :data:`_WHOLE`) for ``orders``, stacked (cached)."""
+    mat = _STACKED.get((whole, orders))
     if mat is None:
-        mat = _STACKED[orders] = np.ascontiguousarray(np.concatenate([_HALVES[r] for r in orders]))
+        src = _WHOLE if whole else _HALVES
+        mat = np.ascontiguousarray(np.concatenate([src[r] for r in orders]))
+        _STACKED[(whole, orders)] = mat
     return mat
 
 
@@ -634,6 +707,106 @@ _PRUNE_MIN = 256
 _PRODUCT_BLOCK = 2048
 
 
+def _quintic_bounds(
+    b: _Arr,
+    h: _Arr,
+    names: frozenset[str],
+    derivs: list[tuple[str, int]],
+    whole: bool = False,
+) -> tuple[dict[str, _Arr], dict[str, _Arr], dict[str, _Arr], tuple[_Arr, _Arr] | None]:
+    """Cheap per-piece bounds of quintic pieces, one small matrix product per block.
+
+    ``b`` ``(6, L)`` normalised coefficients, ``h`` ``(L,)`` (s). Returns ``(lower, upper,
+    exact, hull)``: for each ``(f, r)`` of ``derivs`` (``("qd", 1)``, ``("qdd", 2)``) a lower
+    bound of ``max |p^(r)|`` on ``[0, 1]`` (its absolute value at 0, 1/2 and 1) and an upper
+    bound (the largest absolute Bernstein coefficient of ``p^(r)`` on the two halves), both in
+    normalised units (divide by ``h^r`` for physical ones); ``exact["qddd"]`` the exact jerk
+    peak (rad/s^3, closed form) when ``"qddd"`` is in ``names``; ``hull`` the Bernstein hull of
+    ``p`` on the two halves ``(lo, hi)`` when ``"q"`` is in ``names`` (else None). ``whole``:
+    the upper bounds and the hull from the Bernstein coefficients on the whole ``[0, 1]``
+    instead (:data:`_WHOLE`: looser, half the rows; the lower bounds are the same values).
+
+    Works in blocks of :data:`_PRODUCT_BLOCK` pieces (small temporaries stay in cache and in
+    the allocator's heap, and the product on OpenBLAS's single-threaded path).
+    """
+    total = h.shape[0]
+    orders = ([0] if "q" in names else []) + [r for _, r in derivs]
+    src = _WHOLE if whole else _HALVES
+    mat = _stacked_halves(tuple(orders), whole) if orders else None
+    offs = dict(zip(orders, np.cumsum([0] + [src[r].shape[0] for r in orders]), strict=False))
+    lower = {f: np.empty(total) for f, _ in derivs}
+    upper = {f: np.empty(total) for f, _ in derivs}
+    exact: dict[str, _Arr] = {}
+    if "qddd" in names:
+        exact["qddd"] = np.empty(total)
+    hull = (np.empty(total), np.empty(total)) if "q" in names else None
+    for a0 in range(0, total, _PRODUCT_BLOCK):
+        sl = slice(a0, min(a0 + _PRODUCT_BLOCK, total))
+        bl, hl = b[:, sl], h[sl]
+        if "qddd" in names:
+            j0, j1, j2 = 6.0 * bl[3], 24.0 * bl[4], 60.0 * bl[5]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                sv = np.fmin(np.fmax(-0.5 * j1 / j2, 0.0), 1.0)
+            jv = np.maximum(
+                np.maximum(np.abs(j0), np.abs(j0 + j1 + j2)), np.abs(j0 + (j1 + j2 * sv) * sv)
+            )
+            np.divide(jv, hl * hl * hl, out=exact["qddd"][sl])
+        if mat is None:
+            continue
+        rows = mat @ bl
+        for f, r in derivs:
+            o, nr = int(offs[r]), src[r].shape[0]
+            beta = rows[o : o + nr]
+            # rows of the values at 0, 1 and 1/2
+            i1, im = (nr - 2, nr - 1) if whole else (nr - 1, nr // 2)
+            lo_f = lower[f][sl]
+            np.maximum(np.abs(beta[0]), np.abs(beta[i1]), out=lo_f)
+            np.maximum(lo_f, np.abs(beta[im]), out=lo_f)
+            np.maximum(beta.max(axis=0), -beta.min(axis=0), out=upper[f][sl])
+        if hull is not None:
+            o, nq = int(offs[0]), src[0].shape[0]
+            rows[o : o + nq].min(axis=0, out=hull[0][sl])
+            rows[o : o + nq].max(axis=0, out=hull[1][sl])
+    return lower, upper, exact, hull
+
+
+def _quintic_exact(b: _Arr, h: _Arr, r: int, idx: NDArray[np.intp]) -> _Arr:
+    """Exact ``max |p^(r)|`` (physical units) of the pieces ``idx`` (r = 1: rad/s, 2: rad/s^2),
+    in blocks of :data:`_PRODUCT_BLOCK`."""
+    exact = _quintic_qd_exact if r == 1 else _quintic_qdd_exact
+    out = np.empty(idx.size)
+    for i0 in range(0, idx.size, _PRODUCT_BLOCK):
+        ib = idx[i0 : i0 + _PRODUCT_BLOCK]
+        out[i0 : i0 + ib.size] = exact(np.take(b, ib, axis=1), h[ib])
+    return out
+
+
+def _halves_upper(b: _Arr, r: int) -> _Arr:
+    """``(k,)`` the largest absolute Bernstein coefficient of ``p^(r)`` on the two halves
+    ``[0, 1/2]``, ``[1/2, 1]`` of the quintics ``b`` ``(6, k)`` (normalised units): an upper
+    bound of ``max |p^(r)|`` tighter than the whole interval's."""
+    rows = _HALVES[r] @ b
+    return np.maximum(rows.max(axis=0), -rows.min(axis=0))
+
+
+def _halves_hull(b: _Arr) -> tuple[_Arr, _Arr]:
+    """``(lo (k,), hi (k,))`` the Bernstein hull of the quintics ``b`` ``(6, k)`` on the two
+    halves (bounds of ``p`` on ``[0, 1]``)."""
+    rows = _HALVES[0] @ b
+    return rows.min(axis=0), rows.max(axis=0)
+
+
+def _quintic_positions(b: _Arr, bounds, hull: tuple[_Arr, _Arr]) -> tuple[_Arr, _Arr]:
+    """``(q_min, q_max)`` ``(L,)`` of quintic pieces from their hull: exact (roots of ``p'``,
+    the roots of ``p''`` as extra candidates) where the hull leaves ``bounds``."""
+
+    def extra(sel: NDArray[np.intp]) -> _Arr:
+        bs = np.take(b, sel, axis=1)
+        return _cubic_candidates(20.0 * bs[5], 12.0 * bs[4], 6.0 * bs[3], 2.0 * bs[2], newton=False)
+
+    return _quintic_range(*b, extra, bounds, hull=hull)
+
+
 def _quintic_pruned(
     b: _Arr,
     h: _Arr,
@@ -645,60 +818,24 @@ def _quintic_pruned(
 
     ``b`` ``(6, L)`` normalised coefficients, ``h`` ``(L,)`` (s), ``bounds`` as
     :func:`_kernel_quintic`. ``qd`` and ``qdd``: per piece first a lower bound of its peak
-    (``|p^(r)|`` at 0, 1/2 and 1) and an upper bound (the largest absolute Bernstein
-    coefficient of ``p^(r)`` on the two halves ``[0, 1/2]``, ``[1/2, 1]``), from one small
-    matrix product; ``lead_max(f, lower)`` returns, per piece, the largest lower bound of its
-    batch entry (over these pieces and the exact values of the entry's other pieces). A piece
-    whose upper bound does not exceed it (nor its own lower bound) cannot hold the entry's peak
-    and keeps its lower bound; the others get the exact value (:func:`_quintic_qd_exact`,
-    :func:`_quintic_qdd_exact`). The maximum over an entry's pieces is therefore the exact peak
-    (to rounding, ~1e-15 relative), while the per-piece values are not all exact. ``qddd`` and
-    ``q`` are exact per piece as in :func:`_kernel_quintic` (``q`` with the same hull shortcut
-    when ``bounds`` is given; the roots of ``p''`` only for the entries that need roots).
-
-    Works in blocks of :data:`_PRODUCT_BLOCK` pieces (small temporaries stay in cache and in
-    the allocator's heap, and the product on OpenBLAS's single-threaded path). Below
-    :data:`_PRUNE_MIN` pieces every piece gets its exact value (no bounds).
+    and an upper bound (:func:`_quintic_bounds`); ``lead_max(f, lower)`` returns, per piece,
+    the largest lower bound of its batch entry (over these pieces and the exact values of the
+    entry's other pieces). A piece whose upper bound does not exceed it (nor its own lower
+    bound) cannot hold the entry's peak and keeps its lower bound; the others get the exact
+    value (:func:`_quintic_qd_exact`, :func:`_quintic_qdd_exact`). The maximum over an entry's
+    pieces is therefore the exact peak (to rounding, ~1e-15 relative), while the per-piece
+    values are not all exact. ``qddd`` and ``q`` are exact per piece as in
+    :func:`_kernel_quintic` (``q`` with the same hull shortcut when ``bounds`` is given; the
+    roots of ``p''`` only for the entries that need roots). Below :data:`_PRUNE_MIN` pieces
+    every piece gets its exact value (no bounds).
     """
     total = h.shape[0]
     out: dict[str, _Arr] = {}
     every = [(f, r) for f, r in (("qd", 1), ("qdd", 2)) if f in names]
     # a small batch: the bounds would cost more numpy calls than the roots they save
     derivs = every if total >= _PRUNE_MIN else []
-    orders = ([0] if "q" in names else []) + [r for _, r in derivs]
-    mat = _stacked_halves(tuple(orders)) if orders else None
-    offs = dict(zip(orders, np.cumsum([0] + [_HALVES[r].shape[0] for r in orders]), strict=False))
-    lower = {f: np.empty(total) for f, _ in derivs}
-    upper = {f: np.empty(total) for f, _ in derivs}
-    if "qddd" in names:
-        out["qddd"] = np.empty(total)
-    if "q" in names:
-        hull = (np.empty(total), np.empty(total))
-    for a0 in range(0, total, _PRODUCT_BLOCK):
-        sl = slice(a0, min(a0 + _PRODUCT_BLOCK, total))
-        bl, hl = b[:, sl], h[sl]
-        if "qddd" in names:
-            j0, j1, j2 = 6.0 * bl[3], 24.0 * bl[4], 60.0 * bl[5]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                sv = np.fmin(np.fmax(-0.5 * j1 / j2, 0.0), 1.0)
-            jv = np.maximum(
-                np.maximum(np.abs(j0), np.abs(j0 + j1 + j2)), np.abs(j0 + (j1 + j2 * sv) * sv)
-            )
-            np.divide(jv, hl * hl * hl, out=out["qddd"][sl])
-        if mat is None:
-            continue
-        rows = mat @ bl
-        for f, r in derivs:
-            o, nr = int(offs[r]), _HALVES[r].shape[0]
-            beta = rows[o : o + nr]
-            lo_f = lower[f][sl]
-            np.maximum(np.abs(beta[0]), np.abs(beta[nr - 1]), out=lo_f)
-            np.maximum(lo_f, np.abs(beta[nr // 2]), out=lo_f)
-            np.maximum(beta.max(axis=0), -beta.min(axis=0), out=upper[f][sl])
-        if "q" in names:
-            o = int(offs[0])
-            rows[o : o + 12].min(axis=0, out=hull[0][sl])
-            rows[o : o + 12].max(axis=0, out=hull[1][sl])
+    lower, upper, exact, hull = _quintic_bounds(b, h, names, derivs)
+    out.update(exact)
     for f, r in every:
         if not derivs:
             out[f] = (_quintic_qd_exact if r == 1 else _quintic_qdd_exact)(b, h)
@@ -710,21 +847,11 @@ def _quintic_pruned(
         thr *= 1.0 - _PRUNE_MARGIN
         np.maximum(thr, lower[f], out=thr)
         idx = np.flatnonzero(upper[f] > thr)
-        exact = _quintic_qd_exact if r == 1 else _quintic_qdd_exact
-        for i0 in range(0, idx.size, _PRODUCT_BLOCK):
-            ib = idx[i0 : i0 + _PRODUCT_BLOCK]
-            vals[ib] = exact(np.take(b, ib, axis=1), h[ib])
+        vals[idx] = _quintic_exact(b, h, r, idx)
         out[f] = vals
-    if "q" in names:
-
-        def extra(sel: NDArray[np.intp]) -> _Arr:
-            bs = np.take(b, sel, axis=1)
-            return _cubic_candidates(
-                20.0 * bs[5], 12.0 * bs[4], 6.0 * bs[3], 2.0 * bs[2], newton=False
-            )
-
+    if hull is not None:
         # the hull leaves the range for a few pieces only: their exact roots in one batch
-        out["q_min"], out["q_max"] = _quintic_range(*b, extra, bounds, hull=hull)
+        out["q_min"], out["q_max"] = _quintic_positions(b, bounds, hull)
     return out
 
 

@@ -44,9 +44,16 @@ from scipy.linalg import solveh_banded
 
 from planner.errors import InputError
 from planner.trajectory.peaks import (
+    _PRUNE_MARGIN,
     QUANTITIES,
     Peaks,
+    _cubic_candidates,
+    _halves_hull,
+    _halves_upper,
+    _quintic_bounds,
+    _quintic_exact,
     _quintic_pruned,
+    _range_bracketed,
     check_which,
     peaks_353,
     piece_peaks,
@@ -61,6 +68,7 @@ __all__ = [
     "linear_system",
     "solve_linear",
     "compute_peaks",
+    "scale_factors",
     "sample_pieces",
     "validate_waypoints",
     "validate_durations",
@@ -624,6 +632,86 @@ def compute_peaks(
     return Peaks(cat("q_min"), cat("q_max"), cat("qd"), cat("qdd"), cat("qddd"))
 
 
+class _FamilySetup:
+    """What :func:`_family_peaks` and :func:`scale_factors` share for ``N >= 5``: the
+    quintics' normalised coefficients from the knot states, laid out ``(piece, R, B)`` flat
+    (``R`` = joints and ``B`` = candidates for shared durations; ``R = 1``, ``B`` = candidate
+    x joint for per-joint ones), the end cubics' closed-form peaks and the position bounds."""
+
+    __slots__ = ("b", "h", "q_n", "r_n", "b_n", "shared", "ends", "bb", "xs", "n_w")
+
+    def __init__(
+        self, x: _Arr, d: _Arr, names: frozenset[str], bounds: tuple[_Arr, _Arr] | None
+    ) -> None:
+        n, n_w = x.shape
+        n_p = n_w - 1
+        m = d.shape[0]
+        shared = d.shape[1] == 1
+        if shared:  # right-hand sides = joints, matrices = candidates
+            xs = np.ascontiguousarray(x.T)[:, :, None]  # (N, n, 1)
+            ds = np.ascontiguousarray(d[:, 0, :].T)[:, None, :]  # (P, 1, m)
+        else:  # one matrix per (candidate, joint), flat index i n + j
+            xs = np.tile(x.T, (1, m))[:, None, :]  # (N, 1, m n)
+            ds = np.ascontiguousarray(d.reshape(m * n, n_p).T)[:, None, :]  # (P, 1, m n)
+        r_n, b_n = xs.shape[1], ds.shape[2]
+        xs = np.broadcast_to(xs, (n_w, r_n, b_n))
+        dx = xs[1:] - xs[:-1]  # (P, R, B)
+        v, a = _end_states(xs, ds, dx)  # (P - 1, R, B)
+        q_n = n_p - 2
+        h = ds[1 : n_p - 1]  # (Q, 1, B)
+        # normalised coefficients b_k = c_k h^k of the quintics 1 .. P-2 (knot p to knot
+        # p + 1), with the arithmetic of coefficients() + piece_peaks() (the same bits as the
+        # per-piece path: the reduced and per-piece peaks then agree to the pruning's rounding)
+        c3, c4, c5 = _hermite(xs[1 : n_p - 1], v[:-1], a[:-1], xs[2:n_p], v[1:], a[1:], h)
+        bq = np.empty((6, q_n, r_n, b_n))
+        bq[0] = xs[1 : n_p - 1]
+        hk = h
+        np.multiply(v[:-1], hk, out=bq[1])
+        hk = hk * h
+        np.multiply(0.5 * a[:-1], hk, out=bq[2])
+        for j, cj in ((3, c3), (4, c4), (5, c5)):
+            hk = hk * h
+            np.multiply(cj, hk, out=bq[j])
+        rb = r_n * b_n
+        self.b = bq.reshape(6, q_n * rb)
+        self.h = np.broadcast_to(h, (q_n, r_n, b_n)).reshape(-1)
+        # the end cubics, per (joint or 1, candidate): (R B,)
+        ad0 = np.abs(dx[0]).reshape(rb)
+        adl = np.abs(dx[n_p - 1]).reshape(rb)
+        h0 = np.broadcast_to(ds[0], (r_n, b_n)).reshape(rb)
+        hl = np.broadcast_to(ds[n_p - 1], (r_n, b_n)).reshape(rb)
+        ends: dict[str, _Arr] = {}
+        if "qd" in names:
+            ends["qd"] = np.maximum(3.0 * ad0 / h0, 3.0 * adl / hl)
+        if "qdd" in names:
+            ends["qdd"] = np.maximum(6.0 * ad0 / (h0 * h0), 6.0 * adl / (hl * hl))
+        if "qddd" in names:
+            ends["qddd"] = np.maximum(6.0 * ad0 / (h0 * h0 * h0), 6.0 * adl / (hl * hl * hl))
+        bb = None
+        if bounds is not None and "q" in names:
+            if shared:
+                bb = tuple(
+                    np.broadcast_to(u[None, :, None], (q_n, r_n, b_n)).reshape(-1)
+                    for u in bounds
+                )
+            else:
+                bb = tuple(np.tile(u, q_n * m) for u in bounds)
+        self.q_n, self.r_n, self.b_n, self.shared = q_n, r_n, b_n, shared
+        self.ends, self.bb, self.xs, self.n_w = ends, bb, xs, n_w
+
+    def positions(self, q_min: _Arr, q_max: _Arr) -> tuple[_Arr, _Arr]:
+        """Per ``(R, B)`` entry (flat) the range over all pieces, from the quintics' ``q_min``,
+        ``q_max`` (flat per piece) and the end cubics (monotone: their knot values)."""
+        n_p, rb = self.n_w - 1, self.r_n * self.b_n
+        xf = self.xs.reshape(self.n_w, rb)
+        lo_c = np.minimum(np.minimum(xf[0], xf[1]), np.minimum(xf[n_p - 1], xf[n_p]))
+        hi_c = np.maximum(np.maximum(xf[0], xf[1]), np.maximum(xf[n_p - 1], xf[n_p]))
+        return (
+            np.minimum(q_min.reshape(self.q_n, rb).min(axis=0), lo_c),
+            np.maximum(q_max.reshape(self.q_n, rb).max(axis=0), hi_c),
+        )
+
+
 def _family_peaks(
     x: _Arr, d: _Arr, names: frozenset[str], bounds: tuple[_Arr, _Arr] | None
 ) -> Peaks:
@@ -637,79 +725,141 @@ def _family_peaks(
     :func:`planner.trajectory.peaks._quintic_pruned`, which skips the velocity and
     acceleration roots where a piece's bound cannot reach the peak of its (candidate, joint).
     """
-    n, n_w = x.shape
-    n_p = n_w - 1
+    n = x.shape[0]
     m = d.shape[0]
-    shared = d.shape[1] == 1
-    if shared:  # right-hand sides = joints, matrices = candidates
-        xs = np.ascontiguousarray(x.T)[:, :, None]  # (N, n, 1)
-        ds = np.ascontiguousarray(d[:, 0, :].T)[:, None, :]  # (P, 1, m)
-    else:  # one matrix per (candidate, joint), flat index i n + j
-        xs = np.tile(x.T, (1, m))[:, None, :]  # (N, 1, m n)
-        ds = np.ascontiguousarray(d.reshape(m * n, n_p).T)[:, None, :]  # (P, 1, m n)
-    r_n, b_n = xs.shape[1], ds.shape[2]
-    xs = np.broadcast_to(xs, (n_w, r_n, b_n))
-    dx = xs[1:] - xs[:-1]  # (P, R, B)
-    v, a = _end_states(xs, ds, dx)  # (P - 1, R, B)
-    q_n = n_p - 2
-    h = ds[1 : n_p - 1]  # (Q, 1, B)
-    # normalised coefficients b_k = c_k h^k of the quintics 1 .. P-2 (knot p to knot p + 1),
-    # with the arithmetic of coefficients() + piece_peaks() (the same bits as the per-piece
-    # path: the reduced and per-piece peaks then agree to the pruning's rounding)
-    c3, c4, c5 = _hermite(xs[1 : n_p - 1], v[:-1], a[:-1], xs[2:n_p], v[1:], a[1:], h)
-    bq = np.empty((6, q_n, r_n, b_n))
-    bq[0] = xs[1 : n_p - 1]
-    hk = h
-    np.multiply(v[:-1], hk, out=bq[1])
-    hk = hk * h
-    np.multiply(0.5 * a[:-1], hk, out=bq[2])
-    for j, cj in ((3, c3), (4, c4), (5, c5)):
-        hk = hk * h
-        np.multiply(cj, hk, out=bq[j])
-    rb = r_n * b_n
-    b_flat = bq.reshape(6, q_n * rb)
-    h_flat = np.broadcast_to(h, (q_n, r_n, b_n)).reshape(-1)
-    # the end cubics, per (joint or 1, candidate): (R B,)
-    ad0 = np.abs(dx[0]).reshape(rb)
-    adl = np.abs(dx[n_p - 1]).reshape(rb)
-    h0 = np.broadcast_to(ds[0], (r_n, b_n)).reshape(rb)
-    hl = np.broadcast_to(ds[n_p - 1], (r_n, b_n)).reshape(rb)
-    ends: dict[str, _Arr] = {}
-    if "qd" in names:
-        ends["qd"] = np.maximum(3.0 * ad0 / h0, 3.0 * adl / hl)
-    if "qdd" in names:
-        ends["qdd"] = np.maximum(6.0 * ad0 / (h0 * h0), 6.0 * adl / (hl * hl))
-    if "qddd" in names:
-        ends["qddd"] = np.maximum(6.0 * ad0 / (h0 * h0 * h0), 6.0 * adl / (hl * hl * hl))
-    bb = None
-    if bounds is not None and "q" in names:
-        if shared:
-            bb = tuple(
-                np.broadcast_to(u[None, :, None], (q_n, r_n, b_n)).reshape(-1) for u in bounds
-            )
-        else:
-            bb = tuple(np.tile(u, q_n * m) for u in bounds)
+    st = _FamilySetup(x, d, names, bounds)
+    q_n, rb, ends = st.q_n, st.r_n * st.b_n, st.ends
 
     def lead_max(f: str, vals: _Arr) -> _Arr:
         best = vals.reshape(q_n, rb).max(axis=0)
         np.maximum(best, ends[f], out=best)
         return np.tile(best, q_n)
 
-    got = _quintic_pruned(b_flat, h_flat, names, bb, lead_max)
+    got = _quintic_pruned(st.b, st.h, names, st.bb, lead_max)
     fields: dict[str, _Arr | None] = dict.fromkeys(("q_min", "q_max", "qd", "qdd", "qddd"))
     for f in ("qd", "qdd", "qddd"):
         if f in names:
             fields[f] = np.maximum(got[f].reshape(q_n, rb).max(axis=0), ends[f])
     if "q" in names:
-        xf = xs.reshape(n_w, rb)
-        lo_c = np.minimum(np.minimum(xf[0], xf[1]), np.minimum(xf[n_p - 1], xf[n_p]))
-        hi_c = np.maximum(np.maximum(xf[0], xf[1]), np.maximum(xf[n_p - 1], xf[n_p]))
-        fields["q_min"] = np.minimum(got["q_min"].reshape(q_n, rb).min(axis=0), lo_c)
-        fields["q_max"] = np.maximum(got["q_max"].reshape(q_n, rb).max(axis=0), hi_c)
+        fields["q_min"], fields["q_max"] = st.positions(got["q_min"], got["q_max"])
     for f, val in fields.items():
         if val is not None:
-            fields[f] = val.reshape(n, m).T if shared else val.reshape(m, n)
+            fields[f] = val.reshape(n, m).T if st.shared else val.reshape(m, n)
     return Peaks(**fields)
+
+
+#: Order of the derivative each limited peak is (velocity 1, acceleration 2, jerk 3).
+_ORDER = {"qd": 1, "qdd": 2, "qddd": 3}
+
+
+def _root(r: _Arr, order: int) -> _Arr:
+    return r if order == 1 else (np.sqrt(r) if order == 2 else np.cbrt(r))
+
+
+def scale_factors(
+    waypoints: _Arr,
+    durations: _Arr,
+    limits: dict[str, _Arr],
+    pos_bounds: tuple[_Arr, _Arr] | None = None,
+) -> tuple[_Arr, Peaks | None]:
+    """The smallest uniform slow-down of each candidate that meets its derivative limits.
+
+    ``k_i = max over the limited f of (max_j peak_f[i, j] / limit_f[j])^(1/order_f)`` (velocity
+    order 1, acceleration 2, jerk 3), exactly as the per-limit
+    :meth:`planner.constraints.DerivativeLimit.min_scale` reduced over the limits, but computed
+    in one pass for ``N >= 5`` waypoints: the exact roots of a quintic piece are found only
+    where its upper bound (:func:`planner.trajectory.peaks._quintic_bounds`), scaled like its
+    limit, can exceed the candidate's best lower bound over ALL joints, pieces and limits (the
+    end cubics' and the jerk's closed forms, the pieces' values at 0, 1/2 and 1). A few pieces
+    per candidate then need roots where :func:`compute_peaks` needs some on every joint.
+
+    Parameters
+    ----------
+    waypoints: ``(N, n)`` (rad), ``N >= 5``.
+    durations: ``(m, N-1)`` shared by all joints (s), valid (not checked).
+    limits: ``{"qd" | "qdd" | "qddd": (n,) limit}`` (rad/s, rad/s^2, rad/s^3; ``inf`` for an
+        unlimited joint).
+    pos_bounds: ``(lower (n,), upper (n,))`` (rad): also return the positions' range (exact
+        where a quintic's hull leaves it, as :func:`compute_peaks` with ``pos_bounds``).
+
+    Returns
+    -------
+    ``(k (m,), peaks)``: ``peaks`` holds ``q_min``, ``q_max`` ``(m, n)`` when ``pos_bounds`` is
+    given (else None). ``k`` is NaN for a candidate whose peaks are NaN.
+    """
+    w = np.asarray(waypoints, dtype=float)
+    if w.shape[0] < 5:
+        raise InputError(f"scale_factors needs N >= 5 waypoints, got {w.shape[0]}")
+    x = w.T
+    n = x.shape[0]
+    d = np.asarray(durations, dtype=float)[:, None, :]
+    m = d.shape[0]
+    lim = {f: np.broadcast_to(np.asarray(v, dtype=float), (n,)) for f, v in limits.items()}
+    lim = {f: v for f, v in lim.items() if np.isfinite(v).any()}
+    names = frozenset(lim) | ({"q"} if pos_bounds is not None else frozenset())
+    bounds = None
+    if pos_bounds is not None:
+        bounds = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in pos_bounds)
+    st = _FamilySetup(x, d, names, bounds)
+    q_n = st.q_n
+    derivs = [(f, r) for f, r in (("qd", 1), ("qdd", 2)) if f in lim]
+    # the whole-interval bounds of every piece first; the halves' and then the exact roots
+    # only for the pieces they cannot settle
+    lower, upper, exact, hull = _quintic_bounds(st.b, st.h, names, derivs, whole=True)
+    pk = (q_n, n, m)
+    best: dict[str, _Arr] = {}  # per limit: (m,) largest known peak / limit
+
+    def reduce(f: str, per_piece: _Arr) -> _Arr:
+        r = (per_piece.reshape(pk) / lim[f][None, :, None]).max(axis=(0, 1))
+        e = (st.ends[f].reshape(n, m) / lim[f][:, None]).max(axis=0)
+        return np.maximum(r, e)
+
+    if "qddd" in lim:
+        best["qddd"] = reduce("qddd", exact["qddd"])
+    hr = {"qd": st.h, "qdd": st.h * st.h}
+    vals = {}
+    for f, _ in derivs:
+        vals[f] = lower[f] / hr[f]
+        best[f] = reduce(f, vals[f])
+
+    def k_now() -> _Arr:
+        k = np.zeros(m)
+        for f, r in best.items():
+            k = np.maximum(k, _root(r, _ORDER[f]))
+        return k
+
+    for f, r in derivs:
+        # a piece can hold the candidate's factor only if its peak / h^r / limit >= k^r
+        k = k_now()
+        thr = hr[f].reshape(pk) * lim[f][None, :, None]
+        thr *= k**r
+        thr = thr.reshape(-1)
+        thr *= 1.0 - _PRUNE_MARGIN
+        idx = np.flatnonzero(upper[f] > thr)
+        if idx.size:
+            idx = idx[_halves_upper(np.take(st.b, idx, axis=1), r) > thr[idx]]
+        if idx.size:
+            vals[f][idx] = _quintic_exact(st.b, st.h, r, idx)
+            best[f] = reduce(f, vals[f])
+    k = k_now() if best else np.zeros(m)
+    peaks = None
+    if hull is not None:
+        q_min, q_max = hull
+        lo_b, up_b = st.bb
+        sel = np.flatnonzero((q_min < lo_b) | (q_max > up_b))
+        if sel.size:
+            h_lo, h_hi = _halves_hull(np.take(st.b, sel, axis=1))
+            q_min[sel], q_max[sel] = h_lo, h_hi
+            sel = sel[(h_lo < lo_b[sel]) | (h_hi > up_b[sel])]
+        if sel.size:
+            bs = np.take(st.b, sel, axis=1)
+            extra = _cubic_candidates(
+                20.0 * bs[5], 12.0 * bs[4], 6.0 * bs[3], 2.0 * bs[2], newton=False
+            )
+            q_min[sel], q_max[sel] = _range_bracketed(list(bs), extra)
+        lo, hi = st.positions(q_min, q_max)
+        peaks = Peaks(lo.reshape(n, m).T, hi.reshape(n, m).T, None, None, None)
+    return k, peaks
 
 
 _FACT = np.array([math.factorial(k) for k in range(6)], dtype=float)
