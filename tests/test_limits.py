@@ -11,7 +11,7 @@ from scipy.optimize import minimize_scalar
 from planner.constraints.limits import JointLimits, check_feasibility
 from planner.errors import InputError
 from planner.trajectory.peaks import _cubic_candidates
-from planner.trajectory.piecewise import compute_peaks
+from planner.trajectory.piecewise import compute_peaks, sample_pieces
 from planner.trajectory.poly353 import Trajectory353
 
 NAMES = ("q", "qd", "qdd", "qddd")
@@ -203,3 +203,24 @@ def test_position_excess_in_a_mixed_batch_is_exact():
     exact = np.maximum(np.maximum(lim.lower - pk.q_min, pk.q_max - lim.upper), 0.0)
     np.testing.assert_allclose(rep.excess_position, exact, rtol=1e-12, atol=1e-12)
     assert 0 < rep.feasible.sum() < len(t)
+
+
+def test_report_peaks_are_computed_when_read_and_agree_with_dense_sampling():
+    # a velocity limit alone: the check computes velocity peaks alone; the report still gives
+    # every peak when asked, equal to a dense sampling of the closed-form trajectory
+    rng = np.random.default_rng(11)
+    w = np.array([[0.0, 0.3], [0.6, -0.2], [1.4, 0.5], [1.0, 0.1]])
+    d = rng.uniform(0.3, 3.0, (20, 3))
+    rep = check_feasibility(w, d, JointLimits(velocity=[1.2, 0.9]))
+    assert rep.peaks._batch._which == frozenset({"qd"})
+    assert rep.peaks.q_min is None and rep.peaks.q_max is None
+    for i in (0, 7, 19):
+        s = sample_pieces(w, d[i], 20001)  # every piece, both ends included
+        for name, got in (("qd", rep.peaks.qd), ("qdd", rep.peaks.qdd), ("qddd", rep.peaks.qddd)):
+            dense = np.abs(getattr(s, name)[0]).max(axis=(0, 1))
+            assert (got[i] >= dense - 1e-9).all() and (got[i] <= dense * (1 + 1e-6) + 1e-9).all()
+    assert rep.peaks._batch._which == frozenset({"qd", "qdd", "qddd"})
+    one = rep.peaks.squeeze_batch()
+    assert one.qd.shape == (2,) and one.q_min is None
+    ranged = check_feasibility(w, d, JointLimits(lower=[-2, -2], upper=[2, 2], velocity=1.0))
+    assert ranged.peaks.q_min.shape == (20, 2) and (ranged.peaks.q_min <= 0.0).all()

@@ -35,6 +35,7 @@ __all__ = [
     "DerivativeLimit",
     "FeasibilityReport",
     "PeaksBatch",
+    "ReportPeaks",
     "as_joint_array",
 ]
 
@@ -89,6 +90,56 @@ class BindingLabels(Sequence):
         return f"BindingLabels({len(self)} candidates)"
 
 
+class ReportPeaks:
+    """The exact peaks of a report's batch, each field computed when first read: a check of a
+    velocity limit alone computes velocity peaks alone, while ``report.peaks.qdd`` still
+    answers (one more pass, cached by the batch). Fields as
+    :class:`planner.trajectory.peaks.Peaks` (``(m, n)``); ``q_min``/``q_max`` None unless a
+    joint range is checked."""
+
+    def __init__(self, batch: Any, pos_bounds: Any) -> None:
+        self._batch, self._pos = batch, pos_bounds
+
+    def _get(self, name: str) -> Any:
+        return getattr(self._batch.peaks(frozenset({name}), self._pos), name)
+
+    @property
+    def q_min(self) -> _Arr | None:
+        """``(m, n)`` rad (None unless a joint range is checked)."""
+        return None if self._pos is None else self._batch.peaks(frozenset({"q"}), self._pos).q_min
+
+    @property
+    def q_max(self) -> _Arr | None:
+        """``(m, n)`` rad (None unless a joint range is checked)."""
+        return None if self._pos is None else self._batch.peaks(frozenset({"q"}), self._pos).q_max
+
+    @property
+    def qd(self) -> _Arr:
+        """``(m, n)`` rad/s."""
+        return self._get("qd")
+
+    @property
+    def qdd(self) -> _Arr:
+        """``(m, n)`` rad/s^2."""
+        return self._get("qdd")
+
+    @property
+    def qddd(self) -> _Arr:
+        """``(m, n)`` rad/s^3."""
+        return self._get("qddd")
+
+    def squeeze_batch(self) -> Any:
+        """The peaks of a batch of one as a :class:`planner.trajectory.peaks.Peaks` of ``(n,)``
+        arrays."""
+        from planner.trajectory.peaks import Peaks
+
+        f = lambda a: None if a is None else a[0]  # noqa: E731
+        return Peaks(f(self.q_min), f(self.q_max), f(self.qd), f(self.qdd), f(self.qddd))
+
+    def __repr__(self) -> str:
+        return f"ReportPeaks({self._batch.m} candidates)"
+
+
 @dataclass(frozen=True, eq=False)
 class FeasibilityReport:
     """Every constraint checked on ``m`` candidates, per joint.
@@ -96,8 +147,9 @@ class FeasibilityReport:
     ``feasible`` ``(m,)`` (all constraints, and the box when the problem checks it),
     ``violation`` ``(m,)`` summed relative violation, ``excess`` kind -> ``(m, n)`` absolute
     excess, ``ratio`` kind -> ``(m, n)`` peak / limit, ``peaks`` the exact peaks ``(m, n)`` (a
-    :class:`planner.trajectory.peaks.Peaks`; ``q_min``/``q_max`` only when a joint range is
-    checked, else None), ``binding`` per candidate the joint limits at (or
+    :class:`ReportPeaks`: the fields of a :class:`planner.trajectory.peaks.Peaks`, computed
+    when read; ``q_min``/``q_max`` only when a joint range is checked, else None), ``binding``
+    per candidate the joint limits at (or
     beyond) their limit, worst first. ``excess_position``, ``excess_velocity``,
     ``excess_acceleration``, ``excess_jerk`` are ``(m, n)`` (zeros where not limited).
     """
@@ -384,7 +436,6 @@ class ConstraintSet:
         """Every member checked on ``batch`` (``extra_violation`` ``(m,)``, e.g. the box, is
         added to the violation and to ``feasible``)."""
         v = self.violation(batch) + extra_violation
-        which = {"qd", "qdd", "qddd"} | ({"q"} if self.pos_bounds is not None else set())
         ratios = [np.asarray(c.ratio(batch)) for c in self.members]
         # only rows with some ratio at (or beyond) 1 - tol name a binding limit: the labels are
         # built (a Python loop) for those rows alone
@@ -396,9 +447,9 @@ class ConstraintSet:
             violation=v,
             excess={c.kind: c.excess(batch) for c in self.members},
             ratio={c.kind: r for c, r in zip(self.members, ratios, strict=True)},
-            # the position extrema only where a joint range is checked (exact roots of every
-            # piece otherwise: the most expensive of the four, for nothing)
-            peaks=batch.peaks(frozenset(which), self.pos_bounds),
+            # computed when read: the members' peaks are there already, the others (and the
+            # position extrema only where a joint range is checked) cost nothing unless asked
+            peaks=ReportPeaks(batch, self.pos_bounds),
             binding=BindingLabels(self, batch, near),
         )
 

@@ -14,12 +14,13 @@ Eq. 9 of the paper writes the position limit as ``|theta| <= S``; it is read as 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from planner.constraints.acceleration import AccelerationLimit
-from planner.constraints.base import Constraint, ConstraintSet, FeasibilityReport, PeaksBatch
+from planner.constraints.base import Constraint, ConstraintSet, FeasibilityReport
 from planner.constraints.jerk import JerkLimit
 from planner.constraints.position import PositionLimit
 from planner.constraints.velocity import VelocityLimit
@@ -191,7 +192,7 @@ def check_feasibility(
     limits: :class:`JointLimits` of the ``n`` joints.
     validate: check the inputs (set False on a hot path whose inputs are known to be good).
     """
-    from planner.trajectory.piecewise import compute_peaks
+    from planner.trajectory.piecewise import validate_durations, validate_waypoints
 
     w = np.asarray(waypoints, dtype=float)
     w = w[:, None] if w.ndim == 1 else w
@@ -199,6 +200,38 @@ def check_feasibility(
     if limits.n != n:
         raise InputError(f"limits are for {limits.n} joints but waypoints have {n} joints")
     cs = ConstraintSet(limits.constraints())
-    which = ("q", "qd", "qdd", "qddd") if cs.pos_bounds is not None else ("qd", "qdd", "qddd")
-    pk = compute_peaks(w, durations, which=which, validate=validate, pos_bounds=cs.pos_bounds)
-    return cs.report(PeaksBatch(pk))
+    d = durations
+    if validate:  # once, up front: the batch below computes peaks on demand without checks
+        d = validate_durations(durations, w.shape[0] - 1)
+        w = validate_waypoints(w)
+    return cs.report(_CheckBatch(w, np.asarray(d, dtype=float), cs.pos_bounds))
+
+
+class _CheckBatch:
+    """The batch :func:`check_feasibility` reports on: exact peaks of ``(m, N-1)`` shared or
+    ``(m, n, N-1)`` per-joint durations, computed for the quantities asked for (the limited
+    ones first; the others only if the report's peaks are read), cached."""
+
+    def __init__(self, waypoints: _Arr, durations: _Arr, pos_bounds: Any) -> None:
+        from planner.trajectory.piecewise import compute_peaks
+
+        self._compute = compute_peaks
+        self.waypoints, self.durations, self._pos = waypoints, durations, pos_bounds
+        self.n = int(waypoints.shape[1])
+        self.m = 1 if durations.ndim == 1 else int(durations.shape[0])
+        self._peaks: Peaks | None = None
+        self._which: frozenset[str] = frozenset()
+
+    def peaks(self, which: frozenset[str], pos_bounds: Any = None) -> Peaks:
+        if self._peaks is not None and which <= self._which:
+            return self._peaks
+        want = frozenset(which) | self._which
+        self._peaks = self._compute(
+            self.waypoints,
+            self.durations,
+            which=tuple(sorted(want)),
+            validate=False,
+            pos_bounds=self._pos,
+        )
+        self._which = want
+        return self._peaks

@@ -177,7 +177,7 @@ _OFF3 = np.array([0.0, _TWO_PI_3, -_TWO_PI_3])
 
 def _near_quadratic_scalar(a: float, b: float, c: float, d: float) -> list[float]:
     """Scalar version of :func:`_near_quadratic` (plain floats, for a handful of entries)."""
-    if not all(math.isfinite(v) for v in (a, b, c, d)):
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c) and math.isfinite(d)):
         return [0.0, 0.0, 0.0]
     if abs(b) <= 1e-14 * (abs(c) + abs(d)):
         roots = [-d / c if c != 0 else 0.0]
@@ -207,14 +207,16 @@ def _near_quadratic_scalar(a: float, b: float, c: float, d: float) -> list[float
 def _near_quadratic(a: _Arr, b: _Arr, c: _Arr, d: _Arr) -> _Arr:
     """Roots in ``[0, 1]`` of a cubic whose leading coefficient is small: ``(3, k)``.
 
-    A few entries (the usual case) go through ``numpy.roots`` one by one (cheaper than the
-    vectorised path's fixed overhead); more take the quadratic's roots + Newton steps.
+    A few entries (the usual case) go one by one through :func:`_near_quadratic_scalar` in
+    plain floats (cheaper than the vectorised path's ~100 numpy calls up to ~16 entries);
+    more take the vectorised quadratic's roots + Newton steps.
     """
-    if a.size <= 8:
-        out = np.zeros((3, a.size))
-        for i in range(a.size):
-            out[:, i] = _near_quadratic_scalar(float(a[i]), float(b[i]), float(c[i]), float(d[i]))
-        return out
+    if a.size <= 16:
+        rows = [
+            _near_quadratic_scalar(*v)
+            for v in zip(a.tolist(), b.tolist(), c.tolist(), d.tolist(), strict=True)
+        ]
+        return np.array(rows, dtype=float).T.reshape(3, a.size)
     quad = _quadratic_candidates(b, c, d)
     s = np.stack([quad[0], quad[1], quad[0]])
     for _ in range(6):
