@@ -1,7 +1,7 @@
 """The one-pass slow-down factor of the N-waypoint family (``scale_factors``, the scaled
 objective's hot path) against independent numbers.
 
-* Equals (to rounding, 1e-14 relative) the per-limit reduction
+* Equals (to rounding, 1e-12 relative: Bernstein vs Hermite arithmetic) the per-limit reduction
   ``max_f (max_j peak_f / limit_f)^(1/order)`` of the exact peaks :func:`compute_peaks` gives
   (a second path: its own pruning per joint), for random N = 5..14, joint counts, unlimited
   joints and NaN candidates.
@@ -60,7 +60,7 @@ def test_factor_equals_the_per_limit_reduction_of_exact_peaks(n_w):
             sub = {f: lim[f] for f in keys}
             k, peaks = pw.scale_factors(w, d, sub)
             assert peaks is None
-            np.testing.assert_allclose(k, _per_limit(w, d, sub), rtol=1e-14, atol=0)
+            np.testing.assert_allclose(k, _per_limit(w, d, sub), rtol=1e-12, atol=0)
 
 
 def test_unlimited_joints_and_nan_candidates():
@@ -73,7 +73,7 @@ def test_unlimited_joints_and_nan_candidates():
     k, _ = pw.scale_factors(w, d, lim)
     assert np.isnan(k[7]) and np.isfinite(np.delete(k, 7)).all()
     ref = _per_limit(w, np.delete(d, 7, axis=0), {"qd": lim["qd"], "qddd": lim["qddd"]})
-    np.testing.assert_allclose(np.delete(k, 7), ref, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(np.delete(k, 7), ref, rtol=1e-12, atol=0)
 
 
 def test_scaled_timing_meets_the_limits_under_a_dense_sampler():
@@ -156,6 +156,6 @@ def test_constraint_set_fused_and_per_limit_paths_agree():
     fixed = cs.fixed_violation(fused)
     full = pw.compute_peaks(w, d, ("q", "qd", "qdd", "qddd"), validate=False)
     plain = PeaksBatch(full)  # no max_scale: the per-limit path
-    np.testing.assert_allclose(k, cs.min_scale(plain), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(k, cs.min_scale(plain), rtol=1e-12, atol=0)
     np.testing.assert_allclose(fixed, cs.fixed_violation(plain), rtol=1e-12, atol=1e-15)
     assert (fixed > 0).any() and (fixed == 0).any()

@@ -197,6 +197,19 @@ def polish_timing(problem, durations: ArrayLike, max_iter: int = 20) -> tuple[_A
         S = slack_rows(D)
         return ((S[1:] - S[0]) / h[:, None]).T
 
+    iterates: list[_Arr] = []
+
+    def settled(xk: _Arr) -> None:
+        # near the optimum the finite-difference Jacobians leave SLSQP jittering at ~1e-13 s,
+        # short of ftol, until maxiter: stop once two steps in a row change the total by less
+        # than 1e-12 relative
+        iterates.append(np.array(xk, dtype=float))
+        if len(iterates) >= 3:
+            f = [float(np.sum(v)) for v in iterates[-3:]]
+            tol = 1e-12 * max(1.0, abs(f[-1]))
+            if abs(f[2] - f[1]) <= tol and abs(f[1] - f[0]) <= tol:
+                raise StopIteration
+
     try:
         with np.errstate(all="ignore"):
             res = sp_minimize(
@@ -207,9 +220,13 @@ def polish_timing(problem, durations: ArrayLike, max_iter: int = 20) -> tuple[_A
                 bounds=list(zip(lb, ub, strict=True)),
                 constraints=[{"type": "ineq", "fun": slacks, "jac": jac}],
                 options={"ftol": 1e-13, "maxiter": max_iter},
+                callback=settled,
             )
         nfev += int(getattr(res, "nfev", 0)) + int(getattr(res, "njev", 0)) * (x.size + 1)
         xs = np.clip(np.asarray(res.x, dtype=float), lb, ub)
+    except StopIteration:  # scipy < 1.11 lets the callback's StopIteration through
+        nfev += len(iterates) * (x.size + 2)
+        xs = np.clip(iterates[-1], lb, ub)
     except (ValueError, ArithmeticError):  # pragma: no cover - SLSQP numerical failure
         return _robust(problem, x), nfev
     if not np.all(np.isfinite(xs)) or xs.sum() >= x.sum():

@@ -50,9 +50,9 @@ from planner.trajectory.peaks import (
     _cubic_candidates,
     _halves_hull,
     _halves_upper,
-    _quintic_bounds,
-    _quintic_exact,
     _quintic_pruned,
+    _quintic_qd_exact,
+    _quintic_qdd_exact,
     _range_bracketed,
     check_which,
     peaks_353,
@@ -638,10 +638,15 @@ class _FamilySetup:
     (``R`` = joints and ``B`` = candidates for shared durations; ``R = 1``, ``B`` = candidate
     x joint for per-joint ones), the end cubics' closed-form peaks and the position bounds."""
 
-    __slots__ = ("b", "h", "q_n", "r_n", "b_n", "shared", "ends", "bb", "xs", "n_w")
+    __slots__ = ("b", "h", "q_n", "r_n", "b_n", "shared", "ends", "bb", "xs", "n_w", "knots")
 
     def __init__(
-        self, x: _Arr, d: _Arr, names: frozenset[str], bounds: tuple[_Arr, _Arr] | None
+        self,
+        x: _Arr,
+        d: _Arr,
+        names: frozenset[str],
+        bounds: tuple[_Arr, _Arr] | None,
+        power: bool = True,
     ) -> None:
         n, n_w = x.shape
         n_p = n_w - 1
@@ -659,22 +664,41 @@ class _FamilySetup:
         v, a = _end_states(xs, ds, dx)  # (P - 1, R, B)
         q_n = n_p - 2
         h = ds[1 : n_p - 1]  # (Q, 1, B)
-        # normalised coefficients b_k = c_k h^k of the quintics 1 .. P-2 (knot p to knot
-        # p + 1), with the arithmetic of coefficients() + piece_peaks() (the same bits as the
-        # per-piece path: the reduced and per-piece peaks then agree to the pruning's rounding)
-        c3, c4, c5 = _hermite(xs[1 : n_p - 1], v[:-1], a[:-1], xs[2:n_p], v[1:], a[1:], h)
-        bq = np.empty((6, q_n, r_n, b_n))
-        bq[0] = xs[1 : n_p - 1]
-        hk = h
-        np.multiply(v[:-1], hk, out=bq[1])
-        hk = hk * h
-        np.multiply(0.5 * a[:-1], hk, out=bq[2])
-        for j, cj in ((3, c3), (4, c4), (5, c5)):
-            hk = hk * h
-            np.multiply(cj, hk, out=bq[j])
         rb = r_n * b_n
-        self.b = bq.reshape(6, q_n * rb)
         self.h = np.broadcast_to(h, (q_n, r_n, b_n)).reshape(-1)
+        self.b: _Arr | None = None
+        self.knots: tuple[_Arr, ...] = ()
+        if power:
+            # normalised coefficients b_k = c_k h^k of the quintics 1 .. P-2 (knot p to knot
+            # p + 1), with the arithmetic of coefficients() + piece_peaks() (the same bits as
+            # the per-piece path: the reduced and per-piece peaks then agree to the pruning's
+            # rounding)
+            c3, c4, c5 = _hermite(xs[1 : n_p - 1], v[:-1], a[:-1], xs[2:n_p], v[1:], a[1:], h)
+            bq = np.empty((6, q_n, r_n, b_n))
+            bq[0] = xs[1 : n_p - 1]
+            hk = h
+            np.multiply(v[:-1], hk, out=bq[1])
+            hk = hk * h
+            np.multiply(0.5 * a[:-1], hk, out=bq[2])
+            for j, cj in ((3, c3), (4, c4), (5, c5)):
+                hk = hk * h
+                np.multiply(cj, hk, out=bq[j])
+            self.b = bq.reshape(6, q_n * rb)
+        else:
+            # the knot states in normalised time, flat per piece: positions, h v, h^2 a at
+            # both ends (what the Bernstein form and the Hermite coefficients are built from)
+            h2 = h * h
+            self.knots = tuple(
+                np.ascontiguousarray(np.broadcast_to(u, (q_n, r_n, b_n))).reshape(-1)
+                for u in (
+                    xs[1 : n_p - 1],
+                    xs[2:n_p],
+                    v[:-1] * h,
+                    v[1:] * h,
+                    a[:-1] * h2,
+                    a[1:] * h2,
+                )
+            )
         # the end cubics, per (joint or 1, candidate): (R B,)
         ad0 = np.abs(dx[0]).reshape(rb)
         adl = np.abs(dx[n_p - 1]).reshape(rb)
@@ -698,6 +722,22 @@ class _FamilySetup:
                 bb = tuple(np.tile(u, q_n * m) for u in bounds)
         self.q_n, self.r_n, self.b_n, self.shared = q_n, r_n, b_n, shared
         self.ends, self.bb, self.xs, self.n_w = ends, bb, xs, n_w
+
+    def power(self, idx: NDArray[np.intp]) -> _Arr:
+        """``(6, k)`` normalised power coefficients of the pieces ``idx`` (flat) from the knot
+        states (``power=False``): the quintic Hermite form in normalised time."""
+        p0, p1, v0, v1, a0, a1 = (np.take(u, idx) for u in self.knots)
+        dd = p1 - p0
+        return np.stack(
+            [
+                p0,
+                v0,
+                0.5 * a0,
+                10.0 * dd - (6.0 * v0 + 4.0 * v1) - (1.5 * a0 - 0.5 * a1),
+                -15.0 * dd + (8.0 * v0 + 7.0 * v1) + (1.5 * a0 - a1),
+                6.0 * dd - 3.0 * (v0 + v1) - 0.5 * (a0 - a1),
+            ]
+        )
 
     def positions(self, q_min: _Arr, q_max: _Arr) -> tuple[_Arr, _Arr]:
         """Per ``(R, B)`` entry (flat) the range over all pieces, from the quintics' ``q_min``,
@@ -800,12 +840,12 @@ def scale_factors(
     bounds = None
     if pos_bounds is not None:
         bounds = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in pos_bounds)
-    st = _FamilySetup(x, d, names, bounds)
+    st = _FamilySetup(x, d, names, bounds, power=False)
     q_n = st.q_n
     derivs = [(f, r) for f, r in (("qd", 1), ("qdd", 2)) if f in lim]
-    # the whole-interval bounds of every piece first; the halves' and then the exact roots
-    # only for the pieces they cannot settle
-    lower, upper, exact, hull = _quintic_bounds(st.b, st.h, names, derivs, whole=True)
+    # whole-interval bounds of every piece first (straight from the knot states); the halves'
+    # bounds and then the exact roots only for the pieces they cannot settle
+    lower, upper, jerk, hull = _bernstein_bounds(st.knots, st.h, names)
     pk = (q_n, n, m)
     best: dict[str, _Arr] = {}  # per limit: (m,) largest known peak / limit
 
@@ -814,8 +854,8 @@ def scale_factors(
         e = (st.ends[f].reshape(n, m) / lim[f][:, None]).max(axis=0)
         return np.maximum(r, e)
 
-    if "qddd" in lim:
-        best["qddd"] = reduce("qddd", exact["qddd"])
+    if jerk is not None:
+        best["qddd"] = reduce("qddd", jerk)
     hr = {"qd": st.h, "qdd": st.h * st.h}
     vals = {}
     for f, _ in derivs:
@@ -837,9 +877,12 @@ def scale_factors(
         thr *= 1.0 - _PRUNE_MARGIN
         idx = np.flatnonzero(upper[f] > thr)
         if idx.size:
-            idx = idx[_halves_upper(np.take(st.b, idx, axis=1), r) > thr[idx]]
+            b = st.power(idx)
+            keep = _halves_upper(b, r) > thr[idx]
+            idx, b = idx[keep], b[:, keep]
         if idx.size:
-            vals[f][idx] = _quintic_exact(st.b, st.h, r, idx)
+            exact = _quintic_qd_exact if r == 1 else _quintic_qdd_exact
+            vals[f][idx] = exact(b, st.h[idx])
             best[f] = reduce(f, vals[f])
     k = k_now() if best else np.zeros(m)
     peaks = None
@@ -848,18 +891,81 @@ def scale_factors(
         lo_b, up_b = st.bb
         sel = np.flatnonzero((q_min < lo_b) | (q_max > up_b))
         if sel.size:
-            h_lo, h_hi = _halves_hull(np.take(st.b, sel, axis=1))
+            b = st.power(sel)
+            h_lo, h_hi = _halves_hull(b)
             q_min[sel], q_max[sel] = h_lo, h_hi
-            sel = sel[(h_lo < lo_b[sel]) | (h_hi > up_b[sel])]
+            keep = (h_lo < lo_b[sel]) | (h_hi > up_b[sel])
+            sel, b = sel[keep], b[:, keep]
         if sel.size:
-            bs = np.take(st.b, sel, axis=1)
             extra = _cubic_candidates(
-                20.0 * bs[5], 12.0 * bs[4], 6.0 * bs[3], 2.0 * bs[2], newton=False
+                20.0 * b[5], 12.0 * b[4], 6.0 * b[3], 2.0 * b[2], newton=False
             )
-            q_min[sel], q_max[sel] = _range_bracketed(list(bs), extra)
+            q_min[sel], q_max[sel] = _range_bracketed(list(b), extra)
         lo, hi = st.positions(q_min, q_max)
         peaks = Peaks(lo.reshape(n, m).T, hi.reshape(n, m).T, None, None, None)
     return k, peaks
+
+
+def _bernstein_bounds(
+    knots: tuple[_Arr, ...], h: _Arr, names: frozenset[str]
+) -> tuple[dict[str, _Arr], dict[str, _Arr], _Arr | None, tuple[_Arr, _Arr] | None]:
+    """Whole-interval bounds of quintic pieces straight from their knot states (no power
+    coefficients, no matrix product).
+
+    ``knots`` = ``(p0, p1, h v0, h v1, h^2 a0, h^2 a1)`` flat ``(L,)`` (normalised time), ``h``
+    ``(L,)`` (s). The Bernstein coefficients of ``p`` on ``[0, 1]`` are ``p0, p0 + V0/5,
+    p0 + 2 V0/5 + A0/20, p1 - 2 V1/5 + A1/20, p1 - V1/5, p1`` (``V = h v``, ``A = h^2 a``); those
+    of the derivatives are their scaled differences. Returns ``(lower, upper, jerk, hull)``:
+    for ``"qd"`` / ``"qdd"`` in ``names`` a lower bound of ``max |p^(r)|`` (the absolute values
+    at 0, 1/2 and 1) and an upper bound (the largest absolute Bernstein coefficient) in
+    normalised units; ``jerk`` the exact peak of the third derivative (rad/s^3, the closed form
+    of a quadratic) when ``"qddd"`` is in ``names``; ``hull`` the range of the Bernstein
+    coefficients of ``p`` when ``"q"`` is in ``names``.
+    """
+    p0, p1, v0, v1, a0, a1 = knots
+    lower: dict[str, _Arr] = {}
+    upper: dict[str, _Arr] = {}
+    # Bernstein coefficients of p' (degree 4): v0, d1, d2, d3, v1
+    d1 = v0 + 0.25 * a0
+    d3 = v1 - 0.25 * a1
+    d2 = 5.0 * (p1 - p0) - 2.0 * (v0 + v1) + 0.25 * (a1 - a0)
+    if "qd" in names:
+        ad0, ad4 = np.abs(v0), np.abs(v1)
+        up = np.maximum(np.maximum(ad0, ad4), np.maximum(np.abs(d1), np.abs(d3)))
+        upper["qd"] = np.maximum(up, np.abs(d2))
+        mid = (v0 + v1 + 4.0 * (d1 + d3) + 6.0 * d2) * (1.0 / 16.0)
+        lower["qd"] = np.maximum(np.maximum(ad0, ad4), np.abs(mid))
+    # of p'' (degree 3): a0, e1, e2, a1
+    e1 = 4.0 * (d2 - d1)
+    e2 = 4.0 * (d3 - d2)
+    if "qdd" in names:
+        ae0, ae3 = np.abs(a0), np.abs(a1)
+        upper["qdd"] = np.maximum(np.maximum(ae0, ae3), np.maximum(np.abs(e1), np.abs(e2)))
+        mid = (a0 + a1 + 3.0 * (e1 + e2)) * 0.125
+        lower["qdd"] = np.maximum(np.maximum(ae0, ae3), np.abs(mid))
+    jerk = None
+    if "qddd" in names:
+        # third derivative (degree 2) = g0 (1-s)^2 + 2 g1 s (1-s) + g2 s^2 = g0 + j1 s + j2 s^2
+        g0 = 3.0 * (e1 - a0)
+        g1 = 3.0 * (e2 - e1)
+        g2 = 3.0 * (a1 - e2)
+        j1 = 2.0 * (g1 - g0)
+        j2 = (g0 + g2) - 2.0 * g1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sv = np.fmin(np.fmax(-0.5 * j1 / j2, 0.0), 1.0)
+        jv = np.maximum(np.maximum(np.abs(g0), np.abs(g2)), np.abs(g0 + (j1 + j2 * sv) * sv))
+        jerk = jv / (h * h * h)
+    hull = None
+    if "q" in names:
+        b1 = p0 + 0.2 * v0
+        b2 = b1 + (0.2 * v0 + 0.05 * a0)
+        b4 = p1 - 0.2 * v1
+        b3 = b4 - (0.2 * v1 - 0.05 * a1)
+        hull = (
+            np.minimum(np.minimum(np.minimum(p0, p1), np.minimum(b1, b4)), np.minimum(b2, b3)),
+            np.maximum(np.maximum(np.maximum(p0, p1), np.maximum(b1, b4)), np.maximum(b2, b3)),
+        )
+    return lower, upper, jerk, hull
 
 
 _FACT = np.array([math.factorial(k) for k in range(6)], dtype=float)
