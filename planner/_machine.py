@@ -1,9 +1,30 @@
-"""What machine a benchmark ran on (for the benchmark scripts' reports)."""
+"""What machine a benchmark ran on (for the benchmark scripts' reports), and the BLAS
+thread setting the planner runs with."""
 
 from __future__ import annotations
 
 import os
 import platform
+from typing import Any
+
+#: BLAS / OpenMP threads the planning pipeline runs with (:func:`one_blas_thread`).
+PLAN_THREADS = 1
+
+
+def one_blas_thread() -> Any:
+    """A context manager limiting BLAS / OpenMP to :data:`PLAN_THREADS` thread (threadpoolctl).
+
+    The planner's linear algebra is small and called thousands of times (an objective call
+    multiplies ``(10, 6)`` by ``(6, k)`` matrices and solves band systems of order ~1,400):
+    a multi-threaded OpenBLAS only adds synchronisation there. Measured on the 2-core machine,
+    TFHO + polish of the 10-waypoint bench case took 1.12 s of CPU with OpenBLAS's default
+    threads and 0.90 s with one. A multi-threaded BLAS also sums in another order, so one
+    thread everywhere keeps a local plan bit-identical to the same task in a batch worker
+    (:mod:`planner.parallel` runs every item with one thread too).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=PLAN_THREADS)
 
 
 def nproc() -> int:

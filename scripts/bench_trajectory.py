@@ -48,7 +48,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from planner._io import robots_dir, write_text_atomic
-from planner._machine import cpu_model, nproc
+from planner._machine import cpu_model, nproc, one_blas_thread
 from planner.constraints.limits import JointLimits, check_feasibility
 from planner.objectives.time_penalty import VIOLATION_CAP as _VIOLATION_CAP
 from planner.timing import (
@@ -350,12 +350,14 @@ def run_plans(sizes=(4, 10, 20, 50)) -> list[tuple[str, str, str, str]]:
             d = p.decode(res.x)
             return polish_timing(p, d)[0]
 
-        t0, c0 = time.perf_counter(), time.process_time()
-        d = plan()
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        t0, c0 = time.perf_counter(), time.process_time()
-        ref = reference_optimum(p)
-        rwall, rcpu = time.perf_counter() - t0, time.process_time() - c0
+        # as planner plan runs it (plan_case): one BLAS thread
+        with one_blas_thread():
+            t0, c0 = time.perf_counter(), time.process_time()
+            d = plan()
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            t0, c0 = time.perf_counter(), time.process_time()
+            ref = reference_optimum(p)
+            rwall, rcpu = time.perf_counter() - t0, time.process_time() - c0
         tgt = targets.get(n_w)
         rows.append(
             (

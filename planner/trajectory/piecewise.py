@@ -632,6 +632,20 @@ def compute_peaks(
     return Peaks(cat("q_min"), cat("q_max"), cat("qd"), cat("qdd"), cat("qddd"))
 
 
+#: The quintic from its end states in normalised time, ``(p0, p1, V0, V1, A0, A1)`` (``V = h v``,
+#: ``A = h^2 a``) -> power coefficients ``b0 .. b5`` (the Hermite form).
+_HERMITE5 = np.array(
+    [
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.5, 0.0],
+        [-10.0, 10.0, -6.0, -4.0, -1.5, 0.5],
+        [15.0, -15.0, 8.0, 7.0, 1.5, -1.0],
+        [-6.0, 6.0, -3.0, -3.0, -0.5, 0.5],
+    ]
+)
+
+
 class _FamilySetup:
     """What :func:`_family_peaks` and :func:`scale_factors` share for ``N >= 5``: the
     quintics' normalised coefficients from the knot states, laid out ``(piece, R, B)`` flat
@@ -667,7 +681,7 @@ class _FamilySetup:
         rb = r_n * b_n
         self.h = np.broadcast_to(h, (q_n, r_n, b_n)).reshape(-1)
         self.b: _Arr | None = None
-        self.knots: tuple[_Arr, ...] = ()
+        self.knots: _Arr | None = None
         if power:
             # normalised coefficients b_k = c_k h^k of the quintics 1 .. P-2 (knot p to knot
             # p + 1), with the arithmetic of coefficients() + piece_peaks() (the same bits as
@@ -688,17 +702,14 @@ class _FamilySetup:
             # the knot states in normalised time, flat per piece: positions, h v, h^2 a at
             # both ends (what the Bernstein form and the Hermite coefficients are built from)
             h2 = h * h
-            self.knots = tuple(
-                np.ascontiguousarray(np.broadcast_to(u, (q_n, r_n, b_n))).reshape(-1)
-                for u in (
-                    xs[1 : n_p - 1],
-                    xs[2:n_p],
-                    v[:-1] * h,
-                    v[1:] * h,
-                    a[:-1] * h2,
-                    a[1:] * h2,
-                )
-            )
+            kn = np.empty((6, q_n, r_n, b_n))
+            kn[0] = xs[1 : n_p - 1]
+            kn[1] = xs[2:n_p]
+            np.multiply(v[:-1], h, out=kn[2])
+            np.multiply(v[1:], h, out=kn[3])
+            np.multiply(a[:-1], h2, out=kn[4])
+            np.multiply(a[1:], h2, out=kn[5])
+            self.knots = kn.reshape(6, -1)
         # the end cubics, per (joint or 1, candidate): (R B,)
         ad0 = np.abs(dx[0]).reshape(rb)
         adl = np.abs(dx[n_p - 1]).reshape(rb)
@@ -726,18 +737,7 @@ class _FamilySetup:
     def power(self, idx: NDArray[np.intp]) -> _Arr:
         """``(6, k)`` normalised power coefficients of the pieces ``idx`` (flat) from the knot
         states (``power=False``): the quintic Hermite form in normalised time."""
-        p0, p1, v0, v1, a0, a1 = (np.take(u, idx) for u in self.knots)
-        dd = p1 - p0
-        return np.stack(
-            [
-                p0,
-                v0,
-                0.5 * a0,
-                10.0 * dd - (6.0 * v0 + 4.0 * v1) - (1.5 * a0 - 0.5 * a1),
-                -15.0 * dd + (8.0 * v0 + 7.0 * v1) + (1.5 * a0 - a1),
-                6.0 * dd - 3.0 * (v0 + v1) - 0.5 * (a0 - a1),
-            ]
-        )
+        return _HERMITE5 @ np.take(self.knots, idx, axis=1)
 
     def positions(self, q_min: _Arr, q_max: _Arr) -> tuple[_Arr, _Arr]:
         """Per ``(R, B)`` entry (flat) the range over all pieces, from the quintics' ``q_min``,
@@ -907,12 +907,12 @@ def scale_factors(
 
 
 def _bernstein_bounds(
-    knots: tuple[_Arr, ...], h: _Arr, names: frozenset[str]
+    knots: _Arr, h: _Arr, names: frozenset[str]
 ) -> tuple[dict[str, _Arr], dict[str, _Arr], _Arr | None, tuple[_Arr, _Arr] | None]:
     """Whole-interval bounds of quintic pieces straight from their knot states (no power
     coefficients, no matrix product).
 
-    ``knots`` = ``(p0, p1, h v0, h v1, h^2 a0, h^2 a1)`` flat ``(L,)`` (normalised time), ``h``
+    ``knots`` ``(6, L)`` = ``(p0, p1, h v0, h v1, h^2 a0, h^2 a1)`` (normalised time), ``h``
     ``(L,)`` (s). The Bernstein coefficients of ``p`` on ``[0, 1]`` are ``p0, p0 + V0/5,
     p0 + 2 V0/5 + A0/20, p1 - 2 V1/5 + A1/20, p1 - V1/5, p1`` (``V = h v``, ``A = h^2 a``); those
     of the derivatives are their scaled differences. Returns ``(lower, upper, jerk, hull)``:
