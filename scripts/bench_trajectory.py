@@ -142,9 +142,29 @@ def _targets_text(facts: dict) -> str:
         f"{facts['objective_us']:.0f} us ({ok(100.0, facts['objective_us'])} against 100 us). "
         "The round-1 figures (10.1, 1.24, 7.5 M/s, 80 us) were measured on an AMD EPYC machine; "
         "the round-1 code on this Intel Xeon @ 2.0 GHz gives 2.99, 0.47, 2.53 M/s and 248 us "
-        "(eigenvalues of 4096 3x3 companions: 5.9 ms there, 14 ms here). The rest of the gap is "
-        "round 2's general constraint layout on the N = 4 check path (a feasibility report "
-        "computes every quantity of every limit kind): a known regression, not yet won back.\n"
+        "(eigenvalues of 4096 3x3 companions: 5.9 ms there, 14 ms here) when the machine is "
+        "quiet; this machine's speed varies by up to ~40 % from one minute to the next. Round "
+        "2's constraint layout had made a feasibility report compute every quantity of every "
+        "limit kind (velocity checks at 0.65 M/s); since session 4 `check_feasibility` "
+        "computes the limited quantities only (the report's other peaks when read), back to "
+        "the round-1 code's rate measured beside it.\n"
+    )
+
+
+def _plans_text(rows: list[tuple[str, str, str, str]]) -> str:
+    """The targets of the whole coupled plans (N = 10, 20, 50), from the measured rows."""
+    out = []
+    for n_w, tgt in ((10, 1.0), (20, 3.0), (50, 15.0)):
+        for what, wall, _cpu, _note in rows:
+            if what.startswith(f"N={n_w}: whole coupled plan"):
+                v = float(wall.split()[0])
+                out.append(f"N = {n_w} {v:.2f} s ({'met' if v <= tgt else 'missed'}, <= {tgt:g} s)")
+    if not out:
+        return ""
+    return (
+        "Targets (wall clock, one run each): " + ", ".join(out) + ". The plan runs as "
+        "`planner plan` runs it: with one BLAS thread (`planner._machine.one_blas_thread`, "
+        "threadpoolctl), TFHO's 15,000 evaluations, then the SLSQP polish.\n"
     )
 
 
@@ -445,7 +465,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{'--plans' if args.plans else '--family'} --write-docs`: {machine()}. Load "
                 f"average {load:.1f} at the start, {end:.1f} at the end (wall-clock figures are "
                 "pessimistic when the machine is shared; CPU time is this process's own).\n\n"
-                + table,
+                + table
+                + ("\n" + _plans_text(rows) if args.plans else ""),
                 title,
             )
             print("updated docs/performance.md")
