@@ -248,9 +248,10 @@ def _quintic_range(
 ) -> tuple[_Arr, _Arr]:
     """Min and max of ``p(s) = sum b_k s^k`` on ``[0, 1]``, broadcast shape ``(m, n)``.
 
-    Roots of the quartic ``p'`` from batched companion matrices, polished by Newton steps;
-    ``extra`` candidate points (e.g. roots of ``p''``) are added (harmless, any point of
-    ``[0, 1]`` is a valid candidate); ``extra`` may also be a function of the flat indices
+    ``extra``: the roots of ``p''`` in ``[0, 1]`` (every caller has them): the roots of the
+    quartic ``p'`` are then found in the brackets they make (:func:`_range_bracketed`);
+    without ``extra``, from batched companion matrices polished by Newton steps
+    (:func:`_range_exact`). ``extra`` may also be a function of the flat indices
     of the entries that need exact roots returning their ``(c, k)`` candidates (so that it is
     computed only there). With ``pos_bounds = (lower (n,), upper (n,))`` the
     Bernstein hull (min / max of the Bernstein coefficients of the two halves ``[0, 1/2]``,
@@ -289,7 +290,10 @@ def _quintic_range(
         extra = extra(sel)
     elif extra is not None:
         extra = extra.reshape(extra.shape[0], -1)[:, sel]
-    out_lo[sel], out_hi[sel] = _range_exact(bs, extra)
+    if extra is None:
+        out_lo[sel], out_hi[sel] = _range_exact(bs, None)
+    else:  # extra holds the roots of p'': the brackets of the roots of p'
+        out_lo[sel], out_hi[sel] = _range_bracketed(bs, extra)
     return out_lo.reshape(shape), out_hi.reshape(shape)
 
 
