@@ -18,8 +18,8 @@ def one_blas_thread() -> Any:
     multiplies ``(10, 6)`` by ``(6, k)`` matrices and solves band systems of order ~1,400):
     a multi-threaded OpenBLAS only adds synchronisation there. Measured on the 2-core machine,
     TFHO + polish of the 10-waypoint bench case took 1.12 s of CPU with OpenBLAS's default
-    threads and 0.90 s with one. A multi-threaded BLAS also sums in another order, so one
-    thread everywhere keeps a local plan bit-identical to the same task in a batch worker
+    threads and 0.90 s with one. A multi-threaded BLAS also sums in another order: with one
+    thread a local plan sums in the same order as the same task in a batch worker
     (:mod:`planner.parallel` runs every item with one thread too).
     """
     from threadpoolctl import threadpool_limits
