@@ -164,7 +164,10 @@ def _plans_text(rows: list[tuple[str, str, str, str]]) -> str:
     return (
         "Targets (wall clock, one run each): " + ", ".join(out) + ". The plan runs as "
         "`planner plan` runs it: with one BLAS thread (`planner._machine.one_blas_thread`, "
-        "threadpoolctl), TFHO's 15,000 evaluations, then the SLSQP polish.\n"
+        "threadpoolctl), TFHO's 15,000 evaluations, then the SLSQP polish. This VM's speed "
+        "drifts with its host: the same unchanged code ran up to ~1.6x slower from one minute "
+        "to the next during session 4 (the N = 10 plan took 0.78-1.27 s over ten runs), so "
+        "compare rows of one run, or instruction counts.\n"
     )
 
 
