@@ -141,13 +141,15 @@ def _targets_text(facts: dict) -> str:
         f"{c:.2f} M/s ({ok(c, 1.0)}); the per-joint objective on a population of 100 "
         f"{facts['objective_us']:.0f} us ({ok(100.0, facts['objective_us'])} against 100 us). "
         "The round-1 figures (10.1, 1.24, 7.5 M/s, 80 us) were measured on an AMD EPYC machine; "
-        "the round-1 code on this Intel Xeon @ 2.0 GHz gives 2.99, 0.47, 2.53 M/s and 248 us "
-        "(eigenvalues of 4096 3x3 companions: 5.9 ms there, 14 ms here) when the machine is "
-        "quiet; this machine's speed varies by up to ~40 % from one minute to the next. Round "
-        "2's constraint layout had made a feasibility report compute every quantity of every "
-        "limit kind (velocity checks at 0.65 M/s); since session 4 `check_feasibility` "
-        "computes the limited quantities only (the report's other peaks when read), back to "
-        "the round-1 code's rate measured beside it.\n"
+        "on this Intel Xeon @ 2.0 GHz the round-1 code's velocity check of the same 4,096 "
+        "triples ran at 0.98-1.8 M/s during session 4 (the machine's speed drifts by up to "
+        "~1.6x from one minute to the next), and the current code within ~10 % of it when the "
+        "two were run alternately. Round 2's constraint layout had made a feasibility report "
+        "compute every quantity of every limit kind (velocity checks at 0.65 M/s); "
+        "`check_feasibility` now computes the limited quantities only (the report's other "
+        "peaks when read). All four limits stay below 1 M/s (round-1 code here: 0.47 M/s): "
+        "many pieces of these random triples leave the joint range, and their position "
+        "extremes need roots.\n"
     )
 
 
