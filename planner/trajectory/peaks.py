@@ -498,7 +498,8 @@ def _peaks_353_block(
     feat[2] = f1 * r1
     feat[3] = f3
     feat[4] = f3 * r3
-    g = (_KD @ feat.reshape(5, -1)).reshape((12, *shape))
+    rows = 12 if which & {"qdd", "qddd"} else 9  # the third derivative's rows only if asked
+    g = (_KD[:rows] @ feat.reshape(5, -1)).reshape((rows, *shape))
     qd = qdd = qddd = q_min = q_max = None
     if "qddd" in which:
         j0, j1, j2 = g[9], g[10], g[11]  # third derivative = j0 + j1 s + j2 s^2
