@@ -3,9 +3,13 @@ thread setting the planner runs with."""
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 #: BLAS / OpenMP threads the planning pipeline runs with (:func:`one_blas_thread`).
 PLAN_THREADS = 1
@@ -25,6 +29,17 @@ def one_blas_thread() -> Any:
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=PLAN_THREADS)
+
+
+def one_blas_thread_call(func: _F) -> _F:
+    """Decorator: ``func`` runs inside :func:`one_blas_thread`."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with one_blas_thread():
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 
 def nproc() -> int:

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from planner._machine import one_blas_thread_call
 from planner.case.ablation import AblationRunner
 from planner.case.paper import solve_ik_chain
 from planner.case.results import (
@@ -313,6 +314,7 @@ def _feasible(problem: DurationProblem, d: np.ndarray) -> bool:
 # ------------------------------------------------------------------------------------------
 # The pipeline
 # ------------------------------------------------------------------------------------------
+@one_blas_thread_call
 def plan_case(
     case: Case,
     algorithm: str = "tfho",
@@ -367,58 +369,14 @@ def plan_case(
     closed_loop_model_error: the controller's masses and inertias x (1 + e) in that simulation.
 
     With ``case.torque_limits`` the plans keep those torque limits (:mod:`planner.case.torque`).
+    Runs with one BLAS thread (:func:`planner._machine.one_blas_thread`: faster for its small
+    linear algebra, and the same sums as a batch worker's).
 
     Raises
     ------
     InfeasibleError: no timing in the box satisfies the limits (the message names the binding
         joint limits).
     """
-    from planner._machine import one_blas_thread
-
-    with one_blas_thread():  # small, hot linear algebra: one thread is faster (and bit-stable)
-        return _plan_case(
-            case,
-            algorithm=algorithm,
-            max_fes=max_fes,
-            pop_size=pop_size,
-            runs=runs,
-            seed=seed,
-            objective=objective,
-            n_jobs=n_jobs,
-            progress=progress,
-            toppra=toppra,
-            defer_ablation=defer_ablation,
-            ablation_objective=ablation_objective,
-            method=method,
-            jerk_limited=jerk_limited,
-            per_joint=per_joint,
-            dynamics=dynamics,
-            closed_loop=closed_loop,
-            closed_loop_model_error=closed_loop_model_error,
-        )
-
-
-def _plan_case(
-    case: Case,
-    algorithm: str = "tfho",
-    max_fes: int = 15000,
-    pop_size: int = 30,
-    runs: int = 30,
-    seed: int = 0,
-    objective: str = "scaled",
-    n_jobs: int = 2,
-    progress: Progress | None = None,
-    toppra: bool = True,
-    defer_ablation: bool = False,
-    ablation_objective: str = "penalty",
-    method: str | None = None,
-    jerk_limited: bool = True,
-    per_joint: bool | None = None,
-    dynamics: bool | None = None,
-    closed_loop: bool | None = None,
-    closed_loop_model_error: float = 0.0,
-) -> PlanResult:
-    """:func:`plan_case` without the BLAS thread limit."""
     from planner.optimize import ALGORITHMS
 
     if algorithm not in ALGORITHMS:
