@@ -101,17 +101,18 @@ class ReportPeaks:
         self._batch, self._pos = batch, pos_bounds
 
     def _get(self, name: str) -> Any:
-        return getattr(self._batch.peaks(frozenset({name}), self._pos), name)
+        key = "q" if name in ("q_min", "q_max") else name
+        return getattr(self._batch.peaks(frozenset({key}), self._pos), name)
 
     @property
     def q_min(self) -> _Arr | None:
         """``(m, n)`` rad (None unless a joint range is checked)."""
-        return None if self._pos is None else self._batch.peaks(frozenset({"q"}), self._pos).q_min
+        return None if self._pos is None else self._get("q_min")
 
     @property
     def q_max(self) -> _Arr | None:
         """``(m, n)`` rad (None unless a joint range is checked)."""
-        return None if self._pos is None else self._batch.peaks(frozenset({"q"}), self._pos).q_max
+        return None if self._pos is None else self._get("q_max")
 
     @property
     def qd(self) -> _Arr:

@@ -658,28 +658,14 @@ def _derivative_matrix(order: int) -> _Arr:
 _HALVES = {r: _split_halves(_bernstein_matrix(5 - r) @ _derivative_matrix(r)) for r in (0, 1, 2)}
 
 
-def _whole_rows(r: int) -> _Arr:
-    """``(6 - r [+ 1], 6)``: the Bernstein coefficients of ``p^(r)`` on the whole ``[0, 1]``
-    (row 0 the value at 0, row ``5 - r`` the value at 1), then (for ``r >= 1``) the value at
-    1/2: a looser hull than :data:`_HALVES` from half the rows."""
-    bern = _bernstein_matrix(5 - r) @ _derivative_matrix(r)
-    if r == 0:
-        return bern
-    return np.vstack([bern, (0.5 ** np.arange(6 - r)) @ _derivative_matrix(r)])
+_STACKED: dict[tuple[int, ...], _Arr] = {}
 
 
-#: As :data:`_HALVES`, on the whole interval (:func:`_whole_rows`).
-_WHOLE = {r: _whole_rows(r) for r in (0, 1, 2)}
-_STACKED: dict[tuple[bool, tuple[int, ...]], _Arr] = {}
-
-
-def _stacked_halves(orders: tuple[int, ...], whole: bool = False) -> _Arr:
-    """The rows of :data:`_HALVES` (or :data:`_WHOLE`) for ``orders``, stacked (cached)."""
-    mat = _STACKED.get((whole, orders))
+def _stacked_halves(orders: tuple[int, ...]) -> _Arr:
+    """The rows of :data:`_HALVES` for ``orders``, stacked (cached)."""
+    mat = _STACKED.get(orders)
     if mat is None:
-        src = _WHOLE if whole else _HALVES
-        mat = np.ascontiguousarray(np.concatenate([src[r] for r in orders]))
-        _STACKED[(whole, orders)] = mat
+        mat = _STACKED[orders] = np.ascontiguousarray(np.concatenate([_HALVES[r] for r in orders]))
     return mat
 
 
@@ -719,7 +705,6 @@ def _quintic_bounds(
     h: _Arr,
     names: frozenset[str],
     derivs: list[tuple[str, int]],
-    whole: bool = False,
 ) -> tuple[dict[str, _Arr], dict[str, _Arr], dict[str, _Arr], tuple[_Arr, _Arr] | None]:
     """Cheap per-piece bounds of quintic pieces, one small matrix product per block.
 
@@ -729,18 +714,15 @@ def _quintic_bounds(
     bound (the largest absolute Bernstein coefficient of ``p^(r)`` on the two halves), both in
     normalised units (divide by ``h^r`` for physical ones); ``exact["qddd"]`` the exact jerk
     peak (rad/s^3, closed form) when ``"qddd"`` is in ``names``; ``hull`` the Bernstein hull of
-    ``p`` on the two halves ``(lo, hi)`` when ``"q"`` is in ``names`` (else None). ``whole``:
-    the upper bounds and the hull from the Bernstein coefficients on the whole ``[0, 1]``
-    instead (:data:`_WHOLE`: looser, half the rows; the lower bounds are the same values).
+    ``p`` on the two halves ``(lo, hi)`` when ``"q"`` is in ``names`` (else None).
 
     Works in blocks of :data:`_PRODUCT_BLOCK` pieces (small temporaries stay in cache and in
     the allocator's heap, and the product on OpenBLAS's single-threaded path).
     """
     total = h.shape[0]
     orders = ([0] if "q" in names else []) + [r for _, r in derivs]
-    src = _WHOLE if whole else _HALVES
-    mat = _stacked_halves(tuple(orders), whole) if orders else None
-    offs = dict(zip(orders, np.cumsum([0] + [src[r].shape[0] for r in orders]), strict=False))
+    mat = _stacked_halves(tuple(orders)) if orders else None
+    offs = dict(zip(orders, np.cumsum([0] + [_HALVES[r].shape[0] for r in orders]), strict=False))
     lower = {f: np.empty(total) for f, _ in derivs}
     upper = {f: np.empty(total) for f, _ in derivs}
     exact: dict[str, _Arr] = {}
@@ -762,18 +744,16 @@ def _quintic_bounds(
             continue
         rows = mat @ bl
         for f, r in derivs:
-            o, nr = int(offs[r]), src[r].shape[0]
+            o, nr = int(offs[r]), _HALVES[r].shape[0]
             beta = rows[o : o + nr]
-            # rows of the values at 0, 1 and 1/2
-            i1, im = (nr - 2, nr - 1) if whole else (nr - 1, nr // 2)
-            lo_f = lower[f][sl]
-            np.maximum(np.abs(beta[0]), np.abs(beta[i1]), out=lo_f)
-            np.maximum(lo_f, np.abs(beta[im]), out=lo_f)
+            lo_f = lower[f][sl]  # the values at 0, 1 and 1/2
+            np.maximum(np.abs(beta[0]), np.abs(beta[nr - 1]), out=lo_f)
+            np.maximum(lo_f, np.abs(beta[nr // 2]), out=lo_f)
             np.maximum(beta.max(axis=0), -beta.min(axis=0), out=upper[f][sl])
         if hull is not None:
-            o, nq = int(offs[0]), src[0].shape[0]
-            rows[o : o + nq].min(axis=0, out=hull[0][sl])
-            rows[o : o + nq].max(axis=0, out=hull[1][sl])
+            o = int(offs[0])
+            rows[o : o + 12].min(axis=0, out=hull[0][sl])
+            rows[o : o + 12].max(axis=0, out=hull[1][sl])
     return lower, upper, exact, hull
 
 

@@ -884,7 +884,7 @@ def scale_factors(
             exact = _quintic_qd_exact if r == 1 else _quintic_qdd_exact
             vals[f][idx] = exact(b, st.h[idx])
             best[f] = reduce(f, vals[f])
-    k = k_now() if best else np.zeros(m)
+    k = k_now()
     peaks = None
     if hull is not None:
         q_min, q_max = hull
