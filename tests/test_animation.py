@@ -72,6 +72,10 @@ MIN_ROBOT_PIXELS = 2000
 # Static pixels cancel exactly in the XOR of two robot masks (the renderer is deterministic), so
 # a few hundred changed pixels already mean the robot moved.
 MIN_MOVED_PIXELS = 200
+# One browser run: a few seconds (up to ~8 s with both cores busy); a run past TIMEOUT_S is
+# taken as hung and started again, at most ATTEMPTS times in all.
+TIMEOUT_S = 60
+ATTEMPTS = 3
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -129,7 +133,7 @@ def screenshots(html: Path, runs: list[tuple[int, bool]]) -> list[np.ndarray]:
     one after the other; return the screenshots as RGB (768, 1024, 3) integer arrays."""
     exe = chromium_or_skip()
     with tempfile.TemporaryDirectory(prefix="chromium-") as tmp:
-        procs, pngs = [], []
+        pngs = []
         for k, (budget_ms, webgl) in enumerate(runs):
             png = Path(tmp) / f"shot{k}.png"
             args = [
@@ -149,22 +153,33 @@ def screenshots(html: Path, runs: list[tuple[int, bool]]) -> list[np.ndarray]:
                 f"--screenshot={png}",
             ]
             if not webgl:
-                args += ["--disable-webgl", "--disable-3d-apis"]
+                # No GPU process and no software rasteriser: no WebGL context at all. (Chromium
+                # 156's --disable-webgl --disable-3d-apis hung past the virtual-time budget in
+                # about 1 run of 7 on a loaded 2-core machine; these flags hung in none of 40.)
+                args += ["--disable-gpu", "--disable-software-rasterizer"]
             # One browser at a time: several SwiftShader renderers at once on a 2-core machine
             # under load have been seen to take over a minute.
-            proc = subprocess.Popen(
-                [*args, html.resolve().as_uri()],
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
-            procs.append(proc)
             pngs.append(png)
-            try:
-                proc.wait(timeout=120)
-            finally:
-                if proc.poll() is None:
-                    proc.kill()
-                    proc.wait()
+            for attempt in range(ATTEMPTS):
+                proc = subprocess.Popen(
+                    [*args, html.resolve().as_uri()],
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+                try:
+                    proc.wait(timeout=TIMEOUT_S)
+                    break
+                except subprocess.TimeoutExpired:
+                    # A hung browser (seen with Chromium 156 under load, a few seconds being the
+                    # usual) is killed and started again with a fresh profile; the last
+                    # attempt's timeout fails the test.
+                    if attempt == ATTEMPTS - 1:
+                        raise
+                finally:
+                    if proc.poll() is None:
+                        proc.kill()
+                        proc.wait()
+                shutil.rmtree(Path(tmp) / f"profile{k}", ignore_errors=True)
         for png in pngs:
             assert png.is_file(), "chromium wrote no screenshot"
         return [np.asarray(Image.open(png).convert("RGB")).astype(int) for png in pngs]
