@@ -123,19 +123,32 @@ _ROUND1_TOLERANCES = (
 )
 
 
-def _round1_tolerance(path: str) -> tuple[float, float]:
+#: Seeded metaheuristic runs (and what is computed from them): reproducible to the bit on a
+#: machine of the same kind only (tests/machine_kind.py). On a machine kind with no round-1 copy,
+#: they are compared to this relative tolerance (2.2e-6 measured between two kinds).
+_SEEDED_PATHS = (
+    "ablation/FHO/",
+    "ablation/Tent-FHO/",
+    "ablation/TFHO/",
+    "ablation/PSO/",
+    "per_joint/durations_s/",
+    "per_joint/totals_s/",
+    "synchronized_max/",
+)
+_SEEDED_RTOL = 1e-4
+
+
+def _round1_tolerance(path: str, other_kind: bool = False) -> tuple[float, float]:
+    if other_kind and path.startswith(_SEEDED_PATHS):
+        return _SEEDED_RTOL, 0.0
     for prefix, rtol, atol in _ROUND1_TOLERANCES:
         if path.startswith(prefix):
             return rtol, atol
     return 1e-12, 0.0
 
 
-def test_report_matches_round_1(paper_run):
-    """N = 4 stays the paper's 3-5-3: report.json agrees with the committed round-1 report
-    (tests/data, written before the N-waypoint layout) key by key."""
-    ref = json.loads((REPO_ROOT / "tests" / "data" / "irb2600_report_round1.json").read_text())
-    ref.pop("_about")
-    _, rep, _, _ = paper_run
+def _round1_problems(ref: dict, rep: dict, other_kind: bool = False) -> list[str]:
+    """Differences of ``rep`` from the round-1 report ``ref`` beyond the tolerances."""
     problems: list[str] = []
 
     def walk(a, b, path):
@@ -152,14 +165,51 @@ def test_report_matches_round_1(paper_run):
             for i, (u, v) in enumerate(zip(a, b, strict=True)):
                 walk(u, v, f"{path}{i}/")
         elif isinstance(a, float) and isinstance(b, (int, float)):
-            rtol, atol = _round1_tolerance(path)
+            rtol, atol = _round1_tolerance(path, other_kind)
             if not math.isclose(a, b, rel_tol=rtol, abs_tol=atol):
                 problems.append(f"{path}: {b!r} != round 1 {a!r} (rtol {rtol}, atol {atol})")
         elif a != b and path.rstrip("/") != "notes":
             problems.append(f"{path}: {b!r} != round 1 {a!r}")
 
-    walk(ref, rep, "")
-    assert not problems, "\n".join(problems[:20])
+    walk({k: v for k, v in ref.items() if not k.startswith("_")}, rep, "")
+    return problems
+
+
+def test_report_matches_round_1(paper_run):
+    """N = 4 stays the paper's 3-5-3: report.json agrees key by key with a report of the round-1
+    planner (commit c451d18, before the N-waypoint layout; tests/data/irb2600_report_round1*.json).
+
+    Each copy was written by that commit's ``planner plan --runs 3`` on one kind of machine
+    (``_machine``, see tests/machine_kind.py). On a machine of a copy's kind, everything must
+    agree to the tolerances above (1e-12 relative unless listed); elsewhere, the report must agree
+    so with one of the copies, or, if it agrees with none, the seeded metaheuristics' results to
+    1e-4 relative (their paths follow the machine's last bits). A copy for a new kind: check out
+    c451d18 in a worktree, run ``PYTHONPATH=. python -m planner plan --runs 3 --out X`` there and
+    keep the keys of the first copy.
+    """
+    from machine_kind import machine_kind
+
+    _, rep, _, _ = paper_run
+    copies = {
+        path.name: json.loads(path.read_text())
+        for path in sorted((REPO_ROOT / "tests" / "data").glob("irb2600_report_round1*.json"))
+    }
+    assert len(copies) >= 2
+    kind = machine_kind()
+    same = [name for name, ref in copies.items() if ref.get("_machine") == kind]
+    if same:
+        problems = _round1_problems(copies[same[0]], rep)
+        assert not problems, f"{same[0]} ({kind}):\n" + "\n".join(problems[:20])
+        return
+    strict = {name: _round1_problems(ref, rep) for name, ref in copies.items()}
+    if any(not p for p in strict.values()):
+        return
+    loose = {name: _round1_problems(ref, rep, other_kind=True) for name, ref in copies.items()}
+    assert any(not p for p in loose.values()), "\n".join(
+        f"{name} (made on {copies[name].get('_machine')}; this machine: {kind}):\n"
+        + "\n".join(p[:10])
+        for name, p in loose.items()
+    )
 
 
 def test_trajectory_csv_matches_report(paper_run):

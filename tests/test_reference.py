@@ -10,7 +10,8 @@ The 135 competitor runs (9 cases x 3 algorithms x 5 seeds, 15,000 evaluations ea
 ``PYTHONPATH=. python tests/test_reference.py --write``
 (the same ``_competitor_runs`` below). The reference solver runs in full in every test; a second
 test re-runs every algorithm's seed 0 on two cases and asserts that the stored totals are what
-the competitors still give, so that the file cannot silently go stale.
+the competitors still give, so that the file cannot silently go stale (to 1e-9 relative on a
+machine of the kind that wrote the file, to 1e-5 on others: tests/machine_kind.py).
 """
 
 from __future__ import annotations
@@ -117,16 +118,31 @@ def test_reference_is_never_beaten(name):
     )
 
 
+#: Relative tolerance of the stored totals on a machine of another kind than the one that wrote
+#: them, and on the same kind. A seeded run's path follows the machine's last bits
+#: (tests/machine_kind.py): between an AVX-512 Xeon and an AVX2 EPYC, seed 0 of the two
+#: rechecked cases differed by up to 2.2e-7 relative; other cases and seeds by up to 3.2e-3,
+#: where the paths part early (ur5_10 and irb2600_6 TFHO), so those are not rechecked.
+OTHER_KIND_RTOL = 1e-5
+SAME_KIND_RTOL = 1e-9
+
+
 @pytest.mark.parametrize("name", RECHECK)
 def test_stored_competitor_totals_are_what_the_competitors_give(name):
-    stored = _stored()["cases"][name]
+    from machine_kind import machine_kind
+
+    data = _stored()
+    same_kind = data.get("machine") == machine_kind()
+    rtol = SAME_KIND_RTOL if same_kind else OTHER_KIND_RTOL
+    stored = data["cases"][name]
     fresh = _competitor_runs(name, seeds=[0])
     for alg in ALGORITHMS:
         a, b = fresh[alg][0], stored[alg][0]
         assert (a is None) == (b is None), f"{name}/{alg}: feasibility changed ({a} vs {b})"
         if a is not None:
-            assert a == pytest.approx(b, rel=1e-9, abs=1e-9), (
-                f"{name}/{alg} seed 0: {a!r} s now, {b!r} s stored: rerun "
+            assert a == pytest.approx(b, rel=rtol, abs=rtol), (
+                f"{name}/{alg} seed 0: {a!r} s now, {b!r} s stored (by {data.get('machine')}, "
+                f"this machine {machine_kind()}, rtol {rtol:g}): rerun "
                 "`PYTHONPATH=. python tests/test_reference.py --write`"
             )
 
@@ -134,11 +150,15 @@ def test_stored_competitor_totals_are_what_the_competitors_give(name):
 def _write(jobs: int) -> None:
     from joblib import Parallel, delayed
 
+    from machine_kind import machine_kind
+
     results = Parallel(n_jobs=jobs)(delayed(_competitor_runs)(n) for n in CASES)
     data = {
         "what": "feasible totals (s) of TFHO, PSO and scipy's differential evolution on the "
         "scaled coupled timing problem (null: infeasible), per seed; written by "
-        "`PYTHONPATH=. python tests/test_reference.py --write`",
+        "`PYTHONPATH=. python tests/test_reference.py --write` on a machine of the kind "
+        "`machine` (tests/machine_kind.py)",
+        "machine": machine_kind(),
         "budget": BUDGET,
         "seeds": list(SEEDS),
         "cases": dict(zip(CASES, results, strict=True)),
