@@ -107,6 +107,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("planner: interrupted", file=sys.stderr)
         return 130
+    from planner._machine import keep_freed_memory
+
+    keep_freed_memory()  # every command plans or checks with many array temporaries
     try:
         with sigterm_as_interrupt():
             return int(args._run(args) or 0)

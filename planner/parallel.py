@@ -90,6 +90,9 @@ def _call(func: Callable[[Any], Any], index: int, key: str, item: Any, where: st
     """Run ``func(item)`` with one BLAS / OpenMP thread and wrap it (this runs in the worker)."""
     from threadpoolctl import threadpool_limits
 
+    from planner._machine import keep_freed_memory
+
+    keep_freed_memory()  # a no-op where the user or the cluster chose malloc's settings
     w0, c0 = time.perf_counter(), time.thread_time()
     try:
         with threadpool_limits(limits=ITEM_THREADS):

@@ -48,7 +48,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from planner._io import robots_dir, write_text_atomic
-from planner._machine import cpu_model, nproc, one_blas_thread
+from planner._machine import cpu_model, keep_freed_memory, nproc, one_blas_thread
 from planner.constraints.limits import JointLimits, check_feasibility
 from planner.objectives.time_penalty import VIOLATION_CAP as _VIOLATION_CAP
 from planner.timing import (
@@ -196,12 +196,20 @@ def run(repeat: int, facts: dict | None = None) -> list[tuple[str, str, str, str
         return cpu
 
     w1, l1 = w[:, 0], lim.subset(0)
+    # first as a fresh process with glibc's malloc defaults, then as `planner` runs
+    default_cpu = rate(
+        lambda: check_feasibility(w1, t4096, l1, validate=False),
+        4096,
+        "checks/s per joint, 4096 triples, velocity limit, malloc defaults",
+    )
+    facts["kept"] = keep_freed_memory()
     exact_cpu = rate(
         lambda: check_feasibility(w1, t4096, l1, validate=False),
         4096,
         "checks/s per joint, 4096 triples, velocity limit",
         ">= 1 M/s",
     )
+    facts["default_rate"] = 4096 / default_cpu / 1e6
     vmax = float(l1.velocity[0])
     sampled_cpu = rate(
         lambda: sampled_velocity_peak(w1, t4096) <= vmax,
@@ -358,6 +366,7 @@ def run_plans(sizes=(4, 10, 20, 50)) -> list[tuple[str, str, str, str]]:
         acceleration=[8.0, 8.0, 8.0, 12.0, 12.0, 12.0], jerk=[80.0, 80.0, 80.0, 150, 150, 150],
     )  # fmt: skip
     targets = {10: 1.0, 20: 3.0, 50: 15.0}
+    keep_freed_memory()  # as plan_case does
     rows = []
     for n_w in sizes:
         rng = np.random.default_rng(n_w)

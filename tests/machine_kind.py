@@ -4,10 +4,11 @@ numpy picks SIMD kernels by the CPU's features (``X86_V3`` = AVX2, ``X86_V4`` = 
 AVX-512 some float64 functions use other implementations) and OpenBLAS picks its kernels by
 the CPU model: results equal to ~1e-16 relative, not to the bit. A seeded metaheuristic's path
 amplifies such a difference (it compares candidates' objective values), so a stored result of a
-seeded run is reproducible to the bit on a machine of the same kind only. Measured: the round-1
-planner's (commit c451d18) paper case on an AVX-512 Intel Xeon and on an AVX2 AMD EPYC: per-joint
-TFHO durations differ by up to 2.2e-6 relative, totals by 8e-11; the deterministic parts (closed
-forms, the reference solver, TOPP-RA) agree to their tolerances.
+seeded run is reproducible to the bit on a machine of the same kind only. Measured: the
+round-1 planner's (commit c451d18) paper case on session 4's Intel Xeon @ 2.0 GHz (its SIMD
+level was not recorded) and on an AVX2 AMD EPYC: per-joint TFHO durations differ by up to 2.2e-6
+relative, totals by 8e-11; the deterministic parts (closed forms, the reference solver,
+TOPP-RA) agree to their tolerances.
 """
 
 from __future__ import annotations

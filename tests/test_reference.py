@@ -120,7 +120,7 @@ def test_reference_is_never_beaten(name):
 
 #: Relative tolerance of the stored totals on a machine of another kind than the one that wrote
 #: them, and on the same kind. A seeded run's path follows the machine's last bits
-#: (tests/machine_kind.py): between an AVX-512 Xeon and an AVX2 EPYC, seed 0 of the two
+#: (tests/machine_kind.py): between an Intel Xeon @ 2.0 GHz and an AVX2 AMD EPYC, seed 0 of the two
 #: rechecked cases differed by up to 2.2e-7 relative; other cases and seeds by up to 3.2e-3,
 #: where the paths part early (ur5_10 and irb2600_6 TFHO), so those are not rechecked.
 OTHER_KIND_RTOL = 1e-5
@@ -149,7 +149,6 @@ def test_stored_competitor_totals_are_what_the_competitors_give(name):
 
 def _write(jobs: int) -> None:
     from joblib import Parallel, delayed
-
     from machine_kind import machine_kind
 
     results = Parallel(n_jobs=jobs)(delayed(_competitor_runs)(n) for n in CASES)

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from planner._machine import one_blas_thread_call
+from planner._machine import planning_call
 from planner.case.ablation import AblationRunner
 from planner.case.paper import solve_ik_chain
 from planner.case.results import (
@@ -314,7 +314,7 @@ def _feasible(problem: DurationProblem, d: np.ndarray) -> bool:
 # ------------------------------------------------------------------------------------------
 # The pipeline
 # ------------------------------------------------------------------------------------------
-@one_blas_thread_call
+@planning_call
 def plan_case(
     case: Case,
     algorithm: str = "tfho",
@@ -370,7 +370,8 @@ def plan_case(
 
     With ``case.torque_limits`` the plans keep those torque limits (:mod:`planner.case.torque`).
     Runs with one BLAS thread (:func:`planner._machine.one_blas_thread`: faster for its small
-    linear algebra, and the same sums as a batch worker's).
+    linear algebra, and the same sums as a batch worker's), after
+    :func:`planner._machine.keep_freed_memory` (glibc keeps freed memory for the next call).
 
     Raises
     ------
