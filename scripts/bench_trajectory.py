@@ -38,8 +38,11 @@ Usage: ``python scripts/bench_trajectory.py [--repeat N] [--family] [--plans] [-
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import subprocess
+import sys
 import time
 from importlib.metadata import version as _version
 from pathlib import Path
@@ -48,7 +51,14 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from planner._io import robots_dir, write_text_atomic
-from planner._machine import cpu_model, keep_freed_memory, nproc, one_blas_thread
+from planner._machine import (
+    MMAP_THRESHOLD,
+    TRIM_THRESHOLD,
+    cpu_model,
+    keep_freed_memory,
+    nproc,
+    one_blas_thread,
+)
 from planner.constraints.limits import JointLimits, check_feasibility
 from planner.objectives.time_penalty import VIOLATION_CAP as _VIOLATION_CAP
 from planner.timing import (
@@ -131,25 +141,33 @@ def ppoly_objective(problem: JointTimingProblem, t: np.ndarray) -> np.ndarray:
     return out
 
 
-def _targets_text(facts: dict) -> str:
+def _targets_text(facts: dict, compared: bool) -> str:
     """The paragraph on the 1 M/s and 100 us targets, from the measured numbers."""
     v, f, c = facts["rates"]
     ok = lambda x, t: "met" if x >= t else "missed"  # noqa: E731
+    kept = (
+        f"({facts['default_rate']:.2f} M/s measured first, with glibc's malloc defaults: "
+        "between calls glibc gives the check's ~1.3 MB of temporaries back to the system and "
+        "page-faults them in again; `planner` keeps them, see `planner._machine."
+        "keep_freed_memory`)"
+        if facts.get("kept")
+        else "(glibc's malloc settings were not changed: not glibc, or MALLOC_* set)"
+    )
     return (
         f"Targets on this machine (CPU): velocity-limit checks {v:.2f} M/s per joint "
-        f"({ok(v, 1.0)}), all four limits {f:.2f} M/s ({ok(f, 1.0)}), the coupled 6-joint check "
-        f"{c:.2f} M/s ({ok(c, 1.0)}); the per-joint objective on a population of 100 "
-        f"{facts['objective_us']:.0f} us ({ok(100.0, facts['objective_us'])} against 100 us). "
-        "The round-1 figures (10.1, 1.24, 7.5 M/s, 80 us) were measured on an AMD EPYC machine; "
-        "on this Intel Xeon @ 2.0 GHz the round-1 code's velocity check of the same 4,096 "
-        "triples ran at 0.98-1.8 M/s during session 4 (the machine's speed drifts by up to "
-        "~1.6x from one minute to the next), and the current code within ~10 % of it when the "
-        "two were run alternately. Round 2's constraint layout had made a feasibility report "
-        "compute every quantity of every limit kind (velocity checks at 0.65 M/s); "
-        "`check_feasibility` now computes the limited quantities only (the report's other "
-        "peaks when read). All four limits stay below 1 M/s (round-1 code here: 0.47 M/s): "
-        "many pieces of these random triples leave the joint range, and their position "
-        "extremes need roots.\n"
+        f"({ok(v, 1.0)}) {kept}, all four limits {f:.2f} M/s ({ok(f, 1.0)}), the coupled "
+        f"6-joint check {c:.2f} M/s ({ok(c, 1.0)}); the per-joint objective on a population of "
+        f"100 {facts['objective_us']:.0f} us ({ok(100.0, facts['objective_us'])} against "
+        "round 1's 100 us). The round-1 figures (10.1, 1.24, 7.5 M/s, 80 us) were measured in "
+        "round 1 on another machine; "
+        + (
+            "the table below measured the round-1 code (commit c451d18) on this machine, in "
+            "the same run, alternately with this code, both in fresh processes with the same "
+            "malloc settings. All four limits stay below 1 M/s: many pieces of these random "
+            "triples leave the joint range, and their position extremes need roots.\n"
+            if compared
+            else "`--round1 CHECKOUT` measures the round-1 code beside this one.\n"
+        )
     )
 
 
@@ -413,6 +431,78 @@ def run_plans(sizes=(4, 10, 20, 50)) -> list[tuple[str, str, str, str]]:
     return rows
 
 
+_CHILD = (
+    "import json, sys; sys.path[:0] = [sys.argv[1], sys.argv[1] + '/scripts']; "
+    "import bench_trajectory as b; print(json.dumps(b.run(int(sys.argv[2]))))"
+)
+
+
+def run_checkout(path: Path, repeat: int) -> list[list[str]]:
+    """:func:`run` of the checkout at ``path`` (its own ``scripts/bench_trajectory.py`` and
+    ``planner``), in a fresh process with the malloc settings of
+    :func:`planner._machine.keep_freed_memory` given as glibc's environment variables."""
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(path),
+        "MALLOC_MMAP_THRESHOLD_": str(MMAP_THRESHOLD),
+        "MALLOC_TRIM_THRESHOLD_": str(TRIM_THRESHOLD),
+    }
+    out = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(path), str(repeat)],
+        capture_output=True, text=True, env=env, cwd=path, check=False,
+    )  # fmt: skip
+    if out.returncode != 0:
+        tail = (out.stderr.strip().splitlines() or ["no output"])[-1]
+        raise SystemExit(f"bench_trajectory: the checkout {path} failed: {tail}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _cpu_value(cell: str) -> tuple[float, bool] | None:
+    """``"1.97 M/s"`` -> (1.97, True: a rate), ``"313 us"`` -> (313.0, False: a time)."""
+    parts = cell.split()
+    if len(parts) != 2 or parts[1] not in ("M/s", "us"):
+        return None
+    try:
+        return float(parts[0]), parts[1] == "M/s"
+    except ValueError:
+        return None
+
+
+def compare_round1(path: Path, repeat: int, rounds: int = 2) -> list[tuple[str, str, str, str]]:
+    """This checkout's and the round-1 checkout's :func:`run`, in fresh processes, alternately
+    ``rounds`` times; the best CPU figure of each row, and how many times faster this code is."""
+    best: dict[str, dict[str, tuple[float, bool]]] = {"this": {}, "round 1": {}}
+    order: list[str] = []
+    for _ in range(rounds):
+        for who, where in (("this", REPO), ("round 1", path)):
+            for what, _wall, cpu, _target in run_checkout(where, repeat):
+                v = _cpu_value(cpu)
+                if v is None:
+                    continue
+                if who == "this" and what not in order:
+                    order.append(what)
+                old = best[who].get(what)
+                better = old is None or (v[0] > old[0] if v[1] else v[0] < old[0])
+                best[who][what] = v if better else old
+    rows = []
+    for what in order:
+        if what not in best["round 1"]:
+            continue
+        (a, rate), (b, _) = best["this"][what], best["round 1"][what]
+        speed = (a / b) if rate else (b / a)
+        cells = [f"{x:.2f} M/s" if rate else f"{x:.0f} us" for x in (a, b)]
+        rows.append((what, cells[0], cells[1], f"{speed:.2f}x"))
+    return rows
+
+
+def _compare_table(rows) -> str:
+    head = (
+        "| measurement (CPU, best of the runs) | this code | round-1 code | speed vs round 1 |\n"
+        "|---|---|---|---|\n"
+    )
+    return head + "".join(f"| {a} | {b} | {c} | {d} |\n" for a, b, c, d in rows)
+
+
 def machine() -> str:
     """One line describing the machine and the library versions."""
     return (
@@ -460,7 +550,18 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="measure only the whole coupled plan for N = 4, 10, 20, 50 waypoints",
     )
+    ap.add_argument(
+        "--round1",
+        type=Path,
+        metavar="CHECKOUT",
+        help="also measure the engine rows with the round-1 code (a checkout of commit c451d18, "
+        "e.g. `git worktree add /tmp/r1 c451d18`), alternately with this code, in fresh processes",
+    )
     args = ap.parse_args(argv)
+    if args.round1 is not None and not (args.round1 / "scripts" / "bench_trajectory.py").is_file():
+        print(f"bench_trajectory: --round1 {args.round1}: no scripts/bench_trajectory.py there "
+              "(expected a checkout of commit c451d18)", file=sys.stderr)  # fmt: skip
+        return 2
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     if args.family or args.plans:
         rows = (run_family(args.repeat) if args.family else []) + (
@@ -489,6 +590,10 @@ def main(argv: list[str] | None = None) -> int:
     rows = run(args.repeat, facts)
     table = _table(rows)
     print(table)
+    compare = ""
+    if args.round1 is not None:
+        compare = _compare_table(compare_round1(args.round1.resolve(), args.repeat))
+        print(compare)
     print(f"load average (1 min) during the run: {load:.2f} on {nproc()} CPUs")
     print(f"machine: {machine()}")
     if args.write_docs:
@@ -513,7 +618,8 @@ def main(argv: list[str] | None = None) -> int:
             "the roots of its acceleration and at the breakpoints (a Python loop): the same "
             f"objective values (max difference {facts['ppoly_dev']:.1e}) at "
             f"{facts['ppoly_ratio']:.0f}x the CPU time of the batched call.\n\n"
-            + _targets_text(facts)
+            + _targets_text(facts, bool(compare))
+            + ("\n" + compare if compare else "")
         )
         write_section(text)
         print("updated docs/performance.md")

@@ -9,6 +9,7 @@ output folder).
 import csv
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -409,3 +410,33 @@ def test_ablation_tfho_reaches_the_papers_table9_row():
     assert tfho.mean <= 4.1331
     assert tfho.std <= 0.0023
     assert tfho.best >= 4.12952 - 1e-6  # never below the reference optimum
+
+
+def test_stalled_ablation_workers_are_replaced_by_runs_in_this_process(monkeypatch):
+    """A forked worker that never answers (a real stall: the worker sleeps) does not hang the
+    plan: after STALL_TIMEOUT_S the workers are stopped and the runs not yet back are done in
+    this process, giving the numbers of a one-process ablation."""
+    import time as _time
+
+    from planner.case import ablation as ab
+    from planner.case import load_paper_case
+
+    case = load_paper_case("paper")
+    expect = ab.AblationRunner(case, "penalty", 2, 20, 600, 3, 1).collect()
+    parent = os.getpid()
+    real = ab.run_once
+
+    def stalls_in_a_worker(*args):
+        if os.getpid() != parent:
+            _time.sleep(60)
+        return real(*args)
+
+    monkeypatch.setattr(ab, "run_once", stalls_in_a_worker)
+    monkeypatch.setattr(ab, "STALL_TIMEOUT_S", 1.0)
+    runner = ab.AblationRunner(case, "penalty", 2, 20, 600, 3, 2)
+    t0 = _time.perf_counter()
+    got = runner.start().collect()
+    assert _time.perf_counter() - t0 < 30
+    assert runner.stalled_runs == len(runner.jobs)
+    for name, row in expect.rows.items():
+        assert got.rows[name].values == row.values, name

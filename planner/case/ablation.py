@@ -29,6 +29,12 @@ __all__ = [
     "run_once",
 ]
 
+#: Seconds without any finished run after which the forked workers are taken as stalled: they
+#: are stopped and the runs not yet back are done in this process (same seeds, same numbers).
+#: One run takes ~0.1-1 s; a stall (a worker that never answers) was seen once in ~40 plans on a
+#: loaded 2-core machine.
+STALL_TIMEOUT_S = 120.0
+
 #: TFHO options of the Table 9 reading: absolute mutation steps (s), the literal late-phase
 #: progress ``p = FEs / theta`` of Eqs. 24/26 (the scale passes through zero at 60 % of the
 #: budget: a fine local search), and the mutants *added* to the population (Table 1: "Add N ...
@@ -127,6 +133,8 @@ class AblationRunner:
         self._pool = None
         self._iter = None
         self.t_start = time.perf_counter()
+        #: runs redone in this process because the workers stalled (:data:`STALL_TIMEOUT_S`)
+        self.stalled_runs = 0
 
     def start(self) -> AblationRunner:
         """Hand the runs to forked workers (no-op for ``n_jobs == 1`` or no fork)."""
@@ -139,7 +147,8 @@ class AblationRunner:
                 return self
             self._pool = ctx.Pool(self.n_jobs)
             items = list(enumerate(a for _, a in self.jobs))
-            self._iter = self._pool.imap_unordered(_indexed, items, chunksize=2)
+            # chunksize 1: imap_unordered returns its iterator (with next(timeout)), not a generator
+            self._iter = self._pool.imap_unordered(_indexed, items, chunksize=1)
         self.t_start = time.perf_counter()
         return self
 
@@ -154,11 +163,25 @@ class AblationRunner:
         args = [a for _, a in self.jobs]
         out: list[tuple | None] = [None] * len(args)
         if self._iter is not None:
-            for i, r in self._iter:
-                out[i] = r
+            import multiprocessing as mp
+
+            pending = set(range(len(args)))
+            try:
+                while pending:
+                    i, r = self._iter.next(timeout=STALL_TIMEOUT_S)
+                    out[i] = r
+                    pending.discard(i)
+                    if progress:
+                        progress("ablation", 1)
+            except StopIteration:  # pragma: no cover - every index arrives before it
+                pass
+            except mp.TimeoutError:
+                self.stalled_runs = len(pending)
+            self.close()
+            for i in sorted(pending):
+                out[i] = run_once(*args[i])
                 if progress:
                     progress("ablation", 1)
-            self.close()
         elif self.n_jobs > 1:  # pragma: no cover - platforms without fork
             from joblib import Parallel, delayed
 

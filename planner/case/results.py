@@ -452,6 +452,12 @@ class PlanResult:
             finally:
                 runner.close()
             self.timings["ablation"] = float(self.ablation.wall_s)
+            if runner.stalled_runs:
+                self.notes.append(
+                    f"The ablation's worker processes stalled; {runner.stalled_runs} of its "
+                    f"{len(runner.jobs)} runs were done in the planning process instead (same "
+                    "seeds, same numbers)."
+                )
         return self.ablation
 
     def close(self) -> None:
