@@ -159,15 +159,23 @@ def _targets_text(facts: dict, compared: bool) -> str:
         f"6-joint check {c:.2f} M/s ({ok(c, 1.0)}); the per-joint objective on a population of "
         f"100 {facts['objective_us']:.0f} us ({ok(100.0, facts['objective_us'])} against "
         "round 1's 100 us). The round-1 figures (10.1, 1.24, 7.5 M/s, 80 us) were measured in "
-        "round 1 on another machine; "
+        "round 1, on that session's machine; "
         + (
             "the table below measured the round-1 code (commit c451d18) on this machine, in "
             "the same run, alternately with this code, both in fresh processes with the same "
-            "malloc settings. All four limits stay below 1 M/s: many pieces of these random "
-            "triples leave the joint range, and their position extremes need roots.\n"
+            "malloc settings. The reference solver is slower by design: round 1's refined a "
+            "grid of the three durations, issue 10's is a deterministic multi-start search "
+            "for any N that no metaheuristic beats (tests/test_reference.py)."
             if compared
-            else "`--round1 CHECKOUT` measures the round-1 code beside this one.\n"
+            else "`--round1 CHECKOUT` measures the round-1 code beside this one."
         )
+        + (
+            " All four limits stay below 1 M/s here: many pieces of these random triples leave "
+            "the joint range, and their position extremes need roots."
+            if f < 1.0
+            else ""
+        )
+        + "\n"
     )
 
 
@@ -184,10 +192,11 @@ def _plans_text(rows: list[tuple[str, str, str, str]]) -> str:
     return (
         "Targets (wall clock, one run each): " + ", ".join(out) + ". The plan runs as "
         "`planner plan` runs it: with one BLAS thread (`planner._machine.one_blas_thread`, "
-        "threadpoolctl), TFHO's 15,000 evaluations, then the SLSQP polish. This VM's speed "
-        "drifts with its host: the same unchanged code ran up to ~1.6x slower from one minute "
-        "to the next during session 4 (the N = 10 plan took 0.78-1.27 s over ten runs), so "
-        "compare rows of one run, or instruction counts.\n"
+        "threadpoolctl) and glibc keeping freed memory (`planner._machine.keep_freed_memory`), "
+        "TFHO's 15,000 evaluations, then the SLSQP polish. This VM's speed drifts with its "
+        "host: the same unchanged code ran up to ~1.6x slower from one minute to the next "
+        "during session 4 (the N = 10 plan took 0.78-1.27 s over ten runs), so compare rows of "
+        "one run, or instruction counts.\n"
     )
 
 
