@@ -55,8 +55,9 @@ def keep_freed_memory() -> bool:
     glibc's defaults, a block of more than 128 KiB (raised dynamically as such blocks are freed)
     is mapped fresh, and free memory of more than twice that at the top of the heap is given
     back to the system: the next call takes it again and page-faults on every 4 KiB page.
-    Measured on the 2-core machine: the 50-waypoint bench plan page-faulted ~347,000 times
-    (2.8 MB per objective call); with these settings ~0, and its CPU time fell by ~40 %. This
+    Measured on the 2-core AMD EPYC machine: the 50-waypoint bench plan in a fresh process
+    page-faulted 190,000-347,000 times and took 2.2-3.1 s; with these settings almost never,
+    1.6-2.3 s (the 4,096-triple velocity check: 2.4 -> 5.8 M/s per joint). This
     sets ``M_MMAP_THRESHOLD`` = :data:`MMAP_THRESHOLD` and ``M_TRIM_THRESHOLD`` =
     :data:`TRIM_THRESHOLD` (``mallopt``) for the rest of the process: at most 64 MiB of freed
     memory stays mapped. It does nothing (False) where the C library is not glibc, or if any of
