@@ -382,9 +382,12 @@ class ConstraintSet:
     def violation(self, batch: Any) -> _Arr:
         """``(m,)`` summed relative violation of all members (NaN counts as inf)."""
         self.prefetch(batch)
-        v = np.zeros(batch.m)
-        for c in self.members:
-            v = v + c.violation(batch)
+        if len(self.members) == 1:
+            v = self.members[0].violation(batch)
+        else:
+            v = np.zeros(batch.m)
+            for c in self.members:
+                v = v + c.violation(batch)
         return np.where(np.isnan(v), np.inf, v)
 
     def fixed_violation(self, batch: Any) -> _Arr:

@@ -181,10 +181,9 @@ class DurationProblem:
                 f"timing candidates must have shape (m, {self.dim}) ({self.dim} segment "
                 f"durations in s), got {a.shape}"
             )
-        good = (a > 0) & (a < np.inf)
-        if good.all():
-            return a, good[:, 0], True
-        ok = good.all(axis=1)
+        if a.size and a.min() > 0.0 and a.max() < np.inf:  # NaN fails both
+            return a, np.ones(a.shape[0], dtype=bool), True
+        ok = ((a > 0) & (a < np.inf)).all(axis=1)
         return np.where(ok[:, None], a, self._safe), ok, False
 
     def batch(self, durations: ArrayLike) -> PolyBatch:

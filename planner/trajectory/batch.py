@@ -43,22 +43,38 @@ class PolyBatch:
     """
 
     def __init__(
-        self, waypoints: _Arr, durations: _Arr, valid: NDArray[np.bool_] | None = None
+        self,
+        waypoints: _Arr,
+        durations: _Arr,
+        valid: NDArray[np.bool_] | None = None,
+        x353: _Arr | None = None,
     ) -> None:
         self.waypoints = waypoints
         self.durations = durations
         self.m = int(durations.shape[0])
         self.n = int(waypoints.shape[1])
         self.n_pieces = int(durations.shape[1])
-        self.valid = np.ones(self.m, dtype=bool) if valid is None else valid
+        self._valid = valid
         self._peaks: Peaks | None = None
         self._which: frozenset[str] = frozenset()
         self._pos: Any = None
         self._samples: dict[int, PieceSamples] = {}
         self._piece: Peaks | None = None
         self._piece_which: frozenset[str] = frozenset()
-        self._x = waypoints.T.copy() if waypoints.shape[0] == 4 else None
+        # ``x353``: ``waypoints.T`` as a C-contiguous ``(n, 4)`` array (a problem passes its own
+        # copy instead of one per batch)
+        if waypoints.shape[0] == 4:
+            self._x = x353 if x353 is not None else waypoints.T.copy()
+        else:
+            self._x = None
         self._coef: _Arr | None = None
+
+    @property
+    def valid(self) -> NDArray[np.bool_]:
+        """``(m,)`` bool, rows the problem could build."""
+        if self._valid is None:
+            self._valid = np.ones(self.m, dtype=bool)
+        return self._valid
 
     @property
     def totals(self) -> _Arr:
@@ -140,11 +156,14 @@ class PolyBatch:
 
     def scaled(self, k: _Arr) -> PolyBatch:
         """The batch with every candidate slowed down by its factor ``k`` ``(m,)``."""
-        return PolyBatch(self.waypoints, self.durations * np.asarray(k)[:, None], self.valid)
+        return PolyBatch(
+            self.waypoints, self.durations * np.asarray(k)[:, None], self._valid, self._x
+        )
 
     def rows(self, idx: NDArray[np.int_]) -> PolyBatch:
         """A sub-batch of the candidates ``idx``."""
-        return PolyBatch(self.waypoints, self.durations[idx], self.valid[idx])
+        valid = None if self._valid is None else self._valid[idx]
+        return PolyBatch(self.waypoints, self.durations[idx], valid, self._x)
 
 
 def _poly_peaks(
