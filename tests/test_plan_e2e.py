@@ -440,3 +440,31 @@ def test_stalled_ablation_workers_are_replaced_by_runs_in_this_process(monkeypat
     assert runner.stalled_runs == len(runner.jobs)
     for name, row in expect.rows.items():
         assert got.rows[name].values == row.values, name
+
+
+def test_a_crashed_ablation_worker_is_noticed_at_once(monkeypatch):
+    """A worker that dies in the middle of a run (os._exit: its result never comes) is seen
+    within seconds, not after STALL_TIMEOUT_S, and its runs are done in this process."""
+    import time as _time
+
+    from planner.case import ablation as ab
+    from planner.case import load_paper_case
+
+    case = load_paper_case("paper")
+    expect = ab.AblationRunner(case, "penalty", 2, 20, 600, 3, 1).collect()
+    parent = os.getpid()
+    real = ab.run_once
+
+    def dies_in_a_worker(*args):
+        if os.getpid() != parent:
+            os._exit(3)
+        return real(*args)
+
+    monkeypatch.setattr(ab, "run_once", dies_in_a_worker)
+    runner = ab.AblationRunner(case, "penalty", 2, 20, 600, 3, 2)
+    t0 = _time.perf_counter()
+    got = runner.start().collect()
+    assert _time.perf_counter() - t0 < ab.STALL_TIMEOUT_S / 4
+    assert runner.stalled_runs >= 1
+    for name, row in expect.rows.items():
+        assert got.rows[name].values == row.values, name

@@ -29,10 +29,12 @@ __all__ = [
     "run_once",
 ]
 
-#: Seconds without any finished run after which the forked workers are taken as stalled: they
-#: are stopped and the runs not yet back are done in this process (same seeds, same numbers).
-#: One run takes ~0.1-1 s; a stall (a worker that never answers) was seen once in ~40 plans on a
-#: loaded 2-core machine.
+#: Seconds without any finished run after which the forked workers are taken as stalled (at once
+#: if one of them died): they are stopped and the runs not yet back are done in this process
+#: (same seeds, same numbers).
+#: One run takes ~0.1-1 s. A stall was seen once in ~40 plans on a loaded 2-core machine: a
+#: run's result never came back (the surviving worker waited idle for tasks, so the other most
+#: likely died mid-run, and ``multiprocessing.Pool`` then waits for ever).
 STALL_TIMEOUT_S = 120.0
 
 #: TFHO options of the Table 9 reading: absolute mutation steps (s), the literal late-phase
@@ -131,9 +133,11 @@ class AblationRunner:
                 )
         self.n_jobs = max(1, min(int(n_jobs), len(self.jobs) or 1))
         self._pool = None
+        self._procs: list[Any] = []
         self._iter = None
         self.t_start = time.perf_counter()
-        #: runs redone in this process because the workers stalled (:data:`STALL_TIMEOUT_S`)
+        #: runs redone in this process because a worker died or the workers stalled
+        #: (:data:`STALL_TIMEOUT_S`)
         self.stalled_runs = 0
 
     def start(self) -> AblationRunner:
@@ -146,11 +150,21 @@ class AblationRunner:
             except ValueError:  # pragma: no cover - no fork on this platform
                 return self
             self._pool = ctx.Pool(self.n_jobs)
+            # the first workers (the pool forgets a dead one within 0.1 s, replacing it)
+            self._procs = list(getattr(self._pool, "_pool", []))
             items = list(enumerate(a for _, a in self.jobs))
             # chunksize 1: imap_unordered returns its iterator (with next(timeout)), not a generator
             self._iter = self._pool.imap_unordered(_indexed, items, chunksize=1)
         self.t_start = time.perf_counter()
         return self
+
+    def _worker_died(self) -> bool:
+        """True if a worker process ended with an error (a crash, a signal); the pool's
+        replacements are followed from the first call that sees them."""
+        for proc in getattr(self._pool, "_pool", None) or []:
+            if proc not in self._procs:
+                self._procs.append(proc)
+        return any(proc.exitcode not in (None, 0) for proc in self._procs)
 
     def close(self) -> None:
         """Stop the workers (also on errors and Ctrl-C)."""
@@ -166,17 +180,24 @@ class AblationRunner:
             import multiprocessing as mp
 
             pending = set(range(len(args)))
-            try:
-                while pending:
-                    i, r = self._iter.next(timeout=STALL_TIMEOUT_S)
-                    out[i] = r
-                    pending.discard(i)
-                    if progress:
-                        progress("ablation", 1)
-            except StopIteration:  # pragma: no cover - every index arrives before it
-                pass
-            except mp.TimeoutError:
-                self.stalled_runs = len(pending)
+            last = time.perf_counter()
+            while pending:
+                try:
+                    i, r = self._iter.next(timeout=1.0)
+                except mp.TimeoutError:
+                    # a worker that died mid-run never sends its result (the pool replaces the
+                    # worker and waits for ever): stop at once; a silent stall after the timeout
+                    if self._worker_died() or time.perf_counter() - last > STALL_TIMEOUT_S:
+                        self.stalled_runs = len(pending)
+                        break
+                    continue
+                except StopIteration:  # pragma: no cover - every index arrives before it
+                    break
+                last = time.perf_counter()
+                out[i] = r
+                pending.discard(i)
+                if progress:
+                    progress("ablation", 1)
             self.close()
             for i in sorted(pending):
                 out[i] = run_once(*args[i])

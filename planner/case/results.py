@@ -454,7 +454,7 @@ class PlanResult:
             self.timings["ablation"] = float(self.ablation.wall_s)
             if runner.stalled_runs:
                 self.notes.append(
-                    f"The ablation's worker processes stalled; {runner.stalled_runs} of its "
+                    f"An ablation worker process died or stalled; {runner.stalled_runs} of its "
                     f"{len(runner.jobs)} runs were done in the planning process instead (same "
                     "seeds, same numbers)."
                 )
