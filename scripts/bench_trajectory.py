@@ -165,7 +165,10 @@ def _targets_text(facts: dict, compared: bool) -> str:
             "the same run, alternately with this code, both in fresh processes with the same "
             "malloc settings. The reference solver is slower by design: round 1's refined a "
             "grid of the three durations, issue 10's is a deterministic multi-start search "
-            "for any N that no metaheuristic beats (tests/test_reference.py)."
+            "for any N that no metaheuristic beats (tests/test_reference.py). The ratios move "
+            "from run to run with this VM's speed: over four runs in session 5, velocity "
+            "0.81-1.15x, all four 1.47-1.80x, coupled 0.90-1.09x, the per-joint objective "
+            "0.73-0.92x."
             if compared
             else "`--round1 CHECKOUT` measures the round-1 code beside this one."
         )
