@@ -412,10 +412,10 @@ def test_ablation_tfho_reaches_the_papers_table9_row():
     assert tfho.best >= 4.12952 - 1e-6  # never below the reference optimum
 
 
-def test_stalled_ablation_workers_are_replaced_by_runs_in_this_process(monkeypatch):
-    """A forked worker that never answers (a real stall: the worker sleeps) does not hang the
-    plan: after STALL_TIMEOUT_S the workers are stopped and the runs not yet back are done in
-    this process, giving the numbers of a one-process ablation."""
+def _ablation_with_bad_workers(monkeypatch, in_a_worker, stall_timeout_s=None):
+    """Run a small ablation in 2 forked workers where every run first calls ``in_a_worker()``
+    (in the workers only); return (runner, its result, the seconds it took, the result of
+    the same ablation in one process)."""
     import time as _time
 
     from planner.case import ablation as ab
@@ -426,17 +426,30 @@ def test_stalled_ablation_workers_are_replaced_by_runs_in_this_process(monkeypat
     parent = os.getpid()
     real = ab.run_once
 
-    def stalls_in_a_worker(*args):
+    def run_once(*args):
         if os.getpid() != parent:
-            _time.sleep(60)
+            in_a_worker()
         return real(*args)
 
-    monkeypatch.setattr(ab, "run_once", stalls_in_a_worker)
-    monkeypatch.setattr(ab, "STALL_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(ab, "run_once", run_once)
+    if stall_timeout_s is not None:
+        monkeypatch.setattr(ab, "STALL_TIMEOUT_S", stall_timeout_s)
     runner = ab.AblationRunner(case, "penalty", 2, 20, 600, 3, 2)
     t0 = _time.perf_counter()
     got = runner.start().collect()
-    assert _time.perf_counter() - t0 < 30
+    return runner, got, _time.perf_counter() - t0, expect
+
+
+def test_stalled_ablation_workers_are_replaced_by_runs_in_this_process(monkeypatch):
+    """A forked worker that never answers (a real stall: the worker sleeps) does not hang the
+    plan: after STALL_TIMEOUT_S the workers are stopped and the runs not yet back are done in
+    this process, giving the numbers of a one-process ablation."""
+    import time as _time
+
+    runner, got, took, expect = _ablation_with_bad_workers(
+        monkeypatch, lambda: _time.sleep(60), stall_timeout_s=1.0
+    )
+    assert took < 30
     assert runner.stalled_runs == len(runner.jobs)
     for name, row in expect.rows.items():
         assert got.rows[name].values == row.values, name
@@ -445,26 +458,10 @@ def test_stalled_ablation_workers_are_replaced_by_runs_in_this_process(monkeypat
 def test_a_crashed_ablation_worker_is_noticed_at_once(monkeypatch):
     """A worker that dies in the middle of a run (os._exit: its result never comes) is seen
     within seconds, not after STALL_TIMEOUT_S, and its runs are done in this process."""
-    import time as _time
-
     from planner.case import ablation as ab
-    from planner.case import load_paper_case
 
-    case = load_paper_case("paper")
-    expect = ab.AblationRunner(case, "penalty", 2, 20, 600, 3, 1).collect()
-    parent = os.getpid()
-    real = ab.run_once
-
-    def dies_in_a_worker(*args):
-        if os.getpid() != parent:
-            os._exit(3)
-        return real(*args)
-
-    monkeypatch.setattr(ab, "run_once", dies_in_a_worker)
-    runner = ab.AblationRunner(case, "penalty", 2, 20, 600, 3, 2)
-    t0 = _time.perf_counter()
-    got = runner.start().collect()
-    assert _time.perf_counter() - t0 < ab.STALL_TIMEOUT_S / 4
+    runner, got, took, expect = _ablation_with_bad_workers(monkeypatch, lambda: os._exit(3))
+    assert took < ab.STALL_TIMEOUT_S / 4
     assert runner.stalled_runs >= 1
     for name, row in expect.rows.items():
         assert got.rows[name].values == row.values, name
