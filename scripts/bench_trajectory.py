@@ -507,14 +507,6 @@ def compare_round1(path: Path, repeat: int, rounds: int = 2) -> list[tuple[str, 
     return rows
 
 
-def _compare_table(rows) -> str:
-    head = (
-        "| measurement (CPU, best of the runs) | this code | round-1 code | speed vs round 1 |\n"
-        "|---|---|---|---|\n"
-    )
-    return head + "".join(f"| {a} | {b} | {c} | {d} |\n" for a, b, c, d in rows)
-
-
 def machine() -> str:
     """One line describing the machine and the library versions."""
     return (
@@ -523,8 +515,14 @@ def machine() -> str:
     )
 
 
-def _table(rows) -> str:
-    head = "| measurement | wall clock | CPU time | target |\n|---|---|---|---|\n"
+#: The columns of the comparison with the round-1 code (:func:`compare_round1`).
+COMPARE_COLUMNS = (
+    "measurement (CPU, best of the runs)", "this code", "round-1 code", "speed vs round 1"
+)
+
+
+def _table(rows, columns=("measurement", "wall clock", "CPU time", "target")) -> str:
+    head = "| " + " | ".join(columns) + " |\n" + "|---" * len(columns) + "|\n"
     return head + "".join(f"| {a} | {b} | {c} | {d} |\n" for a, b, c, d in rows)
 
 
@@ -604,7 +602,9 @@ def main(argv: list[str] | None = None) -> int:
     print(table)
     compare = ""
     if args.round1 is not None:
-        compare = _compare_table(compare_round1(args.round1.resolve(), args.repeat))
+        compare = _table(
+            compare_round1(args.round1.resolve(), args.repeat), COMPARE_COLUMNS
+        )
         print(compare)
     print(f"load average (1 min) during the run: {load:.2f} on {nproc()} CPUs")
     print(f"machine: {machine()}")

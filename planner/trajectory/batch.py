@@ -61,8 +61,8 @@ class PolyBatch:
         self._samples: dict[int, PieceSamples] = {}
         self._piece: Peaks | None = None
         self._piece_which: frozenset[str] = frozenset()
-        # ``x353``: ``waypoints.T`` as a C-contiguous ``(n, 4)`` array (a problem passes its own
-        # copy instead of one per batch)
+        # ``x353``: ``waypoints.T`` as a C-contiguous ``(n, 4)`` array, handed on by
+        # :meth:`scaled` and :meth:`rows` (same waypoints) instead of copied again
         if waypoints.shape[0] == 4:
             self._x = x353 if x353 is not None else waypoints.T.copy()
         else:
