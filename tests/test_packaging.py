@@ -78,6 +78,29 @@ def test_documented_robots_paths_resolve_from_any_folder(tmp_path, monkeypatch):
     assert data_path(str(tmp_path / "x.toml")) == tmp_path / "x.toml"
 
 
+def _share_dependencies(py: Path) -> None:
+    """Give the venv of ``py`` the running interpreter's installed packages, below its own.
+
+    ``venv --system-site-packages`` would give the *base* interpreter's site, which is not where
+    the dependencies are when the tests run from a venv (issue 19): the wheel's pinocchio, toppra,
+    ruckig, ... come from the interpreter that runs the tests instead, through one ``.pth`` file
+    (``site.addsitedir``, so their own ``.pth`` files, such as cmeel's for pinocchio, apply). The
+    venv's own site-packages stays first on ``sys.path``, so the installed wheel is the
+    ``planner`` that is imported; the running interpreter's editable ``planner`` (a meta-path
+    finder appended after the path finder) is shadowed by it.
+    """
+    import site
+    import sysconfig
+
+    dirs = list(dict.fromkeys([*site.getsitepackages(), sysconfig.get_paths()["purelib"],
+                               sysconfig.get_paths()["platlib"]]))
+    r = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                       capture_output=True, text=True, check=True, timeout=60)
+    own = Path(r.stdout.strip())
+    lines = "".join(f"import site; site.addsitedir({d!r})\n" for d in dirs if Path(d).is_dir())
+    (own / "zz_parent_site.pth").write_text(lines, encoding="utf-8")
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> dict[str, Path]:
     """The wheel built from a copy of the checkout and installed into a fresh venv."""
@@ -98,9 +121,9 @@ def installed(tmp_path_factory) -> dict[str, Path]:
     assert r.returncode == 0, r.stderr[-3000:]
     (wheel,) = dist.glob("planner-*.whl")
     venv = base / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)],
-                   check=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     py = venv / "bin" / "python"
+    _share_dependencies(py)
     r = subprocess.run(
         [str(py), "-m", "pip", "install", "-q", "--no-deps", "--no-index", "--ignore-installed",
          str(wheel)],

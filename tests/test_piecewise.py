@@ -284,8 +284,8 @@ _duration = st.one_of(st.sampled_from([1e-3, 1e-2, 50.0]), st.floats(0.05, 5.0, 
 
 @st.composite
 def _problem(draw):
-    n_w = draw(st.integers(2, 12), label="N")
-    n = draw(st.integers(1, 2), label="n")
+    n_w = draw(st.integers(2, 12))
+    n = draw(st.integers(1, 2))
     w = np.array([[draw(_value) for _ in range(n)] for _ in range(n_w)])
     d = np.array([draw(_duration) for _ in range(n_w - 1)])
     return w, d

@@ -55,21 +55,21 @@ _duration = st.floats(0.1, 4.0, allow_nan=False, allow_infinity=False)
 
 @st.composite
 def _case(draw):
-    n = draw(st.integers(1, 3), label="n")
+    n = draw(st.integers(1, 3))
     w = np.array([[draw(_value) for _ in range(n)] for _ in range(4)], dtype=float)
-    per_joint = draw(st.booleans(), label="per_joint")
+    per_joint = draw(st.booleans())
     if per_joint:
         d = np.array([[draw(_duration) for _ in range(3)] for _ in range(n)])
     else:
         d = np.array([draw(_duration) for _ in range(3)])
     # each limit set near the sampled peak: the check must decide close calls right
-    factors = [draw(st.floats(0.95, 1.05), label=f"factor_{k}") for k in range(4)]
-    margin = draw(st.floats(-0.02, 0.02), label="position margin")
+    factors = [draw(st.floats(0.95, 1.05)) for k in range(4)]
+    margin = draw(st.floats(-0.02, 0.02))
     # which limits are set (None = unlimited); a position range may be open on one side
-    use = draw(st.lists(st.booleans(), min_size=4, max_size=4), label="use q, v, a, j")
+    use = draw(st.lists(st.booleans(), min_size=4, max_size=4))
     if not any(use):
         use[1] = True
-    open_side = draw(st.sampled_from(["none", "lower", "upper"]), label="open side")
+    open_side = draw(st.sampled_from(["none", "lower", "upper"]))
     return w, d, factors, margin, use, open_side
 
 
@@ -274,19 +274,19 @@ _KINDS = ["sphere", "nan_half", "inf_some", "neg_inf_some", "all_nan", "constant
 
 @st.composite
 def _opt_case(draw):
-    dim = draw(st.integers(1, 4), label="dim")
+    dim = draw(st.integers(1, 4))
     lo = np.array([draw(st.floats(-100, 99, allow_nan=False)) for _ in range(dim)])
     width = np.array([draw(st.floats(1e-3, 200, allow_nan=False)) for _ in range(dim)])
     hi = lo + width
     shift = lo + width * np.array([draw(st.floats(0, 1)) for _ in range(dim)])
-    kind = draw(st.sampled_from(_KINDS), label="kind")
-    pop = draw(st.integers(3, 12), label="pop")
-    max_fes = draw(st.one_of(st.none(), st.integers(1, 400)), label="max_fes")
+    kind = draw(st.sampled_from(_KINDS))
+    pop = draw(st.integers(3, 12))
+    max_fes = draw(st.one_of(st.none(), st.integers(1, 400)))
     if max_fes is None:
-        max_iter = draw(st.integers(0, 8), label="max_iter")
+        max_iter = draw(st.integers(0, 8))
     else:  # both budgets sometimes: whichever ends first
-        max_iter = draw(st.one_of(st.none(), st.integers(0, 8)), label="max_iter")
-    seed = draw(st.integers(0, 2**31), label="seed")
+        max_iter = draw(st.one_of(st.none(), st.integers(0, 8)))
+    seed = draw(st.integers(0, 2**31))
     return np.stack([lo, hi], axis=1), shift, kind, pop, max_fes, max_iter, seed
 
 
