@@ -9,7 +9,8 @@ Stages (each timed, see :attr:`PlanResult.timings`):
 3. **synchronize** -- the paper's max-per-segment synchronisation (re-checked for every joint)
    and the coupled problem: the optimizer's best timing, polished locally, or the reference's
    where that is shorter (the report says which planned).
-4. **manual** -- the hand-picked baseline (4 s per segment by default).
+4. **manual** -- the hand-picked baseline (the paper's 4 s per segment; a task file's only when
+   it gives ``[search] manual_durations_s``).
 5. **ablation** -- FHO, Tent-FHO, TFHO on one joint (:mod:`planner.case.ablation`).
 6. **toppra** -- TOPP-RA retiming of the plan's own path and of a cubic spline (optional; a
    path TOPP-RA cannot retime is skipped with a note, never fails the plan).
@@ -176,10 +177,9 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         bounds = default_box(W, limits, spec.lower)
     else:
         bounds = np.tile([spec.lower, spec.upper], (n_seg, 1))
+    # the hand-picked baseline is the paper's study; a task file has one only when it gives it
     manual = (
-        np.full(n_seg, 4.0)
-        if spec.manual_durations is None
-        else np.asarray(spec.manual_durations, dtype=float)
+        None if spec.manual_durations is None else np.asarray(spec.manual_durations, dtype=float)
     )
     torque, torque_source = _spec_torque(robot, spec)
     case = Case(
@@ -560,7 +560,7 @@ def _plan_phases(
     timings["synchronize"] = time.perf_counter() - t0
 
     # ---- manual baseline ------------------------------------------------------------------
-    manual = check_timing(case, case.manual)
+    manual = None if case.manual is None else check_timing(case, case.manual)
 
     # ---- the plan, sampled ----------------------------------------------------------------
     t0 = time.perf_counter()

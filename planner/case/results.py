@@ -105,7 +105,8 @@ class Case:
     name: case label. robot: the :class:`planner.Robot` the waypoints belong to.
     robot_name: its name. limits_preset: ``"paper"``, ``"datasheet"`` or ``"file"``.
     waypoints: ``(N, n)`` rad, rows are points. limits: :class:`JointLimits` of the n joints.
-    bounds: ``(N-1, 2)`` duration box (s). manual: ``(N-1,)`` s, the hand-picked baseline.
+    bounds: ``(N-1, 2)`` duration box (s). manual: ``(N-1,)`` s, the hand-picked baseline
+    (the paper's; ``None`` for a task file without ``[search] manual_durations_s``).
     ik: :class:`IKSummary` or ``None`` for joint-space input.
     targets: ``(N, 3)`` target tool positions (m) when Cartesian, else ``None``.
     paper: the paper's numbers (IRB 2600 case only).
@@ -131,7 +132,7 @@ class Case:
     waypoints: _Arr
     limits: JointLimits
     bounds: _Arr
-    manual: _Arr
+    manual: _Arr | None
     ik: IKSummary | None = None
     targets: _Arr | None = None
     paper: PaperReference | None = None
@@ -415,7 +416,7 @@ class PlanResult:
     per_joint: PerJointResult | None
     sync_max: TimingCheck | None
     coupled: TimingCheck
-    manual: TimingCheck
+    manual: TimingCheck | None
     ablation: AblationResult
     toppra: ToppraComparison | None
     trajectory: Any

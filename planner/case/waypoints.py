@@ -32,7 +32,8 @@ both ends. Format (every key is checked; an unknown key or a bad value raises
     [search]                        # optional
     lower_s = 0.1                   # box for every segment duration (s), default 0.1
     upper_s = 4.0                   # default: max(4, 5 x the time each segment needs at rest)
-    manual_durations_s = [4.0, 4.0, 4.0]   # the hand-picked baseline, N-1 values (default 4 s)
+    manual_durations_s = [4.0, 4.0, 4.0]   # a hand-picked baseline to compare with, N-1
+                                    # values (default: none)
 
     [[obstacles]]                   # optional, any number: fixed obstacles in the base frame
     name = "fixture"

@@ -79,7 +79,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--pop", type=int, default=30, help="population size (default 30)")
     parser.add_argument(
-        "--runs", type=int, default=30, help="ablation runs per algorithm (default 30; 0 skips it)"
+        "--runs",
+        type=int,
+        default=None,
+        help="runs per algorithm of the optimizer ablation, the paper's Table 9 study (default: "
+        "30 for the paper's case, 0 (none) for a task file; 0 skips it)",
     )
     parser.add_argument(
         "--objective",
@@ -127,6 +131,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
     parser.add_argument("--quiet", action="store_true", help="no progress bars, no summary")
+
+
+#: Runs per algorithm of the ablation for the paper's case (its Table 9: 30 runs).
+PAPER_RUNS = 30
+
+
+def ablation_runs(runs: int | None, case: object) -> int:
+    """The ablation's runs per algorithm: ``runs`` when given (``--runs N``), else
+    :data:`PAPER_RUNS` for the paper's case and 0 for a user's task (the ablation is the
+    paper's study; a task file plans, checks and compares, nothing more)."""
+    if runs is not None:
+        return int(runs)
+    return PAPER_RUNS if getattr(case, "paper", None) is not None else 0
 
 
 class _Progress:
@@ -190,7 +207,10 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
         f"    plan: {rd['plan']} {rd['plan_total_s']:.4f} s ({rd.get('method_reason')}); "
         f"polynomial timing from {rd.get('planned_by')}"
     )
-    lines.append(f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} %")
+    if rd["reduction_vs_manual_percent"] is not None:
+        lines.append(
+            f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} % shorter"
+        )
     for c in rd.get("comparison", [])[1:]:
         lines.append(f"{c['label']}: {c['total_s']:.4f} s")
     cl = rd.get("clearance")
@@ -244,7 +264,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
     if args.pop < 3:
         raise InputError(f"--pop must be >= 3, got {args.pop}")
-    if args.runs < 0:
+    if args.runs is not None and args.runs < 0:
         raise InputError(f"--runs must be >= 0, got {args.runs}")
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
@@ -263,11 +283,12 @@ def run(args: argparse.Namespace) -> int:
     from planner.case.torque import apply_torque_mode
 
     apply_torque_mode(case, args.torque_limits)
+    runs = ablation_runs(args.runs, case)
     progress = _Progress(
         {
             "reference": case.n,
             "per_joint": case.n,
-            "ablation": len(ABLATION_ALGORITHMS) * args.runs,
+            "ablation": len(ABLATION_ALGORITHMS) * runs,
         },
         enabled=not args.quiet,
     )
@@ -277,7 +298,7 @@ def run(args: argparse.Namespace) -> int:
             algorithm=args.algorithm,
             max_fes=args.fes,
             pop_size=args.pop,
-            runs=args.runs,
+            runs=runs,
             seed=args.seed,
             objective=args.objective,
             method=args.method,

@@ -5,11 +5,12 @@ Keys (at least): ``robot``, ``case``, ``limits_preset``, ``seed``, ``algorithm``
 family), ``plan_total_s``, ``planned_by``, ``waypoints_rad`` (N x n), ``ik``, ``limits``,
 ``per_joint`` {``durations_s`` (n x (N-1)), ``totals_s``, ``reference_optimum_s``, ...},
 ``synchronized_max`` and ``synchronized_coupled`` and ``manual`` {``durations_s`` (N-1),
-``total_s``, ``feasible``, peaks}, ``toppra`` {``same_path_total_s``, ``spline_path_total_s``,
-...}, ``comparison`` (one entry per method: total time, peak ratios to the limits, largest
-acceleration jump, compute time), ``ablation`` {``runs``, ..., one entry per algorithm with
-``best``, ``mean``, ``std``}, ``checks`` (an independent re-check of trajectory.csv),
-``torque`` (the torque-limited planning and the dense torque re-check of the plan,
+``total_s``, ``feasible``, peaks; ``manual`` and ``reduction_vs_manual_percent`` are ``null``
+for a task file without a hand-picked baseline}, ``toppra`` {``same_path_total_s``,
+``spline_path_total_s``, ...}, ``comparison`` (one entry per method: total time, peak ratios
+to the limits, largest acceleration jump, compute time), ``ablation`` {``runs``, ..., one
+entry per algorithm with ``best``, ``mean``, ``std``}, ``checks`` (an independent re-check of
+trajectory.csv), ``torque`` (the torque-limited planning and the dense torque re-check of the plan,
 :class:`planner.case.torque.TorquePlan`;
 ``null`` without torque limits), ``dynamics`` (torques, energy and closed-loop tracking of
 every plan, :class:`planner.case.dynamics.DynamicsReport`),
@@ -258,7 +259,9 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
         "plan_total_s": plan_total,
         "planned_by": res.coupled.planned_by,
         "method_reason": res.method_reason,
-        "reduction_vs_manual_percent": 100.0 * (man.total_s - plan_total) / man.total_s,
+        "reduction_vs_manual_percent": None
+        if man is None
+        else 100.0 * (man.total_s - plan_total) / man.total_s,
         "n_waypoints": case.n_points,
         "waypoints_rad": case.waypoints.tolist(),
         "ik": ik,
@@ -282,7 +285,7 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
         },
         "synchronized_max": None if res.sync_max is None else timing_dict(res.sync_max),
         "synchronized_coupled": timing_dict(res.coupled),
-        "manual": timing_dict(res.manual),
+        "manual": None if man is None else timing_dict(man),
         "toppra": _toppra(res),
         "comparison": [c.to_dict() for c in res.comparison],
         "ablation": _ablation(res),

@@ -263,7 +263,10 @@ def section_sync(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     p = case.paper
     n_seg = case.n_points - 1
     sm, sc, man = res.sync_max, res.coupled, res.manual
-    L = ["", "## Synchronisation, total time and the manual baseline", ""]
+    title = "Synchronisation, total time and the manual baseline"
+    if man is None:
+        title = "Synchronisation and total time"
+    L = ["", f"## {title}", ""]
     hdr = ["timing"] + _seg_header(n_seg) + ["total (s)", "feasible"]
     if p is not None:
         hdr.append("paper")
@@ -298,13 +301,18 @@ def section_sync(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         f"s; the plan {sc.total_s:.6f} s, gap {sc.gap_to_reference_s:+.1e} s).",
     ]
     red = rd["reduction_vs_manual_percent"]
-    red_max = None if sm is None else 100.0 * (man.total_s - sm.total_s) / man.total_s
-    L += [
-        "",
-        f"Reduction against the manual {man.total_s:.2f} s: {red:.2f} % with the plan"
-        + ("" if red_max is None else f", {red_max:.2f} % with the max-synchronised timing")
-        + (f" (paper: -{p.reduction_percent:.2f} %, {p.total_s:.2f} s)." if p else "."),
-    ]
+    if man is not None:
+        red_max = None if sm is None else 100.0 * (man.total_s - sm.total_s) / man.total_s
+        # the paper gives the change of total time (negative: shorter); we give the reduction
+        paper_txt = (
+            f" (the paper: {p.reduction_percent:.2f} % shorter, {p.total_s:.2f} s)." if p else "."
+        )
+        L += [
+            "",
+            f"Reduction against the manual {man.total_s:.2f} s: {red:.2f} % shorter with the plan"
+            + ("" if red_max is None else f", {red_max:.2f} % with the max-synchronised timing")
+            + paper_txt,
+        ]
     L.append("")
     if sm is None:
         L.append(
@@ -372,7 +380,11 @@ def section_ablation(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     ab = res.ablation
     L = ["", "## Ablation" + (" (Table 9, Figure 8)" if p else ""), ""]
     if not ab.rows:
-        L.append("Skipped (`--runs 0`).")
+        L.append(
+            "Skipped (`--runs 0`)."
+            if p is not None
+            else "Not run: the optimizer ablation is the paper's study (`--runs 30` adds it)."
+        )
         return L
     ref = ab.reference_optimum_s
     L += [

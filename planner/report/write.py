@@ -24,14 +24,14 @@ from planner.report.markdown import report_md
 
 __all__ = ["REPORT_FILES", "csv_header", "trajectory_csv", "write_outputs"]
 
-#: Files every run writes (animation.html unless asked not to).
+#: Files every run writes (animation.html unless asked not to; figures/ablation.png when the
+#: ablation ran, the dynamics figures when the robot has inertias).
 REPORT_FILES = (
     "report.md",
     "report.json",
     "trajectory.csv",
     "figures/joints.png",
     "figures/ee_path.png",
-    "figures/ablation.png",
     "figures/toppra.png",
     "figures/methods.png",
 )
@@ -65,6 +65,8 @@ def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
     vel = case.limits.velocity
     if ablation:
         ab = res.ablation
+        if not ab.rows:  # the ablation did not run
+            return
         figures.plot_ablation(
             fig_dir / "ablation.png",
             ab.curves,
