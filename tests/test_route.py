@@ -1,0 +1,189 @@
+"""Routing around obstacles (planner.route): OMPL's paths and the chosen via points checked
+against an independent dense oracle (coal spheres built from the task file's numbers,
+Pinocchio's computeDistances on every robot-obstacle pair; not the checker's bounds)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+import tomllib
+
+from planner import Robot
+from planner._io import REPO_ROOT
+from planner.case import case_from_spec, load_waypoints
+from planner.errors import InputError
+from planner.route import (
+    MotionChecker,
+    RouteSettings,
+    blocked_segments,
+    family_curves,
+    route_waypoints,
+    search_path,
+)
+from planner.timing import DurationProblem, reference_optimum
+from planner.timing.problem import default_box, poly_trajectory
+
+TASKS = REPO_ROOT / "robots" / "tasks"
+BLOCKED = TASKS / "irb2600_obstacle_blocked.toml"
+
+
+class SphereOracle:
+    """Smallest robot-obstacle distance per configuration, from the raw TOML's spheres."""
+
+    def __init__(self, robot: Robot, task: Path) -> None:
+        doc = tomllib.loads(task.read_text(encoding="utf-8"))
+        self.margin = float(doc["clearance"]["margin_m"])
+        self.model, self.data = robot.model, robot.model.createData()
+        gm = robot.collision_model.copy()
+        gm.removeAllCollisionPairs()
+        n_robot = len(gm.geometryObjects)
+        for ob in doc["obstacles"]:
+            assert ob["shape"] == "sphere"
+            place = pin.SE3(np.eye(3), np.array(ob["xyz_m"], dtype=float))
+            gm.addGeometryObject(
+                pin.GeometryObject(ob["name"], 0, 0, place, coal.Sphere(float(ob["radius_m"])))
+            )
+        for a in range(n_robot):
+            for o in range(n_robot, len(gm.geometryObjects)):
+                gm.addCollisionPair(pin.CollisionPair(a, o))
+        self.gm, self.gd = gm, pin.GeometryData(gm)
+
+    def distances(self, Q: np.ndarray) -> np.ndarray:
+        out = np.empty(len(Q))
+        for i, q in enumerate(Q):
+            pin.computeDistances(self.model, self.data, self.gm, self.gd, q)
+            out[i] = min(r.min_distance for r in self.gd.distanceResults)
+        return out
+
+    def line(self, qa: np.ndarray, qb: np.ndarray, n: int = 1001) -> float:
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        return float(self.distances(qa + s * (qb - qa)).min())
+
+    def along(self, traj, dt: float = 5e-4) -> float:
+        t = np.linspace(0.0, traj.duration, int(math.ceil(traj.duration / dt)) + 1)
+        return float(self.distances(traj.evaluate(t, 0)).min())
+
+
+@pytest.fixture(scope="module")
+def irb() -> Robot:
+    return Robot.load("irb2600")
+
+
+@pytest.fixture(scope="module")
+def blocked_case(irb):
+    return case_from_spec(irb, load_waypoints(BLOCKED))
+
+
+@pytest.fixture(scope="module")
+def oracle(irb) -> SphereOracle:
+    return SphereOracle(irb, BLOCKED)
+
+
+@pytest.fixture(scope="module")
+def routed(blocked_case):
+    c = blocked_case
+    lim = c.limits
+    return route_waypoints(
+        c.checker, c.waypoints, blocked_segments(c.checker, c.waypoints), lim.lower, lim.upper,
+        lim.velocity, curves=family_curves(lim),
+    )  # fmt: skip
+
+
+def test_certified_motion_is_a_lower_bound_of_the_dense_oracle(blocked_case, oracle) -> None:
+    """Every straight motion the certified check accepts keeps the margin at 1001 oracle
+    samples; the blocked task's first segment is refused and the oracle sees it too."""
+    c = blocked_case
+    m = MotionChecker(c.checker)
+    W = c.waypoints
+    first = m.check_motion(W[0], W[1])
+    assert not first.valid
+    assert oracle.line(W[0], W[1]) < oracle.margin - 0.005  # 15 mm from the sphere
+    rng = np.random.default_rng(3)
+    accepted = refused = 0
+    for _ in range(16):
+        qa = W[0] + rng.normal(0, 0.15, 6)
+        qb = W[1] + rng.normal(0, 0.15, 6)
+        if not (m.is_valid(qa) and m.is_valid(qb)):
+            continue
+        r = m.check_motion(qa, qb, certify=True)
+        d = oracle.line(qa, qb)
+        if r.valid:
+            accepted += 1
+            assert d >= oracle.margin - 1e-6
+            # the certified bound is below the oracle's smallest distance minus the margin
+            assert r.lower_bound <= d - oracle.margin + 1e-6
+        else:
+            refused += 1
+    assert accepted >= 3 and refused >= 1
+
+
+def test_ompl_path_is_seeded_and_certified(blocked_case, oracle) -> None:
+    c = blocked_case
+    W, lim = c.waypoints, c.limits
+    m = MotionChecker(c.checker)
+    runs = [
+        search_path(m, W[0], W[1], lim.lower, lim.upper, lim.velocity, seed=s)
+        for s in (5, 5, 6)
+    ]
+    assert runs[0].path.tobytes() == runs[1].path.tobytes()  # same seed, same bytes
+    assert runs[0].raw_path.tobytes() == runs[1].raw_path.tobytes()
+    assert runs[0].planner == "RRTConnect"
+    for r in runs:
+        assert np.array_equal(r.path[0], W[0]) and np.array_equal(r.path[-1], W[1])
+        assert r.path.shape[0] <= r.raw_path.shape[0] + 2  # shortcuts, no B-spline
+        for a, b in zip(r.path[:-1], r.path[1:], strict=True):
+            assert oracle.line(a, b) >= oracle.margin - 1e-6
+
+
+def test_asymptotically_optimal_planner_to_choose(blocked_case, oracle) -> None:
+    c = blocked_case
+    W, lim = c.waypoints, c.limits
+    m = MotionChecker(c.checker)
+    r = search_path(m, W[0], W[1], lim.lower, lim.upper, lim.velocity, planner="bitstar")
+    assert "BIT" in r.planner
+    for a, b in zip(r.path[:-1], r.path[1:], strict=True):
+        assert oracle.line(a, b) >= oracle.margin - 1e-6
+    with pytest.raises(InputError, match="planner"):
+        search_path(m, W[0], W[1], lim.lower, lim.upper, planner="rrt-home-made")
+    with pytest.raises(InputError, match="route planner"):
+        RouteSettings(planner="prm")
+
+
+def test_route_adds_pass_through_vias_and_both_curves_keep_the_margin(
+    blocked_case, routed, oracle
+) -> None:
+    """The blocked segment gets via points; the user's waypoints stay, in order, unchanged;
+    the polynomial family's fastest timing through the new set keeps the margin under the
+    dense oracle (a curve planned here, not the route's own check)."""
+    c = blocked_case
+    assert blocked_segments(c.checker, c.waypoints) == [0]
+    assert routed.n_added >= 1
+    assert np.array_equal(routed.waypoints[routed.user_index], c.waypoints)
+    assert routed.is_via[0] == routed.is_via[-1] == np.False_
+    seg = routed.segments[0]
+    assert seg.segment == 0 and seg.straight.lower_bound < -0.005
+    assert {k.family for k in seg.curves} == {"353", "jerk-limited"}
+    assert all(k.clear for k in seg.curves)
+    Wn, lim = routed.waypoints, c.limits
+    ref = reference_optimum(DurationProblem(Wn, lim, default_box(Wn, lim, 0.1)))
+    traj = poly_trajectory(Wn, ref.durations)
+    assert oracle.along(traj) >= oracle.margin
+    # pass-through: the curve does not stop at an added via point
+    kn = np.asarray(traj.knots)
+    speed = np.linalg.norm(traj.evaluate(kn[routed.is_via], 1), axis=1)
+    assert np.all(speed > 0.05)
+
+
+def test_route_is_deterministic(blocked_case, routed) -> None:
+    c = blocked_case
+    lim = c.limits
+    again = route_waypoints(
+        c.checker, c.waypoints, [0], lim.lower, lim.upper, lim.velocity,
+        curves=family_curves(lim),
+    )  # fmt: skip
+    assert again.waypoints.tobytes() == routed.waypoints.tobytes()
