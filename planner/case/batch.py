@@ -35,8 +35,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from planner._io import atomic_dir
+from planner.case.settings import DEFAULTS, PlanSettings
 from planner.case.tasks import TaskRef
 from planner.errors import InputError
+from planner.families import family_of_plan
 
 __all__ = [
     "MARKER",
@@ -53,9 +55,6 @@ MARKER = "batch.json"
 #: Marker format version (a change plans every task again).
 MARKER_VERSION = 1
 
-#: ``PlanResult.plan_name`` -> the family name shown in the summary.
-_FAMILY = {"synchronized_coupled": "353", "jerk_limited": "jerk-limited"}
-
 
 @dataclass(frozen=True)
 class BatchSettings:
@@ -68,35 +67,32 @@ class BatchSettings:
     """
 
     method: str | None = None
-    algorithm: str = "tfho"
-    max_fes: int = 15000
-    pop_size: int = 30
+    algorithm: str = DEFAULTS.algorithm
+    max_fes: int = DEFAULTS.max_fes
+    pop_size: int = DEFAULTS.pop_size
     runs: int = 0
-    seed: int = 0
-    objective: str = "scaled"
-    toppra: bool = True
+    seed: int = DEFAULTS.seed
+    objective: str = DEFAULTS.objective
+    toppra: bool = DEFAULTS.toppra
     animation: bool = True
     ablation_jobs: int = 1
     command: str = ""
 
+    def plan_settings(self) -> PlanSettings:
+        """The :class:`PlanSettings` every task is planned with."""
+        return PlanSettings.from_kwargs(
+            method=self.method, algorithm=self.algorithm, max_fes=self.max_fes,
+            pop_size=self.pop_size, runs=self.runs, seed=self.seed, objective=self.objective,
+            n_jobs=self.ablation_jobs, toppra=self.toppra,
+        )  # fmt: skip
+
     def validate(self) -> None:
         """Raise :class:`InputError` for a bad setting (one line naming it)."""
-        from planner.case.waypoints import METHODS
-        from planner.objectives import OBJECTIVES
-        from planner.optimize import ALGORITHMS
-
-        if self.method is not None and self.method not in METHODS:
-            raise InputError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if self.algorithm not in ALGORITHMS:
-            raise InputError(
-                f"unknown algorithm {self.algorithm!r}; valid: {', '.join(ALGORITHMS)}"
-            )
-        if self.objective not in OBJECTIVES:
-            raise InputError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         for name, value, low in (("max_fes", self.max_fes, 1), ("pop_size", self.pop_size, 3),
                                  ("runs", self.runs, 0), ("ablation_jobs", self.ablation_jobs, 1)):
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
+        self.plan_settings().validate()
 
     def planning_key(self) -> dict:
         """The settings a plan depends on (not ``command``, ``animation`` counts: it changes
@@ -192,19 +188,8 @@ def plan_task(job: _Job) -> PlannedTask:
 
     ref, s = job.ref, job.settings
     case = ref.load_case()
-    res = plan_case(
-        case,
-        algorithm=s.algorithm,
-        max_fes=s.max_fes,
-        pop_size=s.pop_size,
-        runs=s.runs,
-        seed=s.seed,
-        objective=s.objective,
-        n_jobs=s.ablation_jobs,
-        toppra=s.toppra,
-        method=s.method,
-    )
-    entry_key = "jerk_limited" if res.plan_name == "jerk_limited" else "poly"
+    res = plan_case(case, s.plan_settings())
+    entry_key = family_of_plan(res.plan_name).key
     feasible = next((e.feasible for e in res.comparison if e.key == entry_key), None)
     if feasible is None:
         feasible = bool(res.coupled.feasible)
@@ -224,7 +209,7 @@ def plan_task(job: _Job) -> PlannedTask:
     return PlannedTask(
         task=ref.name,
         source=ref.spec,
-        method=_FAMILY.get(res.plan_name, res.plan_name),
+        method=family_of_plan(res.plan_name).name,
         total_s=float(res.plan_total_s),
         feasible=bool(feasible),
         n_points=case.n_points,

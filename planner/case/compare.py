@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 from planner._io import robots_dir
 from planner.case.results import ComparisonEntry
+from planner.case.settings import DEFAULTS, PlanSettings
 from planner.case.tasks import TaskRef, task_ref
 from planner.errors import InputError
 
@@ -86,26 +87,23 @@ class SuiteSettings:
     on): ``algorithm``, ``max_fes`` and ``pop_size`` of the 3-5-3 timing optimisations, ``seed``
     (every task's), ``objective``."""
 
-    algorithm: str = "tfho"
-    max_fes: int = 15000
-    pop_size: int = 30
-    seed: int = 0
-    objective: str = "scaled"
+    algorithm: str = DEFAULTS.algorithm
+    max_fes: int = DEFAULTS.max_fes
+    pop_size: int = DEFAULTS.pop_size
+    seed: int = DEFAULTS.seed
+    objective: str = DEFAULTS.objective
+
+    def plan_settings(self) -> PlanSettings:
+        """The :class:`PlanSettings` every task is planned with (no ablation, one process,
+        TOPP-RA and the jerk-limited family on)."""
+        return PlanSettings.from_kwargs(
+            algorithm=self.algorithm, max_fes=self.max_fes, pop_size=self.pop_size, runs=0,
+            seed=self.seed, objective=self.objective, n_jobs=1, toppra=True, jerk_limited=True,
+        )  # fmt: skip
 
     def validate(self) -> None:
         """Raise :class:`InputError` for a bad setting."""
-        from planner.objectives import OBJECTIVES
-        from planner.optimize import ALGORITHMS
-
-        if self.algorithm not in ALGORITHMS:
-            raise InputError(
-                f"unknown algorithm {self.algorithm!r}; valid: {', '.join(ALGORITHMS)}"
-            )
-        if self.objective not in OBJECTIVES:
-            raise InputError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
-        for name, value, low in (("max_fes", self.max_fes, 1), ("pop_size", self.pop_size, 3)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise InputError(f"{name} must be an integer >= {low}, got {value!r}")
+        self.plan_settings().validate()
 
 
 @dataclass(frozen=True)
@@ -214,18 +212,7 @@ def compare_task(job: _Job) -> TaskComparison:
     ref, s = job.ref, job.settings
     case = ref.load_case()
     w0, c0 = time.perf_counter(), time.process_time()
-    res = plan_case(
-        case,
-        algorithm=s.algorithm,
-        max_fes=s.max_fes,
-        pop_size=s.pop_size,
-        runs=0,
-        seed=s.seed,
-        objective=s.objective,
-        n_jobs=1,
-        toppra=True,
-        jerk_limited=True,
-    )
+    res = plan_case(case, s.plan_settings())
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     order = {k: i for i, k in enumerate(METHOD_KEYS)}
     entries = tuple(sorted(res.comparison, key=lambda e: order.get(e.key, len(order))))

@@ -41,6 +41,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.case.results import Case
 from planner.errors import InputError
+from planner.families import FAMILY_NAMES, JERK_LIMITED, POLYNOMIAL
+from planner.families import family as lookup_family
 from planner.kinematics.dynamics import (
     EnergyMetrics,
     energy_metrics,
@@ -72,8 +74,8 @@ __all__ = [
 
 _Arr = NDArray[np.float64]
 
-#: Trajectory families a front can be planned for.
-FAMILIES = ("353", "jerk-limited")
+#: Trajectory families a front can be planned for (:mod:`planner.families`).
+FAMILIES = FAMILY_NAMES
 #: Samples per piece of the energy and torque evaluation during the search.
 DEFAULT_SAMPLES = 16
 #: Step (s) of the dense torque check of the front points and of the knee's energy figures.
@@ -328,16 +330,19 @@ class PlanningProblem:
         self.case = case
         self.names = parse_objectives(objectives)
         self.specs = tuple(OBJECTIVES[s] for s in self.names)
-        if family not in FAMILIES:
-            raise InputError(f"family must be one of {list(FAMILIES)}, got {family!r}")
-        self.family = family
+        try:
+            self._family = lookup_family(family)
+        except InputError:
+            raise InputError(f"family must be one of {list(FAMILIES)}, got {family!r}") from None
+        self.family = family = self._family.name
+        poly = self._family is POLYNOMIAL
         lim = case.limits
         robot = case.robot
         notes: list[str] = []
-        if family == "353":
-            from planner.timing import DurationProblem
-
-            self.problem: Any = DurationProblem(case.waypoints, lim, case.bounds)
+        if poly:
+            self.problem: Any = POLYNOMIAL.problem(
+                case.waypoints, lim, case.bounds, objective="penalty"
+            )
             self.bounds = self.problem.bounds.copy()
         else:
             if lim.acceleration is None or lim.jerk is None:
@@ -348,9 +353,7 @@ class PlanningProblem:
                     f"{' and '.join(missing)} not given (add [limits] acceleration_* / jerk_* "
                     "to the task file, or use --family 353)"
                 )
-            from planner.timing.knot_states import KnotStateProblem
-
-            self.problem = KnotStateProblem(case.waypoints, lim)
+            self.problem = JERK_LIMITED.problem(case.waypoints, lim)
             if self.problem.dim == 0:
                 raise InputError(
                     "the jerk-limited family with 2 waypoints has no free knot state: its only "
@@ -363,7 +366,7 @@ class PlanningProblem:
                     "the peak-jerk objective needs jerk limits; give [limits] jerk_* in the "
                     "task file (or use the jerk objective, the integrated squared jerk)"
                 )
-            if family == "jerk-limited":
+            if not poly:
                 raise InputError(
                     "the peak-jerk objective is 1 for every motion of the jerk-limited family "
                     "(each time-optimal ruckig segment drives some joint at its full jerk), so "
@@ -423,21 +426,19 @@ class PlanningProblem:
         """The family's batch of ``(m, dim)`` candidates that pass the kinematic checks
         (:class:`PolyBatch` of durations or :class:`PhaseBatch` of built trajectories)."""
         A = np.atleast_2d(np.asarray(X, dtype=float))
-        if self.family == "353":
-            return self.problem.batch(A)
+        if self._family is POLYNOMIAL:
+            return POLYNOMIAL.batch(self.problem, A)
         return PhaseBatch([self.problem.trajectory(x) for x in A])
 
     def trajectory(self, x: ArrayLike) -> Any:
         """The trajectory of one candidate ``x (dim,)`` (``Trajectory353`` / ``PolyTrajectory``
         / ``JerkLimitedTrajectory``)."""
-        if self.family == "353":
-            return self.problem.trajectory(np.asarray(x, dtype=float), decode=False)
-        return self.problem.trajectory(np.asarray(x, dtype=float))
+        return self._family.trajectory(self.problem, x)
 
     def segment_durations(self, X: ArrayLike) -> _Arr:
         """``(m, N-1)`` segment durations (s) of feasible candidates."""
         A = np.atleast_2d(np.asarray(X, dtype=float))
-        if self.family == "353":
+        if self._family is POLYNOMIAL:
             return A.copy()
         return np.array([self.problem.trajectory(x).segment_durations for x in A]).reshape(
             A.shape[0], -1
@@ -786,7 +787,7 @@ def plan_pareto(
         )
     notes = list(pp.notes)
     t_opt = None
-    if family == "353" and reference:
+    if pp._family is POLYNOMIAL and reference:
         from planner.timing import reference_optimum
 
         r = reference_optimum(pp.problem)
@@ -878,7 +879,7 @@ def plan_pareto(
         )
     return ParetoPlan(
         case=case,
-        family=family,
+        family=pp.family,
         objectives=pp.specs,
         front=front,
         comparisons=tuple(comps),

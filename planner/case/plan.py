@@ -45,10 +45,12 @@ from planner.case.results import (
     TimingCheck,
     ToppraComparison,
 )
+from planner.case.settings import DEFAULTS, PlanSettings
 from planner.case.waypoints import METHODS, WaypointSpec
 from planner.constraints import Constraint
 from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError, PlannerError
+from planner.families import JERK_LIMITED, POLYNOMIAL, family, family_of_plan, resolve_family
 from planner.objectives import OBJECTIVES
 from planner.timing import DurationProblem, reference_optimum
 from planner.timing.problem import default_box, poly_trajectory
@@ -317,85 +319,66 @@ def _feasible(problem: DurationProblem, d: np.ndarray) -> bool:
 @planning_call
 def plan_case(
     case: Case,
-    algorithm: str = "tfho",
-    max_fes: int = 15000,
-    pop_size: int = 30,
-    runs: int = 30,
-    seed: int = 0,
-    objective: str = "scaled",
-    n_jobs: int = 2,
+    settings: PlanSettings | None = None,
+    *,
     progress: Progress | None = None,
-    toppra: bool = True,
-    defer_ablation: bool = False,
-    ablation_objective: str = "penalty",
-    method: str | None = None,
-    jerk_limited: bool = True,
-    per_joint: bool | None = None,
-    dynamics: bool | None = None,
-    closed_loop: bool | None = None,
-    closed_loop_model_error: float = 0.0,
+    **legacy: Any,
 ) -> PlanResult:
     """Run the stages of the module docstring on ``case``.
 
     Parameters
     ----------
     case: from :func:`planner.case.load_paper_case` or :func:`case_from_spec`.
-    algorithm: optimizer registry name (``"tfho"``, ``"fho"``, ``"pso"``...).
-    max_fes, pop_size: budget and population of every optimisation (evaluations, individuals).
-    runs: ablation runs per algorithm (0 skips the ablation).
-    seed: master seed; every optimisation gets its own child seed.
-    objective: ``"scaled"`` or ``"penalty"`` (see :mod:`planner.objectives`).
-    n_jobs: processes for the ablation; 1 runs it in this process.
+    settings: a :class:`planner.case.settings.PlanSettings` (default: its defaults); every
+        field of it can also be given as a keyword (``plan_case(case, max_fes=600)``), applied
+        on top of ``settings``. The fields (see :class:`PlanSettings` for all):
+        ``algorithm``, ``max_fes``, ``pop_size``, ``runs`` (ablation runs, 0 skips it),
+        ``seed``, ``objective`` (``"scaled"`` / ``"penalty"``), ``n_jobs`` (ablation
+        processes), ``toppra``, ``defer_ablation`` (return while the ablation still runs;
+        :meth:`PlanResult.finish_ablation` waits for it, :meth:`PlanResult.close` drops it),
+        ``ablation_objective``, ``method`` (a family of :mod:`planner.families`:
+        ``"353"``, ``"jerk-limited"``, or ``"auto"``: jerk-limited when the case has
+        acceleration and jerk limits; default ``case.method``), ``jerk_limited`` (also plan the
+        jerk-limited family and ruckig stopping at every waypoint for the comparison),
+        ``per_joint`` (the paper's Table 10 and max-synchronisation; default: the paper's case
+        only), ``dynamics``, ``closed_loop``, ``closed_loop_model_error``.
     progress: ``callback(phase, steps_done)`` for progress bars.
-    toppra: run the TOPP-RA comparison.
-    defer_ablation: return while the ablation still runs in its worker processes;
-        :meth:`PlanResult.finish_ablation` waits for it (:func:`planner.report.write_outputs`
-        does). Call :meth:`PlanResult.close` if the result is abandoned.
-    ablation_objective: objective of the ablation (``"penalty"``: the paper's Table 9 setting).
-    method: the plan's family: ``"353"`` (the polynomial 3-5-...-5-3 family), ``"jerk-limited"``
-        (ruckig segments through searched knot states; needs acceleration and jerk limits) or
-        ``"auto"`` (jerk-limited when the case has acceleration and jerk limits, else 353);
-        default ``case.method``.
-    per_joint: run every joint's own problem (the paper's Table 10) and the paper's
-        max-synchronisation (default: for the paper's case only; a task file plans the coupled
-        problem directly, which is never slower and n times cheaper).
-    jerk_limited: also plan the jerk-limited family and ruckig stopping at every waypoint for
-        the comparison (with the polynomial plan's own peak accelerations and jerks as limits
-        when the case has none).
-    dynamics: compute torques and energy of every plan of the comparison
-        (:mod:`planner.case.dynamics`; default: when the robot has inertias).
-    closed_loop: simulate the plans under the same controller (default: when the robot has
-        inertias and the motions are short enough, see :mod:`planner.case.dynamics`).
-    closed_loop_model_error: the controller's masses and inertias x (1 + e) in that simulation.
 
-    With ``case.torque_limits`` the plans keep those torque limits (:mod:`planner.case.torque`).
-    Runs with one BLAS thread (:func:`planner._machine.one_blas_thread`: faster for its small
-    linear algebra, and the same sums as a batch worker's), after
+    With ``case.torque_limits`` the plans keep those torque limits (:mod:`planner.case.torque`);
+    every constraint hook of :mod:`planner.case.constraint_hooks` active on the case is planned
+    with too. Runs with one BLAS thread (:func:`planner._machine.one_blas_thread`: faster for
+    its small linear algebra, and the same sums as a batch worker's), after
     :func:`planner._machine.keep_freed_memory` (glibc keeps freed memory for the next call).
 
     Raises
     ------
     InfeasibleError: no timing in the box satisfies the limits (the message names the binding
         joint limits).
+    InputError: a bad setting (one line naming it).
     """
-    from planner.optimize import ALGORITHMS
+    if isinstance(settings, str):  # the old positional ``algorithm``
+        legacy = {"algorithm": settings, **legacy}
+        settings = None
+    if settings is not None and not isinstance(settings, PlanSettings):
+        raise InputError(f"settings must be a PlanSettings, got {type(settings).__name__}")
+    s = PlanSettings.from_kwargs(settings, **legacy) if legacy else (settings or DEFAULTS)
+    s.validate()
+    return _plan(case, s, progress)
 
-    if algorithm not in ALGORITHMS:
-        raise InputError(f"unknown algorithm {algorithm!r}; valid: {', '.join(ALGORITHMS)}")
-    for label, value in (("objective", objective), ("ablation_objective", ablation_objective)):
-        if value not in OBJECTIVES:
-            raise InputError(f"{label} must be one of {OBJECTIVES}, got {value!r}")
-    e = closed_loop_model_error
-    if isinstance(e, bool) or not isinstance(e, (int, float)) or not (-1 < e <= 10):
-        raise InputError(f"closed_loop_model_error must be a number in (-1, 10], got {e!r}")
-    method = case.method if method is None else method
-    if method not in METHODS:
-        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+
+def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
+    """:func:`plan_case` with validated settings."""
+    algorithm, max_fes, pop_size, runs, seed = s.algorithm, s.max_fes, s.pop_size, s.runs, s.seed
+    objective, n_jobs, toppra, jerk_limited = s.objective, s.n_jobs, s.toppra, s.jerk_limited
+    method = case.method if s.method is None else s.method
+    try:
+        method = "auto" if method == "auto" else family(method).name
+    except InputError:
+        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}") from None
     lim = case.limits
-    has_aj = lim.acceleration is not None and lim.jerk is not None
-    if method == "jerk-limited" and not has_aj:
-        given = (("acceleration", lim.acceleration), ("jerk", lim.jerk))
-        missing = [k for k, v in given if v is None]
+    has_aj = JERK_LIMITED.available(lim)
+    if method == JERK_LIMITED.name and not has_aj:
+        missing = JERK_LIMITED.missing(lim)
         raise InputError(
             f"the jerk-limited planner needs acceleration and jerk limits per joint; "
             f"{' and '.join(missing)} not given (add [limits] acceleration_deg_s2 / jerk_deg_s3 "
@@ -421,7 +404,7 @@ def plan_case(
     coupled_problem, unconstrained = kinematic_problem, coupled_ref
     extra = case_constraints(case)
     if extra:
-        want_jl = method == "jerk-limited" or (method == "auto" and has_aj)
+        want_jl = resolve_family(method, lim) is JERK_LIMITED
         coupled_problem, coupled_ref = _constrained_reference(
             case, extra, objective, coupled_ref, timings, notes, allow_infeasible=want_jl
         )
@@ -435,9 +418,9 @@ def plan_case(
         )
         timings["torque_reference"] = time.perf_counter() - t1
     # the ablation depends on nothing but the case: start it now, it overlaps the other phases
-    runner = AblationRunner(case, ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
+    runner = AblationRunner(case, s.ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
     runner.start()
-    do_per_joint = (case.paper is not None) if per_joint is None else bool(per_joint)
+    do_per_joint = (case.paper is not None) if s.per_joint is None else bool(s.per_joint)
     wanted = set(range(n)) if do_per_joint else ({case.ablation_joint} if runs > 0 else set())
     try:
         joint_problems = [kinematic_problem.joint_problem(j) for j in range(n)]
@@ -461,6 +444,7 @@ def plan_case(
             notes, coupled_problem, coupled_ref, joint_problems, refs, runner, do_per_joint,
             torque_ctx,
         )  # fmt: skip
+        res.settings = s
         _jerk_limited_phase(
             res, method, has_aj, jerk_limited, algorithm, seed, progress, torque_ctx
         )
@@ -470,9 +454,9 @@ def plan_case(
             finish_torque(res, torque_ctx, toppra)
         if extra:
             res.clearance = _clearance_report(res, extra[0], unconstrained)
-        _dynamics_phase(res, dynamics, closed_loop, closed_loop_model_error)
+        _dynamics_phase(res, s.dynamics, s.closed_loop, s.closed_loop_model_error)
         res.pending_ablation = runner
-        if not defer_ablation:
+        if not s.defer_ablation:
             res.finish_ablation(progress)
         ok = True
         return res
@@ -658,7 +642,7 @@ def _jerk_limited_phase(
     """Plan the jerk-limited family and the stop-at-every-waypoint baseline (slowed down onto
     the torque limits when there are any), choose the plan, fill the comparison."""
     case = res.case
-    want_jl = method == "jerk-limited" or (method == "auto" and has_aj)
+    want_jl = resolve_family(method, case.limits) is JERK_LIMITED
     if enabled or want_jl:
         from planner.baseline.ruckig_stop import ruckig_stop
         from planner.timing.knot_states import plan_jerk_limited
@@ -676,7 +660,7 @@ def _jerk_limited_phase(
         except PlannerError as exc:
             if extra and isinstance(exc, InfeasibleError) and exc.least_violating is not None:
                 exc = _with_closest(exc, case, jl_lim)
-            if method == "jerk-limited" or (want_jl and not (extra and res.coupled.feasible)):
+            if method == JERK_LIMITED.name or (want_jl and not (extra and res.coupled.feasible)):
                 raise exc from None
             res.notes.append(f"The jerk-limited plan was skipped: {exc}")
         res.timings["jerk_limited"] = time.perf_counter() - t0
@@ -700,17 +684,17 @@ def _jerk_limited_phase(
     elif want_jl and res.jerk_limited is not None:
         res.trajectory = res.jerk_limited.trajectory
         res.samples = _samples(case, res.trajectory)
-        res.plan_name = "jerk_limited"
+        res.plan_name = JERK_LIMITED.plan_name
         res.method_reason = (
             "--method jerk-limited"
-            if method == "jerk-limited"
+            if method == JERK_LIMITED.name
             else "auto: the case gives acceleration and jerk limits, so the jerk-limited family "
             "(bounded jerk, continuous acceleration, shorter) plans"
         )
     else:
         res.method_reason = (
             "--method 353"
-            if method == "353"
+            if method == POLYNOMIAL.name
             else "auto: the case gives no acceleration and jerk limits (the jerk-limited family "
             "needs both), so the polynomial family plans"
         )
@@ -966,7 +950,7 @@ def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> Clearanc
     checker = case.checker
     t0 = time.perf_counter()
     plan_res = checker.clearance_of(res.trajectory, tol=PLAN_CLEARANCE_TOL)
-    plan_key = "jerk_limited" if res.plan_name == "jerk_limited" else "poly"
+    plan_key = family_of_plan(res.plan_name).key
     labels = {e.key: e.label for e in res.comparison}
     plan = ClearanceCheck(
         plan_key, labels.get(plan_key, res.plan_name), plan_res, True, time.perf_counter() - t0

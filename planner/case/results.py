@@ -35,6 +35,7 @@ __all__ = [
     "IKSummary",
     "PaperReference",
     "PerJointResult",
+    "Plan",
     "PlanResult",
     "PlanSamples",
     "TimingCheck",
@@ -392,6 +393,26 @@ class PlanSamples:
         return float(np.max(np.diff(self.t))) if self.t.size > 1 else 0.0
 
 
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One family's plan of a case: ``family`` (its :attr:`planner.families.Family.name`),
+    ``trajectory`` (a :class:`planner.trajectory.protocols.Trajectory`), ``total_s`` (s),
+    ``feasible`` (every limit of the case holds) and ``detail`` (the family's own record: the
+    polynomial family's :class:`TimingCheck`, the jerk-limited family's
+    :class:`planner.timing.knot_states.JerkLimitedPlan`)."""
+
+    family: str
+    trajectory: Any
+    total_s: float
+    feasible: bool
+    detail: Any = None
+
+    @property
+    def segment_durations(self) -> _Arr:
+        """``(N-1,)`` segment durations (s)."""
+        return np.asarray(self.trajectory.segment_durations, dtype=float)
+
+
 @dataclass(eq=False)
 class PlanResult:
     """Everything the report, the figures and trajectory.csv are made of (SI units).
@@ -436,8 +457,44 @@ class PlanResult:
     dynamics: Any = None
     #: the certified clearance (a :class:`ClearanceReport`) when the case has obstacles
     clearance: ClearanceReport | None = None
+    #: the settings it was planned with (:class:`planner.case.settings.PlanSettings`)
+    settings: Any = None
+    #: what each constraint hook reported (:mod:`planner.case.constraint_hooks`), by hook key
+    constraint_reports: dict[str, Any] = field(default_factory=dict)
     #: the ablation still running (``plan_case(..., defer_ablation=True)``), else ``None``
     pending_ablation: Any = field(default=None, repr=False)
+
+    @property
+    def plans(self) -> dict[str, Plan]:
+        """Every family's plan, by family name (``"353"``, ``"jerk-limited"``; a family that
+        did not run is absent). Built from :attr:`poly_trajectory` / :attr:`coupled` and
+        :attr:`jerk_limited`, which stay the stored attributes."""
+        from planner.families import JERK_LIMITED, POLYNOMIAL
+
+        out: dict[str, Plan] = {}
+        if self.poly_trajectory is not None:
+            out[POLYNOMIAL.name] = Plan(
+                POLYNOMIAL.name, self.poly_trajectory, float(self.poly_trajectory.duration),
+                bool(self.coupled.feasible), self.coupled,
+            )  # fmt: skip
+        if self.jerk_limited is not None:
+            jl = self.jerk_limited
+            out[JERK_LIMITED.name] = Plan(
+                JERK_LIMITED.name, jl.trajectory, float(jl.total_s), True, jl
+            )
+        return out
+
+    @property
+    def family(self) -> str:
+        """The name of the family that planned (:attr:`plan_name` as a family name)."""
+        from planner.families import family_of_plan
+
+        return family_of_plan(self.plan_name).name
+
+    @property
+    def plan(self) -> Plan:
+        """The plan returned (:attr:`trajectory`) as a :class:`Plan`."""
+        return self.plans[self.family]
 
     @property
     def plan_total_s(self) -> float:

@@ -62,6 +62,7 @@ import numpy as np
 
 from planner._io import read_toml
 from planner.errors import FileFormatError
+from planner.families import METHOD_CHOICES
 
 __all__ = ["WaypointSpec", "load_waypoints", "parse_waypoints", "rpy_to_matrix"]
 
@@ -69,7 +70,8 @@ __all__ = ["WaypointSpec", "load_waypoints", "parse_waypoints", "rpy_to_matrix"]
 MIN_WAYPOINTS = 2
 MAX_WAYPOINTS = 1000
 #: Trajectory families a task may ask for.
-METHODS = ("auto", "353", "jerk-limited")
+#: ``method`` values: "auto" and every family of :mod:`planner.families`.
+METHODS = METHOD_CHOICES
 _TOP_KEYS = {"name", "robot", "method", "waypoints", "limits", "search", "obstacles", "clearance"}
 _WP_KEYS = {
     "joints_rad",

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from planner.errors import InputError
+from planner.families import METHOD_CHOICES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "'cluster' extra); --jobs is then ignored",
     )  # fmt: skip
     parser.add_argument(
-        "--method", choices=("auto", "353", "jerk-limited"), default=None,
+        "--method", choices=METHOD_CHOICES, default=None,
         help="trajectory family of every task (default: each task file's own method, else auto)",
     )  # fmt: skip
     parser.add_argument("--robot", default=None,

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from planner.errors import InputError
+from planner.families import FAMILY_NAMES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "time,energy",
     )  # fmt: skip
     parser.add_argument(
-        "--family", choices=("353", "jerk-limited"), default="353",
+        "--family", choices=FAMILY_NAMES, default="353",
         help="trajectory family: 353 (the 3-5-...-5-3 polynomials; decision = segment "
         "durations; default) or jerk-limited (ruckig segments; decision = knot states)",
     )  # fmt: skip

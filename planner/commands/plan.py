@@ -17,6 +17,7 @@ from pathlib import Path
 
 from planner._io import data_path, prepare_output_dir
 from planner.errors import InputError
+from planner.families import METHOD_CHOICES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--method",
-        choices=("auto", "353", "jerk-limited"),
+        choices=METHOD_CHOICES,
         default=None,
         help="trajectory family: 353 (the 3-5-...-5-3 polynomials, the paper's), jerk-limited "
         "(ruckig segments through searched knot states) or auto (default: jerk-limited when "

@@ -12,6 +12,7 @@ import numpy as np
 
 from planner.case.ablation import ABLATION_ALGORITHMS, TABLE9_ROWS
 from planner.case.results import PlanResult, TimingCheck
+from planner.families import POLYNOMIAL
 from planner.report.dynamics_md import section_closed_loop, section_energy, section_torque
 from planner.trajectory.piecewise import compute_peaks, family_name
 
@@ -99,7 +100,7 @@ def section_header(res: PlanResult, rd: dict[str, Any], command: str) -> list[st
 def section_plan(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     """Which family planned, why, and how long the plan is."""
     L = ["", "## The plan", ""]
-    fam = "jerk-limited" if res.plan_name == "jerk_limited" else family_name(res.case.n_points)
+    fam = res.family if res.family != POLYNOMIAL.name else family_name(res.case.n_points)
     L.append(
         f"**{fam} plan, {res.plan_total_s:.4f} s** (`report.json` -> `plan` = "
         f"`{res.plan_name}`; trajectory.csv, the figures and animation.html show it). Why: "

@@ -27,6 +27,7 @@ import numpy as np
 
 from planner._io import atomic_dir
 from planner.case.pareto import CHECK_DT, ParetoPlan
+from planner.families import FAMILIES, POLYNOMIAL, family
 from planner.report.markdown import md_table
 
 __all__ = [
@@ -47,8 +48,8 @@ PARETO_FILES = (
     "figures/knee_joints.png",
 )
 
-_FAMILY = {"353": "polynomial 3-5-...-5-3 (decision: the segment durations)",
-           "jerk-limited": "jerk-limited ruckig segments (decision: the normalised knot states)"}
+#: family name -> "label (decision: ...)" for the report
+_FAMILY = {f.name: f"{f.label} (decision: {f.decision})" for f in FAMILIES}
 
 
 def _list(a: Any) -> Any:
@@ -64,7 +65,7 @@ def front_csv(plan: ParetoPlan) -> str:
     cols += [f"d{i + 1}" for i in range(D.shape[1])]
     parts = [np.arange(p)[:, None], (np.arange(p) == plan.knee.index)[:, None].astype(float),
              F, D.sum(axis=1)[:, None], D]  # fmt: skip
-    if plan.family == "jerk-limited":
+    if family(plan.family) is not POLYNOMIAL:  # the knot states are the decision, not D
         cols += [f"x{i + 1}" for i in range(X.shape[1])]
         parts.append(X)
     if plan.torque_ratio is not None:

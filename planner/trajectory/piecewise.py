@@ -1097,6 +1097,12 @@ class PolyTrajectory:
         return self._durations[0].copy() if self._shared else self._durations.copy()
 
     @property
+    def segment_durations(self) -> _Arr:
+        """Segment durations (s), the :class:`planner.trajectory.protocols.Trajectory` name:
+        ``(N-1,)`` when shared, ``(n, N-1)`` per joint (the same as :attr:`durations`, kept)."""
+        return self.durations
+
+    @property
     def joint_durations(self) -> _Arr:
         """``(n,)`` total time of every joint (s)."""
         return self._knots[:, -1].copy()

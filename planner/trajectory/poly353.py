@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import PPoly
 
 from planner.errors import InputError
-from planner.trajectory.samples import sample_times
+from planner.trajectory.samples import Samples, sample_times
 
 __all__ = [
     "coefficients",
@@ -329,6 +329,11 @@ class Trajectory353:
         return self._waypoints.shape[1]
 
     @property
+    def n_waypoints(self) -> int:
+        """Number of waypoints (4)."""
+        return 4
+
+    @property
     def waypoints(self) -> NDArray[np.float64]:
         """``(4, n)`` waypoints (rad)."""
         return self._waypoints.copy()
@@ -342,6 +347,12 @@ class Trajectory353:
     def durations(self) -> NDArray[np.float64]:
         """``(n, 3)`` segment durations of every joint (s) (identical rows when shared)."""
         return self._durations.copy()
+
+    @property
+    def segment_durations(self) -> NDArray[np.float64]:
+        """Segment durations (s), the :class:`planner.trajectory.protocols.Trajectory` name:
+        ``(3,)`` when shared, ``(n, 3)`` per joint (:attr:`durations` keeps its ``(n, 3)``)."""
+        return self._durations[0].copy() if self._shared else self._durations.copy()
 
     @property
     def joint_durations(self) -> NDArray[np.float64]:
@@ -399,21 +410,14 @@ class Trajectory353:
             val = np.where(before | after, 0.0, val)
         return val
 
-    def sample(
-        self, dt: float = 0.01
-    ) -> tuple[
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-        NDArray[np.float64],
-    ]:
+    def sample(self, dt: float = 0.01) -> Samples:
         """Sample on a grid with step <= ``dt`` (s) that contains every knot.
 
-        Returns ``(times (T,), q, qd, qdd, qddd)``, each of the last four ``(T, n)``.
+        Returns :class:`planner.trajectory.samples.Samples` ``(t (T,), q, qd, qdd, qddd)``
+        (a named tuple: unpacks as before), each of the last four ``(T, n)``.
         """
         times = sample_times(self._knots, dt)
-        return (
+        return Samples(
             times,
             self.evaluate(times, 0),
             self.evaluate(times, 1),

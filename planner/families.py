@@ -1,0 +1,224 @@
+"""The trajectory families a case can be planned with: one :class:`Family` object each.
+
+A family is found by its name or any alias (:func:`family`); ``"auto"`` is resolved from the
+case's limits in one place (:func:`resolve_family`). The CLI's ``choices=`` come from
+:data:`METHOD_CHOICES` / :data:`FAMILY_NAMES`, the report's labels from :attr:`Family.label`,
+the comparison's and report.json's keys from :attr:`Family.key`.
+
+=================  ==============  ==========================  =============================
+name               key             plan_name                   aliases
+=================  ==============  ==========================  =============================
+``353``            ``poly``        ``synchronized_coupled``    ``poly``, ``polynomial``
+``jerk-limited``   ``jerk_limited`` ``jerk_limited``            ``jerk_limited``, ``ruckig``
+=================  ==============  ==========================  =============================
+
+Each family builds its timing problem (:meth:`Family.problem`: a
+:class:`planner.timing.protocols.TimingProblem`, the extra constraints of
+:func:`planner.case.plan.case_constraints` accepted by both), turns decision vectors into
+trajectories and batches (:meth:`Family.trajectory`, :meth:`Family.batch`: what the Pareto
+search evaluates), and names its planner (:attr:`Family.planner`, imported on use).
+
+A new family is one more :class:`Family` in :data:`FAMILIES` (its problem and trajectory live
+in :mod:`planner.timing` / :mod:`planner.trajectory`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from planner.errors import InputError
+
+if TYPE_CHECKING:  # numpy is imported where a family builds something (the CLI starts fast)
+    from numpy.typing import ArrayLike
+
+__all__ = [
+    "FAMILIES",
+    "FAMILY_NAMES",
+    "Family",
+    "JERK_LIMITED",
+    "METHOD_CHOICES",
+    "POLYNOMIAL",
+    "family",
+    "family_of_plan",
+    "resolve_family",
+]
+
+
+def _load(path: str) -> Callable[..., Any]:
+    mod, _, attr = path.partition(":")
+    return getattr(importlib.import_module(mod), attr)
+
+
+def _poly_problem(
+    waypoints: Any, limits: Any, box: Any = None, objective: Any = "scaled", constraints=()
+) -> Any:
+    from planner.timing import DurationProblem
+
+    return DurationProblem(waypoints, limits, box, objective=objective, constraints=constraints)
+
+
+def _jl_problem(
+    waypoints: Any, limits: Any, box: Any = None, objective: Any = None, constraints=()
+) -> Any:
+    from planner.timing.knot_states import KnotStateProblem
+
+    return KnotStateProblem(waypoints, limits, constraints=constraints)
+
+
+def _poly_trajectory(problem: Any, x: ArrayLike) -> Any:
+    import numpy as np
+
+    return problem.trajectory(np.asarray(x, dtype=float), decode=False)
+
+
+def _jl_trajectory(problem: Any, x: ArrayLike) -> Any:
+    import numpy as np
+
+    return problem.trajectory(np.asarray(x, dtype=float))
+
+
+def _poly_batch(problem: Any, X: ArrayLike) -> Any:
+    import numpy as np
+
+    return problem.batch(np.atleast_2d(np.asarray(X, dtype=float)))
+
+
+def _jl_batch(problem: Any, X: ArrayLike) -> Any:
+    import numpy as np
+
+    from planner.trajectory.jerk_limited import TrajectoryBatch
+
+    A = np.atleast_2d(np.asarray(X, dtype=float))
+    return TrajectoryBatch([problem.trajectory(x) for x in A])
+
+
+@dataclass(frozen=True, eq=False)
+class Family:
+    """One trajectory family.
+
+    Attributes
+    ----------
+    name: the name users type (``--method``, ``--family``, the task file's ``method``).
+    key: the key of its entry in the comparison and report.json (``"poly"``, ...).
+    plan_name: :attr:`planner.case.results.PlanResult.plan_name` when it planned.
+    aliases: other accepted spellings.
+    label: what reports call it.
+    requires: the :class:`JointLimits` fields it needs (besides velocity).
+    decision: what its decision vector is (for reports).
+    planner: ``"module:function"`` of its planner (:meth:`plan` imports it on use).
+    build_problem: ``(waypoints, limits, box, objective, constraints) -> TimingProblem``.
+    build_trajectory: ``(problem, x (dim,)) -> Trajectory``.
+    build_batch: ``(problem, X (m, dim)) -> CandidateBatch``.
+    """
+
+    name: str
+    key: str
+    plan_name: str
+    aliases: tuple[str, ...]
+    label: str
+    requires: tuple[str, ...]
+    decision: str
+    planner: str
+    build_problem: Callable[..., Any]
+    build_trajectory: Callable[[Any, ArrayLike], Any]
+    build_batch: Callable[[Any, ArrayLike], Any]
+
+    @property
+    def spellings(self) -> tuple[str, ...]:
+        """The name and every alias."""
+        return (self.name, self.key, self.plan_name, *self.aliases)
+
+    def missing(self, limits: Any) -> list[str]:
+        """The required limit kinds ``limits`` lacks (``[]``: the family can plan)."""
+        return [k for k in self.requires if getattr(limits, k, None) is None]
+
+    def available(self, limits: Any) -> bool:
+        """True when ``limits`` has everything the family needs."""
+        return not self.missing(limits)
+
+    def problem(
+        self, waypoints: Any, limits: Any, box: Any = None, objective: Any = "scaled",
+        constraints: Any = (),
+    ) -> Any:  # fmt: skip
+        """The family's timing problem (a :class:`planner.timing.protocols.TimingProblem`)."""
+        return self.build_problem(waypoints, limits, box, objective, tuple(constraints))
+
+    def trajectory(self, problem: Any, x: ArrayLike) -> Any:
+        """The trajectory of one decision vector of :meth:`problem`."""
+        return self.build_trajectory(problem, x)
+
+    def batch(self, problem: Any, X: ArrayLike) -> Any:
+        """The :class:`planner.trajectory.protocols.CandidateBatch` of ``(m, dim)`` decisions."""
+        return self.build_batch(problem, X)
+
+    def plan(self, *args: Any, **kwargs: Any) -> Any:
+        """Call the family's planner (:attr:`planner`)."""
+        return _load(self.planner)(*args, **kwargs)
+
+    def __repr__(self) -> str:
+        return f"Family({self.name!r})"
+
+
+POLYNOMIAL = Family(
+    name="353",
+    key="poly",
+    plan_name="synchronized_coupled",
+    aliases=("poly", "polynomial", "3-5-3"),
+    label="polynomial 3-5-...-5-3",
+    requires=(),
+    decision="the segment durations",
+    planner="planner.timing.reference:reference_optimum",
+    build_problem=_poly_problem,
+    build_trajectory=_poly_trajectory,
+    build_batch=_poly_batch,
+)
+
+JERK_LIMITED = Family(
+    name="jerk-limited",
+    key="jerk_limited",
+    plan_name="jerk_limited",
+    aliases=("ruckig",),
+    label="jerk-limited ruckig segments",
+    requires=("acceleration", "jerk"),
+    decision="the normalised knot states",
+    planner="planner.timing.knot_states:plan_jerk_limited",
+    build_problem=_jl_problem,
+    build_trajectory=_jl_trajectory,
+    build_batch=_jl_batch,
+)
+
+#: Every family, in the order the CLI lists them.
+FAMILIES: tuple[Family, ...] = (POLYNOMIAL, JERK_LIMITED)
+#: The names users type.
+FAMILY_NAMES: tuple[str, ...] = tuple(f.name for f in FAMILIES)
+#: ``--method`` values: ``"auto"`` and every family's name.
+METHOD_CHOICES: tuple[str, ...] = ("auto", *FAMILY_NAMES)
+
+_BY_SPELLING: dict[str, Family] = {s: f for f in FAMILIES for s in f.spellings}
+
+
+def family(name: str | Family) -> Family:
+    """The family called ``name`` (any spelling); :class:`InputError` naming the valid ones."""
+    if isinstance(name, Family):
+        return name
+    f = _BY_SPELLING.get(name) if isinstance(name, str) else None
+    if f is None:
+        raise InputError(f"unknown trajectory family {name!r}; valid: {', '.join(FAMILY_NAMES)}")
+    return f
+
+
+def family_of_plan(plan_name: str) -> Family:
+    """The family of a :attr:`PlanResult.plan_name` (any spelling works too)."""
+    return family(plan_name)
+
+
+def resolve_family(method: str | Family | None, limits: Any) -> Family:
+    """The family that plans: ``"auto"`` (or ``None``) is the jerk-limited family when
+    ``limits`` has acceleration and jerk limits, else the polynomial one; any other value is
+    looked up by :func:`family` (no check that ``limits`` suffices: :meth:`Family.missing`)."""
+    if method is None or method == "auto":
+        return JERK_LIMITED if JERK_LIMITED.available(limits) else POLYNOMIAL
+    return family(method)
