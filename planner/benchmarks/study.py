@@ -430,9 +430,68 @@ def _winner_lines(t3: dict, labels: list[str], functions: list[str]) -> list[str
     return lines
 
 
-def write_report(results: dict, analysis: dict, paper: dict) -> str:
-    """The Markdown report (Tables 3, 4, 5 beside the paper's, differences, figures)."""
+#: figure name pattern -> (alt text, caption: what to look at); ``{b}`` is the budget
+FIGURE_CAPTIONS: dict[str, tuple[str, str]] = {
+    "fig4_cv.png": (
+        "Figure 4: CV of pairwise distances",
+        "Figure 4: the coefficient of variation of the pairwise distances of random and "
+        "tent-map starting populations over the repeats (box), the paper's mean +- std (red). "
+        "Lower is more uniform; look whether the tent box sits below the random one.",
+    ),
+    "fig6_convergence_{b}.png": (
+        "Figure 6: convergence ({b})",
+        "Figure 6 ({b}): median best-so-far error f - f* of every algorithm per function (log "
+        "scale, floor 1e-100). Lower and earlier is better; a flat line stopped improving.",
+    ),
+    "fig6_convergence_shifted_{b}.png": (
+        "Figure 6, shifted functions ({b})",
+        "Figure 6 on the shifted functions ({b}): the same curves with the optimum moved off "
+        "the origin. Compare with the unshifted panels: a large loss means an algorithm leans "
+        "on an optimum at 0.",
+    ),
+    "fig7_auc_{b}.png": (
+        "Figure 7: AUC ({b})",
+        "Figure 7 ({b}): per-run mean over F1-F9 of the area under the log-error curve (box per "
+        "algorithm). Lower is better; overlapping boxes are not a clear win.",
+    ),
+}
+
+
+def _figure_md(name: str) -> list[str]:
+    """Markdown lines embedding the figure ``name`` (beside report.md) with its caption."""
+    for pattern, (alt, caption) in FIGURE_CAPTIONS.items():
+        head, _, tail = pattern.partition("{b}")
+        if tail and name.startswith(head) and name.endswith(tail):
+            b = name[len(head) : -len(tail)]
+            if "_" not in b:
+                return [f"\n![{alt.format(b=b)}]({name})\n", f"*{caption.format(b=b)}*\n"]
+        elif name == pattern:
+            return [f"\n![{alt}]({name})\n", f"*{caption}*\n"]
+    return [f"\n![{name}]({name})\n", f"*Figure `{name}`.*\n"]
+
+
+def figure_names(results: dict) -> list[str]:
+    """The PNG files :func:`write_figures` writes for ``results`` (in that order)."""
     cfg = results["config"]
+    names = ["fig4_cv.png"]
+    for budget in cfg["budgets"]:
+        for group, suffix in ((FUNCTIONS, ""), (SHIFTED, "_shifted")):
+            if any(f in group for f in cfg["functions"]):
+                names.append(f"fig6_convergence{suffix}_{budget}.png")
+        if any(f in FUNCTIONS for f in cfg["functions"]):
+            names.append(f"fig7_auc_{budget}.png")
+    return names
+
+
+def write_report(
+    results: dict, analysis: dict, paper: dict, figures: list[str] | None = None
+) -> str:
+    """The Markdown report (Tables 3, 4, 5 beside the paper's, differences, figures).
+
+    ``figures``: the PNG files beside it, each embedded with its caption (default: those
+    :func:`write_figures` writes, :func:`figure_names`)."""
+    cfg = results["config"]
+    figures = figure_names(results) if figures is None else list(figures)
     labels = [e["label"] for e in cfg["entries"]]
     L: list[str] = []
     L.append("# Benchmark study (paper Section 4.1): ours beside the paper's\n")
@@ -547,15 +606,16 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
                 L.append(f"| {f} | " + " | ".join(row + un) + " |")
             L.append("")
             L.extend(_winner_lines(a["table3"], labels, shifted))
-        L.append(f"\nFigures: `fig6_convergence_{budget}.png` (median best-so-far error, log "
-                 f"scale), `fig7_auc_{budget}.png` (per-run mean log-error AUC)"
-                 + (f", `fig6_convergence_shifted_{budget}.png`" if shifted else "") + ".\n")
+        for name in (f"fig6_convergence_{budget}.png", f"fig6_convergence_shifted_{budget}.png",
+                     f"fig7_auc_{budget}.png"):
+            if name in figures:
+                L.extend(_figure_md(name))
     cv = results["cv"]
     pr, pt = paper["cv"]["random"], paper["cv"]["tent"]
     r_m, r_s = np.mean(cv["random"]), np.std(cv["random"], ddof=1)
     t_m, t_s = np.mean(cv["tent"]), np.std(cv["tent"], ddof=1)
     L.append("\n## Figure 4: CV of pairwise distances (Eq. 16), random vs tent\n")
-    L.append(f"N = {cv['n']}, d = {cv['d']}, {cv['repeats']} repeats (`fig4_cv.png`).\n")
+    L.append(f"N = {cv['n']}, d = {cv['d']}, {cv['repeats']} repeats.\n")
     L.append("| init | ours mean | ours std | paper mean | paper std |\n|---|---|---|---|---|")
     L.append(f"| random | {r_m:.4f} | {r_s:.4f} | {pr[0]} | {pr[1]} |")
     L.append(f"| tent | {t_m:.4f} | {t_s:.4f} | {pt[0]} | {pt[1]} |")
@@ -579,6 +639,14 @@ def write_report(results: dict, analysis: dict, paper: dict) -> str:
              "less even). For 150 uniform points in a cube the CV is ~0.375 with a spread of "
              "~0.005; the paper's 0.4039 +- 0.0321 for random points cannot come from that "
              "setting, and its tent advantage is not reproduced.\n")
+    if "fig4_cv.png" in figures:
+        L.extend(_figure_md("fig4_cv.png"))
+    shown = "\n".join(L)
+    rest = [f for f in figures if f"]({f})" not in shown]
+    if rest:
+        L.append("\n## Other figures\n")
+        for name in rest:
+            L.extend(_figure_md(name))
     return "\n".join(L) + "\n"
 
 
@@ -658,8 +726,10 @@ def write_outputs(results: dict, out_dir: str | Path) -> Path:
         payload = {**results, "analysis": analysis}
         (tmp / "results.json").write_text(json.dumps(payload, indent=1, default=float),
                                           encoding="utf-8")
-        (tmp / "report.md").write_text(write_report(results, analysis, paper), encoding="utf-8")
-        write_figures(results, analysis, tmp)
+        names = write_figures(results, analysis, tmp)
+        (tmp / "report.md").write_text(
+            write_report(results, analysis, paper, figures=names), encoding="utf-8"
+        )
     return Path(out_dir)
 
 
@@ -673,6 +743,7 @@ __all__ = [
     "StudyConfig",
     "analyse",
     "cv_experiment",
+    "figure_names",
     "load_paper_values",
     "run_study",
     "write_outputs",

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from planner.case.results import PlanResult
+from planner.report.captions import figure_md
 
 __all__ = ["section_closed_loop", "section_energy", "section_torque"]
 
@@ -122,7 +123,7 @@ def section_energy(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         "thermal proxy `sum_j integral tau_j^2 dt` (N^2 m^2 s, proportional to the copper "
         f"losses), peak torque over the {kind}, peak `|dtau/dt|` between samples (a motion "
         "whose acceleration jumps, like TOPP-RA's, has torque jumps: its figure grows as the "
-        "step shrinks). Figure: `figures/torques.png`."
+        "step shrinks)."
     )
     L.append("")
     rows = []
@@ -143,7 +144,7 @@ def section_energy(res: PlanResult, rd: dict[str, Any]) -> list[str]:
             rows,
         )
     )  # fmt: skip
-    L += ["", "![torques](figures/torques.png)"]
+    L += figure_md("torques.png")
     return L
 
 
@@ -167,7 +168,7 @@ def section_closed_loop(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         f"(`planner.simulate`): wn = {s['natural_frequency']:g} rad/s, zeta = {s['damping']:g}, "
         f"{s['method'].upper()} at {1 / s['dt']:g} Hz with zero-order hold, {sat}, model error "
         f"{100 * s['model_error']:g} %, {s['hold']:g} s hold after the end (settling to "
-        f"{s['settle_tol']:g} rad). Figure: `figures/closed_loop.png`."
+        f"{s['settle_tol']:g} rad)."
     )
     L.append("")
     rows = [
@@ -201,5 +202,6 @@ def section_closed_loop(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         ]
     for note in cl.notes:
         L += ["", f"Note: {note}"]
-    L += ["", "![closed loop](figures/closed_loop.png)"]
+    if cl.entries:
+        L += figure_md("closed_loop.png")
     return L

@@ -13,6 +13,7 @@ import numpy as np
 from planner.case.ablation import ABLATION_ALGORITHMS, TABLE9_ROWS
 from planner.case.results import PlanResult, TimingCheck
 from planner.families import POLYNOMIAL
+from planner.report.captions import FIGURE_CAPTIONS, figure_md
 from planner.report.dynamics_md import section_closed_loop, section_energy, section_torque
 from planner.trajectory.piecewise import compute_peaks, family_name
 
@@ -126,6 +127,7 @@ def section_plan(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         ]
         for note in jl.notes:
             L += ["", f"Note: {note}"]
+    L += figure_md("joints.png") + figure_md("ee_path.png")
     return L
 
 
@@ -392,8 +394,8 @@ def section_ablation(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         f"Joint {ab.joint}, {ab.runs} runs each, {ab.max_fes} evaluations, population "
         f"{ab.pop_size}, objective `{ab.objective}`; reference optimum {_f(ref, 6)} s. Values: "
         "the total time of the best feasible timing of each run (s).",
-        "",
     ]
+    L += figure_md("ablation.png") + [""]
     hdr = ["algorithm", "mean", "std", "best", "infeasible runs"]
     if p is not None:
         hdr += ["paper mean", "paper std", "paper best"]
@@ -604,6 +606,7 @@ def section_toppra(res: PlanResult, rd: dict[str, Any]) -> list[str]:
             f"(tolerance 1 %): same path {sp.velocity_ratio:.4f} / {sp.acceleration_ratio:.4f}"
             f"{spline_txt} x the velocity / acceleration limit.",
         ]
+    L += figure_md("toppra.png")
     return L
 
 
@@ -647,6 +650,7 @@ def section_comparison(res: PlanResult, rd: dict[str, Any]) -> list[str]:
             rows,
         )
     )  # fmt: skip
+    L += figure_md("methods.png")
     return L
 
 
@@ -751,10 +755,32 @@ SECTIONS: tuple[Callable[[PlanResult, dict[str, Any]], list[str]], ...] = (
 )
 
 
-def report_md(res: PlanResult, rd: dict[str, Any], command: str) -> str:
-    """The whole report.md."""
+def _figure_order(name: str) -> tuple[int, str]:
+    keys = list(FIGURE_CAPTIONS)
+    return (keys.index(name) if name in keys else len(keys), name)
+
+
+def section_other_figures(lines: Sequence[str], figures: Sequence[str]) -> list[str]:
+    """The figures of ``figures/`` that no section embedded (each with its caption)."""
+    text = "\n".join(lines)
+    missing = [f for f in figures if f"](figures/{f})" not in text]
+    if not missing:
+        return []
+    L = ["", "## Other figures"]
+    for name in missing:
+        L += figure_md(name)
+    return L
+
+
+def report_md(
+    res: PlanResult, rd: dict[str, Any], command: str, figures: Sequence[str] | None = None
+) -> str:
+    """The whole report.md. ``figures``: the file names in ``figures/`` (every one is embedded
+    with its caption; those no section shows go to a last section)."""
     lines = section_header(res, rd, command)
     for section in SECTIONS:
         lines += section(res, rd)
+    if figures is not None:
+        lines += section_other_figures(lines, sorted(figures, key=_figure_order))
     lines.append("")
     return "\n".join(lines)

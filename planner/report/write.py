@@ -181,7 +181,10 @@ def write_outputs(
             res.timings["write"] = time.perf_counter() - t0 - t_wait
             rd = report_dict(res)
             (tmp / "report.json").write_text(json.dumps(rd, indent=2) + "\n", encoding="utf-8")
-            (tmp / "report.md").write_text(report_md(res, rd, command), encoding="utf-8")
+            figs = [f.name for f in (tmp / "figures").glob("*.png")]
+            (tmp / "report.md").write_text(
+                report_md(res, rd, command, figures=figs), encoding="utf-8"
+            )
             _make_readable(tmp)
     finally:
         res.close()
