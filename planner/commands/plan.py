@@ -258,6 +258,11 @@ def run(args: argparse.Namespace) -> int:
     # an explicit output folder is checked before anything is read or planned
     if args.out is not None:
         prepare_output_dir(args.out, force=getattr(args, "force", False))
+    if args.waypoints is not None:  # a [[moves]] program: planner.cartesian
+        from planner.cartesian.cli import is_moves_file, run_moves
+
+        if is_moves_file(args.waypoints):
+            return run_moves(args, command=_command_line())
     from planner.case import plan_case
     from planner.case.ablation import ABLATION_ALGORITHMS
 
