@@ -58,6 +58,7 @@ from planner.timing.reference import polish_timing
 from planner.trajectory.piecewise import family_name
 
 __all__ = [
+    "CLEARANCE_OPTIMIZER_FES",
     "CLEARANCE_REFERENCE",
     "closest_approach",
     "METHODS",
@@ -83,6 +84,9 @@ CLEARANCE_REFERENCE: dict[str, int] = {
     "n_local": 2,
     "local_iter": 30,
 }
+#: Optimizer evaluations of the coupled problem when the clearance constraint is active (each
+#: one samples the arm against the obstacles; the reference solver's optimum bounds the plan).
+CLEARANCE_OPTIMIZER_FES = 1500
 #: Looseness (m) of the certified re-check of the plan (the comparison's motions: 10 mm).
 PLAN_CLEARANCE_TOL = 0.002
 OTHER_CLEARANCE_TOL = 0.01
@@ -309,6 +313,15 @@ def _optimize(
     return problem.decode(res.x), res
 
 
+def _full_check(case: Case, extra: list[Constraint]) -> Callable[[np.ndarray], bool] | None:
+    """``check(durations) -> bool``: a timing keeps the case's extra constraints on EVERY
+    piece (the lazy search sees only its active pieces); ``None`` without extra constraints."""
+    if not extra:
+        return None
+    problem = DurationProblem(case.waypoints, case.limits, case.bounds, constraints=extra)
+    return lambda d: _feasible(problem, np.asarray(d, dtype=float))
+
+
 def _feasible(problem: DurationProblem, d: np.ndarray) -> bool:
     return bool(np.all(np.isfinite(d)) and problem.is_feasible(d[None, :])[0])
 
@@ -406,7 +419,8 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
     if extra:
         want_jl = resolve_family(method, lim) is JERK_LIMITED
         coupled_problem, coupled_ref = _constrained_reference(
-            case, extra, objective, coupled_ref, timings, notes, allow_infeasible=want_jl
+            case, extra, objective, coupled_ref, timings, notes, allow_infeasible=want_jl,
+            progress=progress,
         )
     torque_ctx = None
     if case.torque_limits is not None:
@@ -442,7 +456,7 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
         res = _plan_phases(
             case, algorithm, max_fes, pop_size, seed, objective, progress, toppra, timings,
             notes, coupled_problem, coupled_ref, joint_problems, refs, runner, do_per_joint,
-            torque_ctx,
+            torque_ctx, full_check=_full_check(case, extra),
         )  # fmt: skip
         res.settings = s
         _jerk_limited_phase(
@@ -483,6 +497,7 @@ def _plan_phases(
     runner: AblationRunner,
     do_per_joint: bool,
     torque_ctx: Any = None,
+    full_check: Any = None,
 ) -> PlanResult:
     W = case.waypoints
     n = case.n
@@ -520,17 +535,29 @@ def _plan_phases(
     # ---- synchronisation ------------------------------------------------------------------
     t0 = time.perf_counter()
     sync_max = check_timing(case, per_d.max(axis=0)) if do_per_joint else None
-    dc, _ = _optimize(coupled_problem, algorithm, pop_size, max_fes, _child_seed(seed, 2))
+    fes = max_fes
+    if full_check is not None and coupled_problem.constraints.fixed:
+        # the clearance is in the search: every candidate samples the arm (a bounded budget)
+        fes = min(max_fes, CLEARANCE_OPTIMIZER_FES)
+        if fes < max_fes:
+            notes.append(
+                f"With the clearance constraint active the optimizer ran {fes} evaluations "
+                f"(CLEARANCE_OPTIMIZER_FES) instead of {max_fes}: each one samples the arm "
+                "against the obstacles; the reference solver's optimum bounds the plan."
+            )
+    dc, _ = _optimize(coupled_problem, algorithm, pop_size, fes, _child_seed(seed, 2))
     opt_total = float(np.sum(dc))
     note = None
-    if not _feasible(coupled_problem, dc):
+    if not _feasible(coupled_problem, dc) or (
+        full_check is not None and not full_check(dc)
+    ):
         note = f"{algorithm} found no feasible shared timing; the plan uses the reference optimum."
         planned_by = "reference solver"
         dc = coupled_ref.durations.copy()
     else:
         dp, _ = polish_timing(coupled_problem, dc)
         planned_by = algorithm
-        if dp.sum() < dc.sum():
+        if dp.sum() < dc.sum() and (full_check is None or full_check(dp)):
             dc, planned_by = dp, f"{algorithm} + local polish (SLSQP)"
         if coupled_ref.total_s < dc.sum():
             dc, planned_by = coupled_ref.durations.copy(), "reference solver (shorter)"
@@ -655,7 +682,7 @@ def _jerk_limited_phase(
             res.jerk_limited = plan_jerk_limited(
                 case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3),
                 constraints=extra,
-                starts=_jerk_limited_starts(res, jl_lim),
+                starts=_jerk_limited_starts(res, jl_lim), progress=progress,
             )  # fmt: skip
         except PlannerError as exc:
             if extra and isinstance(exc, InfeasibleError) and exc.least_violating is not None:
@@ -879,55 +906,88 @@ def _constrained_reference(
     timings: dict[str, float],
     notes: list[str],
     allow_infeasible: bool = False,
+    progress: Progress | None = None,
 ) -> tuple[DurationProblem, Any]:
-    """The coupled problem with the clearance constraint and its reference optimum.
+    """The coupled problem with the clearance constraint and its reference optimum, found by
+    lazy constraint generation (:func:`planner.timing.lazy.lazy_duration_optimum`).
 
     The constraint only removes timings, so when the kinematic optimum ``unconstrained``
     already keeps the margin (certified) it is the constrained optimum too; else the reference
-    solver runs on the constrained problem (:data:`CLEARANCE_REFERENCE`). Raises
-    :class:`InfeasibleError` naming the closest approach found when no timing keeps it, unless
-    ``allow_infeasible`` (the jerk-limited family plans, and may bend around it): then the
-    kinematic optimum stays the polynomial entry of the comparison, marked infeasible.
+    solver (:data:`CLEARANCE_REFERENCE`) re-plans with the clearance checked on the pieces
+    where it broke, until the result keeps it everywhere (a few rounds). The problem returned
+    is the one of the last round (the constraint on its active pieces: what the optimizer
+    searches); every timing planned from it is checked with the full constraint
+    (``_plan_phases``). Raises :class:`InfeasibleError` naming the closest approach found
+    when no timing keeps it, unless ``allow_infeasible`` (the jerk-limited family plans, and
+    may bend around it): then the kinematic optimum stays the polynomial entry of the
+    comparison, marked infeasible.
     """
+    from planner.timing.lazy import lazy_duration_optimum
+
     t0 = time.perf_counter()
-    problem = DurationProblem(
+    full = DurationProblem(
         case.waypoints, case.limits, case.bounds, objective=objective, constraints=extra
     )
-    if problem.is_feasible(unconstrained.durations[None, :])[0]:
+    lazy = lazy_duration_optimum(
+        case.waypoints, case.limits, case.bounds, objective, extra[0], unconstrained,
+        reference_optimum, extra=tuple(extra[1:]), progress=progress, **CLEARANCE_REFERENCE,
+    )  # fmt: skip
+    ref = lazy.reference
+    timings["clearance_reference"] = time.perf_counter() - t0
+    if lazy.feasible and ref is unconstrained:
         notes.append(
             "The kinematically fastest timing keeps the clearance margin (certified): the "
             "clearance constraint is inactive."
         )
+        return lazy.problem, unconstrained
+    if not lazy.feasible and lazy.fixed_piece is None and ref.feasible:
+        # the rounds did not converge: one bounded search with the full constraint
+        ref = reference_optimum(full, **CLEARANCE_REFERENCE)
         timings["clearance_reference"] = time.perf_counter() - t0
-        return problem, unconstrained
-    ref = reference_optimum(problem, **CLEARANCE_REFERENCE)
-    timings["clearance_reference"] = time.perf_counter() - t0
-    if not ref.feasible:
-        margin = float(case.checker.margin)
-        closest = closest_approach(
-            case.checker, poly_trajectory(case.waypoints, ref.least_violating)
+        lazy_problem = full
+        rounds = f"{lazy.rounds} lazy rounds did not converge; the full constraint was searched"
+    else:
+        lazy_problem = lazy.problem
+        rounds = (
+            f"lazy constraint generation: {lazy.rounds} round(s), clearance checked on "
+            f"piece(s) {', '.join(str(p + 1) for p in lazy.pieces) or 'none'}"
         )
+    feasible = ref.feasible and bool(full.is_feasible(ref.durations[None, :])[0])
+    if not feasible:
+        margin = float(case.checker.margin)
+        least = ref.least_violating if lazy.fixed_piece is None else unconstrained.durations
+        closest = closest_approach(case.checker, poly_trajectory(case.waypoints, least))
         binding = [closest] + [b for b in ref.binding if not b.startswith("clearance")]
+        why = (
+            f"; piece {lazy.fixed_piece + 1} is a straight line in joint space for every "
+            "timing"
+            if lazy.fixed_piece is not None
+            else ""
+        )
         if allow_infeasible:
             notes.append(
-                f"No polynomial timing keeps the clearance margin ({closest}); its entry in "
-                "the comparison is the kinematically fastest timing (infeasible), the "
-                "jerk-limited family plans."
+                f"No polynomial timing keeps the clearance margin ({closest}{why}; {rounds}); "
+                "its entry in the comparison is the kinematically fastest timing (infeasible), "
+                "the jerk-limited family plans."
             )
-            return problem, unconstrained
+            return full, unconstrained
+        min_v = ref.min_violation
+        if lazy.fixed_piece is not None:
+            min_v = float(full.violation(unconstrained.durations[None, :])[0])
         raise InfeasibleError.from_search(
             f"no timing in the box [{case.lower:g}, {case.upper:g}] s keeps the clearance "
             f"margin {margin * 1e3:.4g} mm (the joint limits alone allow "
-            f"{unconstrained.total_s:.4f} s)",
-            ref.min_violation,
-            ref.least_violating,
+            f"{unconstrained.total_s:.4f} s){why}",
+            min_v,
+            least,
             binding,
         )
     notes.append(
         f"The kinematically fastest timing ({unconstrained.total_s:.4f} s) breaks the clearance "
-        f"margin; with the clearance constraint the reference optimum is {ref.total_s:.4f} s."
+        f"margin; with the clearance constraint the reference optimum is {ref.total_s:.4f} s "
+        f"({rounds})."
     )
-    return problem, ref
+    return lazy_problem, ref
 
 
 def closest_approach(checker: Any, trajectory: Any, tol: float = PLAN_CLEARANCE_TOL) -> str:

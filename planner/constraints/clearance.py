@@ -58,6 +58,10 @@ MAX_SAMPLES_PER_PIECE = 4097
 _QUANTUM = float(2**40)
 #: Most sub-intervals one interval is split into per refinement round.
 SUBDIVISION = 8
+#: Paths kept in a limit's cache (polynomial candidates).
+_CACHE_SIZE = 1 << 14
+#: Clearance (m) reported for a piece a restricted limit does not check.
+_UNCHECKED_M = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +73,12 @@ class ClearanceEvaluation:
             whole motion, or (where ``witnessed``) the smallest sampled value (< 0).
         witnessed: ``(m,)`` True where a sample breaks the margin (or collides).
         certified: ``(m,)`` True where ``clearance >= 0`` is proven for every instant.
-        piece_clearance: ``(m, P)`` the same per piece (smooth slacks for a local polish).
+        piece_clearance: ``(m, P)`` the same per piece (smooth slacks for a local polish;
+            every piece of a candidate with a witnessed violation gets at most that violation).
+        piece_bound: ``(m, P)`` the certified lower bound per piece alone (< 0: the piece may
+            break the margin).
+        piece_sample: ``(m, P)`` the smallest sampled clearance per piece (< 0: a witnessed
+            violation on that piece).
         closest_time: ``(m,)`` s, time of the smallest sampled clearance (the closest approach).
         closest_sample: ``(m,)`` m, that smallest sampled clearance.
         closest_pair: ``(m,)`` the ``(body_a, body_b)`` names of the pair there.
@@ -88,6 +97,8 @@ class ClearanceEvaluation:
     closest_required: _Arr
     samples: float
     samples_per_piece: int
+    piece_bound: _Arr | None = None
+    piece_sample: _Arr | None = None
 
 
 class ClearanceLimit(Constraint):
@@ -153,6 +164,24 @@ class ClearanceLimit(Constraint):
         self.reference = self.margin if self.margin > 0 else MARGIN_REFERENCE_M
         self._W = np.asarray(checker.lever_arms, dtype=float)  # (pairs, nq)
         self._last: tuple[Any, ClearanceEvaluation] | None = None
+        #: pieces checked (``None``: all); see :meth:`restricted`
+        self.pieces: frozenset[int] | None = None
+        #: clearance (m) asked beyond the margin (see :meth:`restricted`)
+        self.pad = 0.0
+        #: per-path results of polynomial candidates (key: the normalised durations' bytes)
+        self._cache: dict[bytes, tuple] = {}
+        #: candidates evaluated / answered from the path cache
+        self.stats = {"evaluated": 0, "cached": 0}
+
+    def restricted(self, pieces: Any, pad: float = 0.0) -> ClearanceLimit:
+        """The same limit checked on the pieces ``pieces`` only (lazy constraint generation:
+        a search sees the pieces where a violation was found; every other piece counts as clear,
+        so the result must be checked with the full limit). ``pad`` (m) asks that much more
+        clearance (a search then ends strictly inside the margin, not on it)."""
+        out = ClearanceLimit(self.checker, None, self.samples_per_piece, self.tol)
+        out.pieces = frozenset(int(p) for p in pieces)
+        out.pad = float(pad)
+        return out
 
     @property
     def n(self) -> int:
@@ -187,8 +216,9 @@ class ClearanceLimit(Constraint):
         """``(T,)`` sampled clearance and pair index of configurations ``Q (T, n)``."""
         if Q.shape[0] == 0:
             return np.zeros(0), np.zeros(0, dtype=np.intp)
-        md = self.checker.min_distance(Q, cutoff=cutoff)
-        return np.asarray(md.clearance, dtype=float), np.asarray(md.clearance_pair)
+        pad = self.pad
+        md = self.checker.min_distance(Q, cutoff=cutoff + pad, exact_cutoff=pad)
+        return np.asarray(md.clearance, dtype=float) - pad, np.asarray(md.clearance_pair)
 
     def evaluate(self, batch: Any) -> ClearanceEvaluation:
         """The clearance of every candidate of ``batch`` (cached for the last batch).
@@ -205,12 +235,62 @@ class ClearanceLimit(Constraint):
             D = np.asarray(batch.durations, dtype=float)
             total = D.sum(axis=1)
             Dn = np.maximum(np.round(D / total[:, None] * _QUANTUM) / _QUANTUM, 1.0 / _QUANTUM)
-            ev = self._evaluate(PolyBatch(batch.waypoints, Dn, batch.valid))
+            ev = self._cached(batch, Dn)
             ev = dataclasses.replace(ev, closest_time=ev.closest_time * total)
         else:
+            self.stats["evaluated"] += int(batch.m)
             ev = self._evaluate(batch)
         self._last = (batch, ev)
         return ev
+
+    _FIELDS = ("clearance", "witnessed", "certified", "piece_clearance", "closest_time",
+               "closest_sample", "closest_required", "piece_bound", "piece_sample")
+
+    def _cached(self, batch: PolyBatch, Dn: _Arr) -> ClearanceEvaluation:
+        """The evaluation of the normalised paths ``Dn (m, P)``, each path computed once (a
+        uniform time scaling of a candidate is the same path: the scaled objective, the
+        polish and the report ask for it again). Invalid rows are never cached."""
+        valid = np.ones(Dn.shape[0], dtype=bool) if batch.valid is None else np.asarray(
+            batch.valid, dtype=bool)  # fmt: skip
+        keys = [Dn[i].tobytes() if valid[i] else None for i in range(Dn.shape[0])]
+        todo = [i for i, k in enumerate(keys) if k is None or k not in self._cache]
+        # duplicates inside the batch are evaluated once
+        first: dict[bytes, int] = {}
+        uniq = []
+        for i in todo:
+            k = keys[i]
+            if k is not None and k in first:
+                continue
+            if k is not None:
+                first[k] = i
+            uniq.append(i)
+        self.stats["evaluated"] += len(uniq)
+        self.stats["cached"] += Dn.shape[0] - len(uniq)
+        fresh: dict[int, tuple] = {}
+        samples = 0.0
+        spp = 2
+        if uniq:
+            idx = np.array(uniq)
+            sub = PolyBatch(batch.waypoints, Dn[idx], None if batch.valid is None else valid[idx])
+            ev = self._evaluate(sub)
+            samples, spp = ev.samples, ev.samples_per_piece
+            for r, i in enumerate(uniq):
+                row = tuple(getattr(ev, f)[r] for f in self._FIELDS) + (ev.closest_pair[r],)
+                fresh[i] = row
+                if keys[i] is not None:
+                    if len(self._cache) >= _CACHE_SIZE:
+                        self._cache.pop(next(iter(self._cache)))
+                    self._cache[keys[i]] = row
+        rows = [
+            fresh[i] if i in fresh else (fresh[first[keys[i]]] if keys[i] in first and
+                                         first[keys[i]] in fresh else self._cache[keys[i]])
+            for i in range(Dn.shape[0])
+        ]  # fmt: skip
+        cols = list(zip(*rows, strict=True))
+        vals = {f: np.array(cols[k]) for k, f in enumerate(self._FIELDS)}
+        return ClearanceEvaluation(
+            **vals, closest_pair=tuple(cols[-1]), samples=samples, samples_per_piece=spp
+        )
 
     def _evaluate(self, batch: Any) -> ClearanceEvaluation:
         m, P, n = int(batch.m), int(batch.n_pieces), int(batch.n)
@@ -234,16 +314,24 @@ class ClearanceLimit(Constraint):
         cutoff = float(loose[rows].max()) * 1.001 + 1e-9 if rows.size else 0.0
         c = np.full((m, P, k0), np.inf)
         pair = np.zeros((m, P, k0), dtype=np.intp)
-        if rows.size:
-            cv, pv = self._check(S.q[rows].reshape(-1, n), cutoff)
-            c[rows] = cv.reshape(rows.size, P, k0)
-            pair[rows] = pv.reshape(rows.size, P, k0)
+        active = (
+            np.arange(P)
+            if self.pieces is None
+            else np.array(sorted(p for p in self.pieces if 0 <= p < P), dtype=np.intp)
+        )
+        if rows.size and active.size:
+            Pa = active.size
+            cv, pv = self._check(S.q[rows][:, active].reshape(-1, n), cutoff)
+            c[np.ix_(rows, active)] = cv.reshape(rows.size, Pa, k0)
+            pair[np.ix_(rows, active)] = pv.reshape(rows.size, Pa, k0)
         t = np.array(S.t, dtype=float)
         qd = np.abs(np.asarray(S.qd, dtype=float))
         # intervals as flat lists: candidate, piece, local fraction of both ends
         ii, pp, jj = np.meshgrid(np.arange(m), np.arange(P), np.arange(k0 - 1), indexing="ij")
         ii, pp, jj = ii.ravel(), pp.ravel(), jj.ravel()
         ok = finite[ii]
+        if self.pieces is not None:
+            ok &= np.isin(pp, np.fromiter(self.pieces, dtype=np.intp, count=len(self.pieces)))
         ii, pp, jj = ii[ok], pp[ok], jj[ok]
         ua, ub = jj / (k0 - 1), (jj + 1) / (k0 - 1)
         ca, cb = c[ii, pp, jj], c[ii, pp, jj + 1]
@@ -254,7 +342,8 @@ class ClearanceLimit(Constraint):
         best_c = flat_c[np.arange(m), kmin]
         best_t = t.reshape(m, -1)[np.arange(m), kmin]
         best_p = pair.reshape(m, -1)[np.arange(m), kmin]
-        n_checked = float(rows.size * P * k0)
+        n_checked = float(rows.size * active.size * k0)
+        piece_sample = c.min(axis=2)
         finest = 1.0 / (k0 - 1)
         can_refine = hasattr(batch, "piece_points")  # else: the level-0 bound, looser
         settled: list[tuple[NDArray[np.intp], NDArray[np.intp], _Arr]] = []
@@ -296,6 +385,7 @@ class ClearanceLimit(Constraint):
             cm, pm = self._check(np.asarray(Qm, dtype=float), cutoff)
             qm = np.abs(np.asarray(qm, dtype=float))
             n_checked += cm.size
+            np.minimum.at(piece_sample, (ii[grp], pp[grp]), cm)
             finest = min(finest, float((frac[refine] / f).min()))
             if cm.size:
                 # the smallest new sample of each candidate, if it beats the best so far
@@ -329,6 +419,8 @@ class ClearanceLimit(Constraint):
         piece = np.full((m, P), np.inf)
         for ci, pi, lbi in settled:
             np.minimum.at(piece, (ci, pi), lbi)
+        if self.pieces is not None:
+            piece[:, np.setdiff1d(np.arange(P), active)] = _UNCHECKED_M
         piece[~finite] = -np.inf
         best_c[~finite] = -np.inf
         witnessed = best_c < 0.0
@@ -352,6 +444,8 @@ class ClearanceLimit(Constraint):
             closest_required=np.where(np.isfinite(best_c), req, 0.0),
             samples=n_checked / max(int(rows.size), 1),
             samples_per_piece=int(round(1.0 / finest)) + 1,
+            piece_bound=piece,
+            piece_sample=piece_sample,
         )
 
     # ---- the contract ---------------------------------------------------------------------

@@ -83,6 +83,9 @@ MAX_SAMPLES = 2_000_000
 MAX_REFINE_ROUNDS = 30
 #: Pair lower bounds are evaluated in chunks of about this many (configuration, pair) entries.
 _CHUNK_ENTRIES = 1 << 14
+#: Amount (m) taken off a convex-hull distance so that it stays a lower bound of the mesh's
+#: (GJK's tolerance on the hull, the mesh's own exact triangle distance).
+HULL_SLACK_M = 1e-5
 
 
 # --------------------------------------------------------------------------------------------
@@ -715,6 +718,13 @@ class CollisionChecker:
             for k in np.flatnonzero(~moving):
                 self._const[k] = pin.computeDistance(gm, self.geometry_data, int(k)).min_distance
         self.lever_arms = self._lever_arms(lower, upper)
+        # meshes: a convex hull of each gives a cheap, tight lower bound (GJK, ~5 us instead
+        # of ~50-150 us for the mesh's BVH), built when first needed
+        mesh = np.array([isinstance(g.geometry, coal.BVHModelBase) for g in gm.geometryObjects])
+        self._pair_mesh = mesh[self._ga] | mesh[self._gb]
+        self._hull: tuple[Any, Any] | None = None
+        #: coal calls made so far: ``{"exact": mesh or primitive distances, "hull": hulls}``
+        self.calls = {"exact": 0, "hull": 0}
 
     # ---- set-up helpers -------------------------------------------------------------------
     @staticmethod
@@ -968,7 +978,122 @@ class CollisionChecker:
                 update(model, data, gm, gd, Q[k])
                 last = k
             out[n] = distance(gm, gd, p).min_distance
+        self.calls["exact"] += idx.size
         return out
+
+    def _hull_model(self) -> tuple[Any, Any]:
+        """The geometry model with every mesh replaced by its convex hull (same pairs)."""
+        if self._hull is None:
+            hm = self.geometry_model.copy()
+            for g in hm.geometryObjects:
+                geo = g.geometry
+                if isinstance(geo, coal.BVHModelBase):
+                    c = geo.clone()
+                    c.buildConvexHull(False, "Qt")
+                    g.geometry = c.convex
+            self._hull = (hm, pin.GeometryData(hm))
+        return self._hull
+
+    def _bound_entries(
+        self, Q: NDArray[np.float64], rows: NDArray[np.intp], cols: NDArray[np.intp]
+    ) -> NDArray[np.float64]:
+        """Lower bounds (m) of the (configuration row, pair col) distances: coal's exact distance
+        for pairs of primitives, the convex hulls' (minus :data:`HULL_SLACK_M`) for pairs with a
+        mesh (a hull contains its mesh); ``(len(rows),)``."""
+        mesh = self._pair_mesh[cols]
+        out = np.empty(rows.size)
+        if (~mesh).any():
+            out[~mesh] = self._exact_entries(Q, rows[~mesh], cols[~mesh])
+        idx = np.flatnonzero(mesh & self._moving[cols])
+        out[mesh & ~self._moving[cols]] = self._const[cols[mesh & ~self._moving[cols]]]
+        if idx.size == 0:
+            return out
+        idx = idx[np.argsort(rows[idx], kind="stable")]
+        hm, hd = self._hull_model()
+        model, data = self.model, self.data
+        update, distance = pin.updateGeometryPlacements, pin.computeDistance
+        last = -1
+        for n, k, p in zip(idx.tolist(), rows[idx].tolist(), cols[idx].tolist(), strict=True):
+            if k != last:
+                update(model, data, hm, hd, Q[k])
+                last = k
+            out[n] = distance(hm, hd, p).min_distance - HULL_SLACK_M
+        self.calls["hull"] += idx.size
+        return out
+
+    def _two_phase(
+        self,
+        Qa: NDArray[np.float64],
+        todo: NDArray[np.intp],
+        LB: NDArray[np.float64],
+        entries: Any,
+        D: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """``(todo.size, P)`` values of the pairs that can be the closest (clearance) at the
+        configurations ``todo``, NaN elsewhere: first the pair with the smallest bound, then
+        every pair whose bound ``LB`` is below the smallest value found (``entries(Q, rows,
+        cols)`` computes them). ``D`` holds values already known (kept)."""
+        req = self.required
+        if D is None:
+            D = np.full((todo.size, LB.shape[1]), np.nan)
+        SL = LB[todo] - req
+        first = np.argmin(np.where(np.isnan(D), SL, np.inf), axis=1)
+        known = np.nanmin(np.where(np.isnan(D), np.inf, D - req), axis=1)
+        need = SL[np.arange(todo.size), first] < known
+        r1 = np.flatnonzero(need)
+        if r1.size:
+            D[r1, first[r1]] = entries(Qa, todo[r1], first[r1])
+        best = np.nanmin(np.where(np.isnan(D), np.inf, D - req), axis=1)
+        cand = (SL < best[:, None]) & np.isnan(D)
+        r2, c2 = np.nonzero(cand)
+        if r2.size:
+            D[r2, c2] = entries(Qa, todo[r2], c2)
+        return D
+
+    def _min_distance_tiered(
+        self, Qa: NDArray[np.float64], LB: NDArray[np.float64], cutoff: float,
+        exact_cutoff: float,
+    ) -> MinDistances:
+        """:meth:`min_distance` with a cutoff on a robot with meshes: capsule bounds, then the
+        convex hulls' distances where the capsule bound of the clearance is below ``cutoff``,
+        then the meshes' exact distances only where the hulls' bound is below
+        ``exact_cutoff``."""
+        T = Qa.shape[0]
+        req = self.required
+        SL = LB - req
+        rows_all = np.arange(T)
+        cpair = SL.argmin(axis=1)
+        clear = SL[rows_all, cpair]
+        dpair = LB.argmin(axis=1)
+        dist = LB[rows_all, dpair]
+        exact = np.zeros(T, dtype=bool)
+        todo = np.flatnonzero(clear < cutoff)
+        if todo.size:
+            D = self._two_phase(Qa, todo, LB, self._bound_entries)
+            Dc = np.where(np.isnan(D), np.inf, D - req)
+            lb_c = Dc.min(axis=1)
+            sel = np.flatnonzero(lb_c < exact_cutoff)
+            is_exact = np.zeros(D.shape, dtype=bool)
+            is_exact[:, ~self._pair_mesh] = True
+            if sel.size:
+                # the hull values of the selected configurations are bounds: two phases again
+                # on them with the meshes' exact distances
+                Ds = np.where(is_exact[sel], D[sel], np.nan)
+                Ls = LB.copy()
+                Ls[todo[sel]] = np.where(np.isnan(D[sel]), LB[todo[sel]], D[sel])
+                Ds = self._two_phase(Qa, todo[sel], Ls, self._exact_entries, Ds)
+                D[sel] = np.where(np.isnan(Ds), D[sel], Ds)
+                is_exact[sel] = ~np.isnan(Ds)
+            Dc = np.where(np.isnan(D), np.inf, D - req)
+            cp = Dc.argmin(axis=1)
+            cpair[todo] = cp
+            clear[todo] = Dc[np.arange(todo.size), cp]
+            Dd = np.where(np.isnan(D), np.inf, D)
+            dp = Dd.argmin(axis=1)
+            dpair[todo] = dp
+            dist[todo] = Dd[np.arange(todo.size), dp]
+            exact[todo] = is_exact[np.arange(todo.size), cp]
+        return MinDistances(dist, dpair, clear, cpair, exact, self.pairs)
 
     # ---- public queries -------------------------------------------------------------------
     @property
@@ -997,7 +1122,9 @@ class CollisionChecker:
         r = pin.computeDistance(gm, gd, int(pair))
         return np.array([r.getNearestPoint1(), r.getNearestPoint2()], dtype=float)
 
-    def min_distance(self, Q: ArrayLike, cutoff: float | None = None) -> MinDistances:
+    def min_distance(
+        self, Q: ArrayLike, cutoff: float | None = None, exact_cutoff: float | None = None
+    ) -> MinDistances:
         """The closest pair at each of many configurations ``Q (T, nq)``.
 
         Bounding-capsule lower bounds of all pairs are computed for all configurations at once
@@ -1006,17 +1133,31 @@ class CollisionChecker:
         lower bound of the clearance is ``>= cutoff`` are not computed exactly (``exact`` False):
         ``cutoff=0`` answers "is anything too close?" with exact values only where it is.
         Any batch shape can be flattened into T, e.g. ``(m * P * k, nq)``.
+
+        On a robot with collision meshes and a ``cutoff``, the bound is tightened by coal on the
+        meshes' convex hulls (a hull contains its mesh: ~10 x cheaper than the mesh, and near
+        it for convex-ish links) where the capsule bound is below ``cutoff``, and the meshes'
+        exact distances are computed only where that bound is below ``exact_cutoff`` (m,
+        default ``cutoff``; at most ``cutoff``): elsewhere ``clearance`` is the bound
+        (``exact`` False). Without meshes or without ``cutoff`` nothing changes.
         """
         Qa = self._check_Q(Q)
         if cutoff is not None and not (
             isinstance(cutoff, (int, float, np.floating)) and not math.isnan(cutoff)
         ):
             raise InputError(f"cutoff = {cutoff!r}; expected a number (m) or None")
+        if exact_cutoff is not None and not (
+            isinstance(exact_cutoff, (int, float, np.floating)) and not math.isnan(exact_cutoff)
+        ):
+            raise InputError(f"exact_cutoff = {exact_cutoff!r}; expected a number (m) or None")
         T = Qa.shape[0]
         req = self.required
         LB = self._pair_lower_bounds(
             Qa, None if cutoff is None else float(cutoff), prune_to_best=True
         )
+        if cutoff is not None and bool(self._pair_mesh.any()):
+            ec = float(cutoff) if exact_cutoff is None else min(float(exact_cutoff), cutoff)
+            return self._min_distance_tiered(Qa, LB, float(cutoff), ec)
         SL = LB - req
         has_margin = bool(np.any(req != 0.0))
         rows_all = np.arange(T)

@@ -1074,6 +1074,7 @@ def plan_jerk_limited(
     sweeps: int = 4,
     constraints: Sequence[Constraint] = (),
     constrained_fes: int = DEFAULT_CONSTRAINED_FES,
+    progress=None,
     **options,
 ) -> JerkLimitedPlan:
     """Plan the jerk-limited via-point trajectory of minimum total time.
@@ -1212,7 +1213,7 @@ def plan_jerk_limited(
         kept = respect_constraints(
             problem, limits, constraints, best_x, X[feas] if feas.any() else X,
             algorithm=algorithm, max_fes=constrained_fes, pop_size=pop_size, seed=run_seeds[0],
-            scale=scale, **options,
+            scale=scale, progress=progress, **options,
         )  # fmt: skip
         if not math.isfinite(kept.total_s):
             err = InfeasibleError(
@@ -1285,7 +1286,158 @@ class ConstrainedResult:
     note: str
 
 
+#: Clearance (m) the lazy rounds ask beyond the margin on their active segments (the search
+#: then ends inside the margin, and the full check passes).
+LAZY_PAD_M = 2e-3
+#: Most lazy rounds of :func:`respect_constraints`.
+LAZY_ROUNDS = 3
+
+
 def respect_constraints(
+    problem: KnotStateProblem,
+    limits: JointLimits,
+    constraints: Sequence[Constraint],
+    x_best: _Arr,
+    starts: _Arr,
+    algorithm: str = "tfho",
+    max_fes: int = DEFAULT_CONSTRAINED_FES,
+    pop_size: int = 20,
+    seed: int = 0,
+    scale: _Arr | None = None,
+    progress=None,
+    **options,
+) -> ConstrainedResult:
+    """Make the jerk-limited plan ``x_best`` satisfy extra ``constraints``, lazily for the
+    constraints that can be restricted to segments (the clearance,
+    :meth:`planner.constraints.clearance.ClearanceLimit.restricted`): the search
+    (:func:`_respect_constraints`) sees them only on the segments where a check with the FULL
+    constraints found them broken (asking :data:`LAZY_PAD_M` more clearance there), its result
+    is checked with the full constraints, and the segments that check finds broken are added
+    (at most :data:`LAZY_ROUNDS` rounds). Other constraints (torque) are searched in full.
+    ``progress("clearance", 1)`` after every round.
+    """
+    full = list(constraints)
+    lazy = [i for i, c in enumerate(full) if hasattr(c, "restricted")]
+    if not lazy:
+        return _respect_constraints(problem, limits, full, x_best, starts, algorithm, max_fes,
+                                    pop_size, seed, scale, **options)  # fmt: skip
+    cp = KnotStateProblem(problem.waypoints, limits, constraints=full)
+    cp.chain = problem.chain
+    x = np.asarray(x_best, dtype=float)
+    tot, viol, _ = cp.evaluate(x[None])
+    if viol[0] <= 0.0:
+        return ConstrainedResult(
+            x.copy(), float(tot[0]), 0.0, "verified", 1, (),
+            "The jerk-limited plan satisfies the extra constraints "
+            f"({', '.join(c.kind for c in full)}) as planned.",
+        )  # fmt: skip
+    from planner.timing.lazy import violated_pieces
+
+    active: dict[int, set[int]] = {i: set() for i in lazy}
+    # the pad never asks more than half the waypoints' own clearance (no timing moves them)
+    W = np.asarray(problem.waypoints, dtype=float)
+    pads = {
+        i: float(min(LAZY_PAD_M, 0.5 * max(float(np.min(
+            full[i].checker.min_distance(W).clearance)), 0.0)))
+        for i in lazy
+    }  # fmt: skip
+    nfev = 0
+    res = None
+    for r in range(LAZY_ROUNDS):
+        batch = TrajectoryBatch([cp.trajectory(x)])
+        grew = False
+        for i in lazy:
+            new = set(violated_pieces(full[i], batch)) - active[i]
+            grew |= bool(new)
+            active[i] |= new
+        if not grew and res is not None:
+            break
+        cons = [
+            c.restricted(sorted(active[i]), pad=pads[i]) if i in active else c
+            for i, c in enumerate(full)
+        ]
+        # later rounds start from the last round's result (it breaks only the new segments)
+        x0 = x_best if r == 0 else x
+        res = _respect_constraints(problem, limits, cons, x0, starts, algorithm, max_fes,
+                                   pop_size, seed, scale, **options)  # fmt: skip
+        nfev += res.nfev
+        if progress:
+            progress("clearance", 1)
+        tot, viol, _ = cp.evaluate(res.x[None])
+        if not math.isfinite(res.total_s) and not viol[0] <= 0.0:
+            break
+        segs = sorted({p + 1 for i in lazy for p in active[i]})
+        if viol[0] <= 0.0:
+            return ConstrainedResult(
+                res.x.copy(), float(tot[0]), 0.0, res.stage, nfev, (),
+                res.note[:-1] + f"; lazily: {r + 1} round(s), clearance searched on segment(s) "
+                f"{', '.join(map(str, segs))}, the result checked on all).",
+            )  # fmt: skip
+        x = res.x
+    assert res is not None
+    if math.isfinite(res.total_s):  # the rounds did not converge: not certified
+        batch = TrajectoryBatch([cp.trajectory(res.x)])
+        return ConstrainedResult(
+            res.x.copy(), math.inf, float(cp.violation(res.x[None])[0]), "infeasible", nfev,
+            tuple(cp.constraints.binding(batch, 0)),
+            f"The lazy constrained search did not converge in {LAZY_ROUNDS} rounds.",
+        )  # fmt: skip
+    return res
+
+
+def _restore(
+    cp: KnotStateProblem, constraints: Sequence[Constraint], x: _Arr, max_fev: int
+) -> _Arr | None:
+    """A knot-state vector near ``x`` that keeps ``constraints`` (or the least violating found):
+    Nelder-Mead on the states of the inner knots at the ends of the segments where a
+    constraint with per-segment slacks is broken (all knots if none says where)."""
+    traj = cp.trajectory(x)
+    batch = TrajectoryBatch([traj])
+    n, k = cp.n_joints, cp.n_waypoints - 2
+    pieces: set[int] = set()
+    for c in constraints:
+        ev = getattr(c, "evaluate", None)
+        if ev is None:
+            continue
+        if not hasattr(c, "restricted"):
+            continue
+        from planner.timing.lazy import violated_pieces
+
+        pieces |= set(violated_pieces(c, batch, near=0.0))
+    knots = sorted({kk for p in pieces for kk in (p - 1, p) if 0 <= kk < k}) or list(range(k))
+    h = cp.dim // 2
+    y = cp.from_admissible(x)
+    # one knot at a time (2 n states: a small Nelder-Mead), nearest the violation first,
+    # until a feasible point is found or the budget is spent
+    per = max(max_fev // (2 * len(knots)), 4 * n)
+    spent = 0
+    while spent < max_fev:
+        for kk in knots:
+            idx = np.array([base + kk * n + j for base in (0, h) for j in range(n)])
+            y0 = y.copy()
+
+            def f(z: _Arr, idx=idx, y0=y0) -> float:
+                yy = y0.copy()
+                yy[idx] = z
+                return float(cp(cp.to_admissible(yy)[None])[0])
+
+            zb, fb, used = _nelder_mead(f, y0[idx], np.full(idx.size, 0.15), per)
+            spent += max(int(used), 1)
+            y[idx] = zb
+            if fb < cp.upper_bound:  # feasible (the penalised value is above every total)
+                return cp.to_admissible(y)
+            if spent >= max_fev:
+                break
+    # Nelder-Mead approaches the boundary from outside: step on along the way it came
+    ys = cp.from_admissible(x)
+    for lam in (1.1, 1.25, 1.5, 2.0, 3.0):
+        yl = np.clip(ys + lam * (y - ys), -1.0, 1.0)
+        if float(cp(cp.to_admissible(yl)[None])[0]) < cp.upper_bound:
+            return cp.to_admissible(yl)
+    return cp.to_admissible(y)
+
+
+def _respect_constraints(
     problem: KnotStateProblem,
     limits: JointLimits,
     constraints: Sequence[Constraint],
@@ -1339,6 +1491,14 @@ def respect_constraints(
     if S.size:
         add(S, "constrained:start")
     feasible = [p[2] for p in pool if math.isfinite(p[0])]
+    if not feasible and dim and max_fes > 0:
+        # 1b. no feasible start: restore feasibility on the knots next to the segments the
+        # constraints break (Nelder-Mead in the admissible parametrisation on those knots'
+        # states only; the penalised value grades the violation down to feasibility)
+        xr = _restore(cp, constraints, x_best, max(max_fes, 4 * dim))
+        if xr is not None:
+            add(xr[None], "constrained:restore")
+            feasible = [p[2] for p in pool if math.isfinite(p[0])]
     # 2. the feasible point nearest the fast plan, on the way to each feasible start
     for xs in feasible[:4]:
         lo, hi = 0.0, 1.0  # x(lam) = x_best + lam (xs - x_best); feasible at lam = 1
@@ -1361,10 +1521,11 @@ def respect_constraints(
                        max_fes=max(max_fes // 2, 12), seed=seed, **options)  # fmt: skip
         cp.nfev += sub.nfev
         add(np.asarray(res.x, dtype=float)[None], "constrained:optimizer")
-    # 4. the polish that sees the constraints
+    # 4. the polish that sees the constraints (from the least violating point when nothing
+    # feasible was found yet: the penalised value grades the violation down to feasibility)
     best = min(pool, key=lambda p: (p[0], p[1]))
     left = max_fes - (cp.nfev - nfev0)
-    if dim and math.isfinite(best[0]) and left > 2 * dim + 2:
+    if dim and left > 2 * dim + 2 and math.isfinite(best[1]):
         y0 = cp.from_admissible(best[2])
         sc = np.ones(dim) if scale is None else np.asarray(scale, dtype=float)
 
