@@ -127,8 +127,7 @@ def test_ompl_path_is_seeded_and_certified(blocked_case, oracle) -> None:
     W, lim = c.waypoints, c.limits
     m = MotionChecker(c.checker)
     runs = [
-        search_path(m, W[0], W[1], lim.lower, lim.upper, lim.velocity, seed=s)
-        for s in (5, 5, 6)
+        search_path(m, W[0], W[1], lim.lower, lim.upper, lim.velocity, seed=s) for s in (5, 5, 6)
     ]
     assert runs[0].path.tobytes() == runs[1].path.tobytes()  # same seed, same bytes
     assert runs[0].raw_path.tobytes() == runs[1].raw_path.tobytes()
@@ -187,3 +186,113 @@ def test_route_is_deterministic(blocked_case, routed) -> None:
         curves=family_curves(lim),
     )  # fmt: skip
     assert again.waypoints.tobytes() == routed.waypoints.tobytes()
+
+
+# ------------------------------------------------------------------ planner plan, routed
+
+TWO = TASKS / "irb2600_two_obstacles_blocked.toml"
+ENCLOSED = TASKS / "irb2600_enclosed.toml"
+
+
+def _cli(*args: str):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "planner", "plan", *args], capture_output=True, text=True,
+        timeout=900,
+    )  # fmt: skip
+
+
+def _hermite_dense(t, q, qd, k: int = 8) -> np.ndarray:
+    """Cubic Hermite refinement of the CSV samples, k points per interval (ends included)."""
+    s = np.linspace(0.0, 1.0, k + 1)[:-1]
+    h = np.diff(t)[:, None, None]
+    h00 = (2 * s**3 - 3 * s**2 + 1)[None, :, None]
+    h10 = (s**3 - 2 * s**2 + s)[None, :, None]
+    h01 = (-2 * s**3 + 3 * s**2)[None, :, None]
+    h11 = (s**3 - s**2)[None, :, None]
+    Q = (h00 * q[:-1, None] + h10 * h * qd[:-1, None] + h01 * q[1:, None]
+         + h11 * h * qd[1:, None])  # fmt: skip
+    return np.vstack([Q.reshape(-1, q.shape[1]), q[-1:]])
+
+
+@pytest.mark.parametrize("task", [BLOCKED, TWO], ids=["one-ball", "two-balls"])
+def test_planner_plan_routes_the_blocked_task(irb, task, tmp_path) -> None:
+    """The blocked tasks plan; the CSV reaches every user waypoint in order and keeps the
+    margin under the dense oracle (Hermite-refined samples, coal directly)."""
+    import json
+
+    out = tmp_path / "out"
+    p = _cli("--waypoints", str(task), "--fes", "300", "--out", str(out), "--quiet")
+    assert p.returncode == 0, p.stderr
+    rd = json.loads((out / "report.json").read_text())
+    route = rd["route"]
+    assert route["found_by"] == "OMPL" and route["n_added"] >= 1
+    seg = route["segments"][0]
+    assert seg["segment"] == 1 and seg["clearance_before_m"] < 0 < seg["clearance_after_m"]
+    assert len(seg["via_points_tcp_m"]) == len(seg["via_points_rad"]) == route["n_added"]
+    md = (out / "report.md").read_text()
+    assert "## Route around the obstacles (OMPL)" in md
+    data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    names = data.dtype.names
+    t = np.asarray(data[names[0]], dtype=float)
+    n = 6
+    q = np.column_stack([data[c] for c in names[1 : 1 + n]])
+    qd = np.column_stack([data[c] for c in names[1 + n : 1 + 2 * n]])
+    oracle = SphereOracle(irb, task)
+    d = oracle.distances(_hermite_dense(t, q, qd))
+    assert d.min() >= oracle.margin, d.min()
+    # every user waypoint is reached, in order, at strictly increasing times
+    user = case_from_spec(irb, load_waypoints(task)).waypoints
+    hits = []
+    for w in user:
+        k = int(np.argmin(np.abs(q - w).max(axis=1)))
+        assert np.abs(q[k] - w).max() < 1e-6
+        hits.append(t[k])
+    assert np.all(np.diff(hits) > 0)
+    if task == TWO:
+        assert route["n_added"] >= 2
+        # one via point does not suffice: through the waypoints plus any single one of them,
+        # the polynomial family's fastest curve or the jerk-limited plan breaks the margin
+        from planner.route import insert_vias
+        from planner.timing.knot_states import plan_jerk_limited
+
+        c = case_from_spec(irb, load_waypoints(task))
+        for v in np.array(seg["via_points_rad"]):
+            Wv = insert_vias(c.waypoints, 0, v[None, :])
+            ref = reference_optimum(DurationProblem(Wv, c.limits, default_box(Wv, c.limits, 0.1)))
+            d_poly = oracle.along(poly_trajectory(Wv, ref.durations), dt=2e-3)
+            d_jl = oracle.along(plan_jerk_limited(Wv, c.limits).trajectory, dt=2e-3)
+            assert min(d_poly, d_jl) < oracle.margin
+
+
+def test_enclosed_goal_is_a_clear_error_naming_the_segment(tmp_path) -> None:
+    p = _cli("--waypoints", str(ENCLOSED), "--route-budget", "2", "--out",
+             str(tmp_path / "o"), "--quiet")  # fmt: skip
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in p.stderr
+    assert "segment 1 (waypoint 1 -> 2)" in lines[0] and "no collision-free route" in lines[0]
+    assert not (tmp_path / "o" / "report.json").exists()
+
+
+def test_route_off_keeps_the_refusal(tmp_path) -> None:
+    p = _cli("--waypoints", str(BLOCKED), "--route", "off", "--fes", "200", "--out",
+             str(tmp_path / "o"), "--quiet")  # fmt: skip
+    assert p.returncode == 2 and "clearance margin" in p.stderr
+
+
+def test_animation_draws_via_points_distinct(irb, routed) -> None:
+    import meshcat
+
+    from planner.viz.animation import OfflineWindow, build_scene
+
+    q = routed.waypoints
+    t = np.arange(q.shape[0], dtype=float)
+    vis = meshcat.Visualizer(window=OfflineWindow())
+    info = build_scene(vis, irb, t, q, routed.user_waypoints,
+                       via_points=q[routed.is_via])  # fmt: skip
+    assert info.waypoint_positions.shape == (4, 3)
+    assert info.via_positions.shape == (routed.n_added, 3)
+    np.testing.assert_allclose(info.via_positions, irb.fk_batch(q[routed.is_via])[:, :3, 3])

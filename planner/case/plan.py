@@ -354,7 +354,10 @@ def plan_case(
         acceleration and jerk limits; default ``case.method``), ``jerk_limited`` (also plan the
         jerk-limited family and ruckig stopping at every waypoint for the comparison),
         ``per_joint`` (the paper's Table 10 and max-synchronisation; default: the paper's case
-        only), ``dynamics``, ``closed_loop``, ``closed_loop_model_error``.
+        only), ``dynamics``, ``closed_loop``, ``closed_loop_model_error``. Also ``route``:
+        ``"auto"`` (default: when the clearance proves a segment blocked, OMPL adds via points
+        and the case is planned through them, :mod:`planner.case.routing`) or ``"off"``, and
+        ``route_settings`` (a :class:`planner.route.RouteSettings`).
     progress: ``callback(phase, steps_done)`` for progress bars.
 
     With ``case.torque_limits`` the plans keep those torque limits (:mod:`planner.case.torque`);
@@ -369,6 +372,8 @@ def plan_case(
         joint limits).
     InputError: a bad setting (one line naming it).
     """
+    route = legacy.pop("route", "auto")
+    route_settings = legacy.pop("route_settings", None)
     if isinstance(settings, str):  # the old positional ``algorithm``
         legacy = {"algorithm": settings, **legacy}
         settings = None
@@ -376,6 +381,12 @@ def plan_case(
         raise InputError(f"settings must be a PlanSettings, got {type(settings).__name__}")
     s = PlanSettings.from_kwargs(settings, **legacy) if legacy else (settings or DEFAULTS)
     s.validate()
+    if route != "off":  # plan_routed checks the value (planner.case.routing)
+        from planner.case.routing import plan_routed
+
+        return plan_routed(
+            lambda c: _plan(c, s, progress), case, route, route_settings, s.method, progress
+        )
     return _plan(case, s, progress)
 
 

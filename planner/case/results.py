@@ -124,6 +124,9 @@ class Case:
         ``None``: no clearance check.
     checker: the :class:`planner.kinematics.collision.CollisionChecker` of both (``None``
         without); the waypoints are checked against it when the case is made.
+    route: the :class:`planner.route.RouteResult` when OMPL added via points (then
+        ``waypoints`` holds the user's waypoints and the via points, ``route.is_via`` says
+        which), else ``None``.
     """
 
     name: str
@@ -148,6 +151,7 @@ class Case:
     obstacles: tuple = ()
     clearance: Any = None
     checker: Any = None
+    route: Any = None
 
     @property
     def n(self) -> int:

@@ -130,6 +130,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="model error of the closed-loop controller: its masses and inertias x (1 + E) "
         "(default 0)",
     )
+    parser.add_argument(
+        "--route",
+        choices=("auto", "off"),
+        default="auto",
+        help="auto (default): when the clearance proves a segment blocked, OMPL adds via points "
+        "around the obstacles and the plan passes through them; off: report it infeasible",
+    )
+    parser.add_argument(
+        "--route-planner",
+        choices=("rrtconnect", "bitstar", "rrtstar"),
+        default="rrtconnect",
+        help="OMPL planner of the route: rrtconnect (default), bitstar or rrtstar "
+        "(asymptotically optimal)",
+    )
+    parser.add_argument(
+        "--route-budget",
+        type=float,
+        default=10.0,
+        help="OMPL's time budget per blocked segment in s (default 10)",
+    )
+    parser.add_argument("--route-seed", type=int, default=1, help="OMPL's seed (default 1)")
     parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
     parser.add_argument("--quiet", action="store_true", help="no progress bars, no summary")
 
@@ -209,11 +230,17 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
         f"polynomial timing from {rd.get('planned_by')}"
     )
     if rd["reduction_vs_manual_percent"] is not None:
-        lines.append(
-            f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} % shorter"
-        )
+        lines.append(f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} % shorter")
     for c in rd.get("comparison", [])[1:]:
         lines.append(f"{c['label']}: {c['total_s']:.4f} s")
+    ro = rd.get("route")
+    if ro:
+        segs = ", ".join(
+            f"segment {s['segment']}: {len(s['via_points_rad'])} via point(s) in "
+            f"{s['route_s']:.2f} s"
+            for s in ro["segments"]
+        )
+        lines.append(f"   route: OMPL {ro['planner']} added {ro['n_added']} via point(s) ({segs})")
     cl = rd.get("clearance")
     if cl:
         p = cl["plan"]
@@ -277,6 +304,11 @@ def run(args: argparse.Namespace) -> int:
     e = args.closed_loop_model_error
     if not (-1.0 < e <= 10.0):
         raise InputError(f"--closed-loop-model-error must be in (-1, 10], got {e!r}")
+    from planner.route import RouteSettings
+
+    route_settings = RouteSettings(
+        planner=args.route_planner, time_budget_s=args.route_budget, seed=args.route_seed
+    )
     from planner.commands._common import case_from_args
 
     case = case_from_args(args.robot, args.waypoints, args.limits)
@@ -315,6 +347,8 @@ def run(args: argparse.Namespace) -> int:
             n_jobs=args.jobs,
             progress=progress,
             defer_ablation=True,  # it keeps running while the outputs are made
+            route=args.route,
+            route_settings=route_settings,
         )
         try:
             # imported here: matplotlib and meshcat load while the ablation workers compute

@@ -313,6 +313,9 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
     d["torque"] = None if res.torque is None else res.torque.to_dict()
     d["dynamics"] = None if res.dynamics is None else res.dynamics.to_dict()
     d["clearance"] = clearance_dict(res)
+    from planner.report.route import route_dict
+
+    d["route"] = route_dict(res)
     for key, value in res.extras.items():
         d[key] = value
     if case.waypoints_paper_convention is not None:

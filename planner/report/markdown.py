@@ -15,6 +15,7 @@ from planner.case.results import PlanResult, TimingCheck
 from planner.families import POLYNOMIAL
 from planner.report.captions import FIGURE_CAPTIONS, figure_md
 from planner.report.dynamics_md import section_closed_loop, section_energy, section_torque
+from planner.report.route import section_route
 from planner.trajectory.piecewise import compute_peaks, family_name
 
 __all__ = ["SECTIONS", "md_table", "report_md"]
@@ -751,6 +752,7 @@ SECTIONS: tuple[Callable[[PlanResult, dict[str, Any]], list[str]], ...] = (
     section_ablation,
     section_toppra,
     section_clearance,
+    section_route,
     section_timings,
 )
 

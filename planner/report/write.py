@@ -170,7 +170,7 @@ def write_outputs(
                 from planner.viz.animation import write_animation
 
                 write_animation(
-                    res.case.robot, s.t, s.q, tmp / "animation.html", waypoints=res.case.waypoints,
+                    res.case.robot, s.t, s.q, tmp / "animation.html", **_animation_points(res),
                     **_animation_clearance(res),
                 )  # fmt: skip
             t_wait = time.perf_counter()
@@ -189,6 +189,14 @@ def write_outputs(
     finally:
         res.close()
     return rd
+
+
+def _animation_points(res: PlanResult) -> dict[str, Any]:
+    """The user's waypoints and (routed plans) the added via points, drawn distinct."""
+    route = res.case.route
+    if route is None:
+        return {"waypoints": res.case.waypoints}
+    return {"waypoints": route.user_waypoints, "via_points": route.waypoints[route.is_via]}
 
 
 def _animation_clearance(res: PlanResult) -> dict[str, Any]:

@@ -13,6 +13,8 @@ What the scene holds (paths under ``/meshcat/planner``):
   triangle buffers taken from the meshes Pinocchio loaded, so they are inlined), in one
   distinctive colour by default (:data:`ROBOT_COLOR`);
 - ``waypoints/wp<i>``: one sphere per waypoint (:data:`WAYPOINT_COLOR`);
+- ``via/via<i>`` (optional): one cube per via point the router added (:data:`VIA_COLOR`): a
+  pass-through point, drawn distinct from the user's waypoints;
 - ``ee_path``: the end-effector path as a line (:data:`PATH_COLOR`);
 - ``obstacles/<name>`` (optional): fixed obstacles (:class:`planner.kinematics.collision.Obstacle`
   or anything with ``name``, ``pose`` and ``geometry()``), translucent (:data:`OBSTACLE_COLOR`);
@@ -39,7 +41,7 @@ import os
 import uuid
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +58,8 @@ from planner.errors import FileFormatError, InputError, PlannerError
 ROBOT_COLOR: tuple[float, float, float, float] = (1.0, 0.42, 0.0, 1.0)
 #: Colour of the waypoint spheres (RGBA).
 WAYPOINT_COLOR: tuple[float, float, float, float] = (0.1, 0.35, 1.0, 1.0)
+#: Colour of the via points the router added (magenta cubes; the waypoints: blue spheres).
+VIA_COLOR: tuple[float, float, float, float] = (0.85, 0.1, 0.85, 1.0)
 #: Colour of the end-effector path line (RGB).
 PATH_COLOR: tuple[float, float, float] = (0.0, 0.6, 0.25)
 #: Colour of obstacles (RGBA, translucent grey-blue).
@@ -516,6 +520,7 @@ class SceneInfo:
         camera_position: camera position [m] (3,) in the world frame of the robot.
         ee_path: end-effector positions [m] (N, 3) drawn as the path line.
         waypoint_positions: waypoint marker positions [m] (k, 3).
+        via_positions: added via point marker positions [m] (v, 3).
     """
 
     robot_nodes: tuple[str, ...]
@@ -527,6 +532,7 @@ class SceneInfo:
     camera_position: np.ndarray
     ee_path: np.ndarray
     waypoint_positions: np.ndarray
+    via_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 def _tool_positions(robot: Any, q: np.ndarray) -> np.ndarray:
@@ -673,6 +679,7 @@ def build_scene(
     max_path_points: int = 2000,
     obstacles: Sequence[Any] = (),
     closest: Any = None,
+    via_points: Any = None,
 ) -> SceneInfo:
     """Draw the robot, waypoints, end-effector path, camera and animation into ``vis``.
 
@@ -708,6 +715,14 @@ def build_scene(
         if not np.all(np.isfinite(wp)):
             raise InputError("waypoints contain NaN or inf; expected finite values")
         wp_pos = _tool_positions(robot, wp) if wp.shape[1] == nq else wp
+    via_pos = np.zeros((0, 3))
+    if via_points is not None and np.size(via_points):
+        vp = np.atleast_2d(np.asarray(via_points, dtype=float))
+        if vp.ndim != 2 or vp.shape[1] != nq or not np.all(np.isfinite(vp)):
+            raise InputError(
+                f"via_points have shape {vp.shape}; expected (v, {nq}) finite joint values"
+            )
+        via_pos = _tool_positions(robot, vp)
 
     model, gmodel = robot.model, robot.visual_model
     data, gdata = model.createData(), pin.GeometryData(gmodel)
@@ -767,7 +782,7 @@ def build_scene(
     for extra in spheres[len(nodes) :]:
         lo = np.minimum(lo, (extra[:, :3] - extra[:, 3:]).min(axis=0))
         hi = np.maximum(hi, (extra[:, :3] + extra[:, 3:]).max(axis=0))
-    for pts in (ee, wp_pos):
+    for pts in (ee, wp_pos, via_pos):
         if len(pts):
             lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
             spheres.append(np.column_stack([pts, np.zeros(len(pts))]))
@@ -779,6 +794,17 @@ def build_scene(
     for k, p in enumerate(wp_pos):
         path = f"{SCENE_ROOT}/waypoints/wp{k}"
         geom, mat = mg.Sphere(marker_r), mg.MeshPhongMaterial(color=_rgb_int(WAYPOINT_COLOR))
+        obj = mg.Mesh(geom, mat)
+        for el, key in ((geom, "#geometry"), (mat, "#material"), (obj, "#object")):
+            _det_uuid(el, path + key)
+        vis[path].set_object(obj)
+        T = np.eye(4)
+        T[:3, 3] = p
+        vis[path].set_transform(T)
+    for k, p in enumerate(via_pos):  # added via points: cubes, another colour
+        path = f"{SCENE_ROOT}/via/via{k}"
+        geom = mg.Box([1.6 * marker_r] * 3)
+        mat = mg.MeshPhongMaterial(color=_rgb_int(VIA_COLOR))
         obj = mg.Mesh(geom, mat)
         for el, key in ((geom, "#geometry"), (mat, "#material"), (obj, "#object")):
             _det_uuid(el, path + key)
@@ -830,6 +856,7 @@ def build_scene(
         camera_position=centre + offset,
         ee_path=ee,
         waypoint_positions=wp_pos,
+        via_positions=via_pos,
     )
 
 
@@ -846,6 +873,7 @@ def animation_html(
     title: str | None = None,
     obstacles: Sequence[Any] = (),
     closest: Any = None,
+    via_points: Any = None,
 ) -> str:
     """Self-contained HTML page that replays a joint trajectory in real time, looping.
 
@@ -870,6 +898,8 @@ def animation_html(
             base frame, ``geometry()`` a coal shape); none by default.
         closest: the closest approach to mark (a ``ClearanceResult`` or anything with
             ``points (2, 3)`` in m): two red spheres and the segment between them.
+        via_points: joint values ``(v, nq)`` of the via points the router added (drawn as
+            cubes at the tool position, :data:`VIA_COLOR`); none by default.
 
     Returns:
         The HTML text (viewer JavaScript and scene inlined; loads nothing from the network).
@@ -891,6 +921,7 @@ def animation_html(
         max_path_points=max_path_points,
         obstacles=obstacles,
         closest=closest,
+        via_points=via_points,
     )
     return window.get_scene(title=title or f"{_robot_label(robot)}: planned motion")
 
@@ -924,6 +955,7 @@ __all__ = [
     "SceneInfo",
     "TrajectoryTable",
     "VIEWER_JS",
+    "VIA_COLOR",
     "WAYPOINT_COLOR",
     "animation_html",
     "build_scene",

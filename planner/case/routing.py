@@ -1,0 +1,169 @@
+"""``plan_case`` with routing: when the clearance proves a segment blocked, OMPL adds via points
+(:mod:`planner.route`) and the case is planned through the user's waypoints plus those.
+
+When is a segment blocked?
+
+* **Proven before planning** (polynomial family): the 3-5-...-5-3 end pieces are straight lines
+  in joint space for every timing, so a first or last segment whose straight line breaks the
+  margin (certified check) cannot be saved by any timing; it is routed at once.
+* **Proven by the plan**: the plan raises :class:`planner.errors.InfeasibleError` on the
+  clearance (no timing keeps the margin, or no jerk-limited plan does). Then every segment
+  whose straight line breaks the margin is routed, or, when none does, the segment of the
+  closest approach the error names; the routed case is planned once more.
+
+The routed case (:func:`routed_case`) has the new waypoints (an added via point is a knot
+like the others: both families pass it with a free velocity, never stopping), a duration box
+from the same rule as the task's, and ``Case.route`` (:class:`planner.route.RouteResult`) for
+the report. OMPL finding nothing in a segment raises :class:`planner.route.RouteError` (a
+:class:`planner.errors.PlannerError`: the CLI prints one line naming the segment, exit 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from planner.errors import InfeasibleError, InputError
+
+__all__ = ["ROUTE_MODES", "plan_routed", "route_case", "routed_case"]
+
+#: ``--route`` values.
+ROUTE_MODES = ("auto", "off")
+
+
+def _labels(n_seg: int) -> list[str]:
+    return [f"segment {k + 1} (waypoint {k + 1} -> {k + 2})" for k in range(n_seg)]
+
+
+def _resolved_method(case: Any, method: str | None) -> str:
+    m = case.method if method is None else method
+    if m == "auto":
+        lim = case.limits
+        return "jerk-limited" if lim.acceleration is not None and lim.jerk is not None else "353"
+    return m
+
+
+def routed_case(case: Any, route: Any) -> Any:
+    """``case`` with the waypoints of ``route`` (a :class:`planner.route.RouteResult`): box
+    from the task's rule (:func:`planner.timing.problem.default_box` with its lower bound, or
+    its fixed box per segment), manual baseline split over the sub-segments by joint-path
+    length, ``route`` kept for the report."""
+    from planner.timing.problem import default_box
+
+    W = route.waypoints
+    n_seg = W.shape[0] - 1
+    lo = float(case.bounds[:, 0].min())
+    bounds = default_box(W, case.limits, lo)
+    if np.allclose(case.bounds, case.bounds[0]) and not np.allclose(
+        case.bounds, default_box(case.waypoints, case.limits, lo)
+    ):  # a fixed box from the task file: the same box per segment
+        bounds = np.tile(case.bounds[0], (n_seg, 1))
+    # manual baseline: each user segment's duration split by path length
+    user = np.flatnonzero(~route.is_via)
+    manual = None if case.manual is None else np.empty(n_seg)
+    for k in range(len(user) - 1 if manual is not None else 0):
+        a, b = user[k], user[k + 1]
+        lengths = np.linalg.norm(np.diff(W[a : b + 1], axis=0), axis=1)
+        w = lengths / lengths.sum() if lengths.sum() > 0 else np.full(b - a, 1.0 / (b - a))
+        manual[a:b] = case.manual[k] * w
+    notes = list(case.notes) + [
+        f"OMPL added {route.n_added} via point(s) to route around the obstacles "
+        f"({', '.join(f'segment {s.segment + 1}' for s in route.segments)} of the task); they "
+        "are passed without stopping (see the Route section)."
+    ]
+    return dataclasses.replace(
+        case, waypoints=W.copy(), bounds=bounds, manual=manual, notes=notes, route=route,
+        timings=dict(case.timings),
+    )  # fmt: skip
+
+
+def route_case(
+    case: Any,
+    segments: list[int],
+    settings: Any = None,
+    progress: Callable[[str, int], Any] | None = None,
+) -> Any:
+    """Route ``segments`` (0-based, of the user's waypoints) of ``case``; return the routed
+    case. With an earlier route (``case.route``), the segments are those of the user's
+    waypoints again and the route is made afresh."""
+    from planner.route import RouteSettings, family_curves, route_waypoints
+
+    base = case if case.route is None else _unrouted(case)
+    t0 = time.perf_counter()
+    lim = base.limits
+    r = route_waypoints(
+        base.checker, base.waypoints, segments, lim.lower, lim.upper, lim.velocity,
+        settings or RouteSettings(), curves=family_curves(lim),
+        labels=_labels(base.n_points - 1),
+    )  # fmt: skip
+    out = routed_case(base, r)
+    out.timings["route"] = time.perf_counter() - t0
+    if progress:
+        progress("route", len(segments))
+    return out
+
+
+def _unrouted(case: Any) -> Any:
+    r = case.route
+    return dataclasses.replace(
+        case, waypoints=r.user_waypoints.copy(), route=None, timings=dict(case.timings)
+    )
+
+
+def _segment_of_time(case: Any, exc: InfeasibleError) -> int | None:
+    """The user segment of the closest approach an infeasibility names (``t = ... s`` of the
+    least violating polynomial timing), or None."""
+    if exc.least_violating is None:
+        return None
+    text = " ".join(exc.binding or ()) + " " + str(exc)
+    m = re.search(r"closest approach: .*?\(t = ([0-9.]+) s\)", text)
+    d = np.asarray(exc.least_violating, dtype=float).ravel()
+    if m is None or d.shape != (case.n_points - 1,):
+        return None
+    knots = np.concatenate([[0.0], np.cumsum(d)])
+    return int(np.clip(np.searchsorted(knots, float(m.group(1)), side="right") - 1, 0,
+                       d.size - 1))  # fmt: skip
+
+
+def plan_routed(
+    plan: Callable[[Any], Any],
+    case: Any,
+    route: str,
+    route_settings: Any,
+    method: str | None = None,
+    progress: Callable[[str, int], Any] | None = None,
+) -> Any:
+    """``plan(case)`` (the plan without routing) with the routing of the module docstring."""
+    from planner.route import blocked_segments
+
+    if route not in ROUTE_MODES:
+        raise InputError(f"route must be one of {', '.join(ROUTE_MODES)}, got {route!r}")
+    if route == "off" or case.checker is None or case.route is not None:
+        return plan(case)
+    W = case.waypoints
+    n_seg = W.shape[0] - 1
+    if _resolved_method(case, method) == "353":
+        ends = sorted({0, n_seg - 1})
+        proven = [k for k in blocked_segments(case.checker, W) if k in ends]
+        if proven:
+            case = route_case(case, proven, route_settings, progress)
+    try:
+        return plan(case)
+    except InfeasibleError as exc:
+        if "clearance" not in str(exc) and not any("clearance" in b for b in exc.binding or ()):
+            raise
+        user = case if case.route is None else _unrouted(case)
+        done = set() if case.route is None else {s.segment for s in case.route.segments}
+        todo = set(blocked_segments(user.checker, user.waypoints))
+        if not todo and case.route is None:
+            k = _segment_of_time(case, exc)
+            if k is not None:
+                todo = {k}
+        if not todo or todo <= done:
+            raise
+        return plan(route_case(user, sorted(todo | done), route_settings, progress))
