@@ -324,3 +324,24 @@ def test_cli_plans_the_example_and_exports(tmp_path):
     )  # fmt: skip
     assert r2.returncode == 0, r2.stderr
     assert "joint_6" in r2.stdout
+
+
+def test_torque_limits_hold_and_bind():
+    """With torque limits below the free motion's torques, the plan keeps them (RNEA of an
+    independently built model on finite-difference derivatives) and TOPP-RA's bound grows."""
+    doc = tomllib.loads(TASK.read_text())
+    free = plan_moves(parse_moves(doc), Robot.load("irb2600"))
+    doc["limits"]["torque_nm"] = [150.0, 600.0, 250.0, 61.0, 59.0, 25.0]
+    plan = plan_moves(parse_moves(doc), Robot.load("irb2600"))
+    assert plan.toppra_duration > free.toppra_duration + 0.02
+    dt = 5e-4
+    t = np.arange(dt, plan.duration - dt, dt)
+    q = plan.evaluate(t)[0]
+    qd = np.gradient(q, dt, axis=0)
+    qdd = np.gradient(qd, dt, axis=0)
+    model = pin.buildModelFromUrdf(str(URDF))
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(2, t.size - 2)])
+    ratio = np.abs(tau).max(axis=0) / np.array(doc["limits"]["torque_nm"])
+    assert ratio.max() <= 1.0 + 5e-3
+    assert ratio.max() > 0.97  # binding

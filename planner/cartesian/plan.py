@@ -134,7 +134,7 @@ def limits_for(task: MoveTask, robot, torque_mode: str = "file") -> PathLimits:
     torque = None
     if torque_mode not in ("file", "robot", "off"):
         raise InputError(f"torque mode {torque_mode!r}; expected file, robot or off")
-    if torque_mode == "robot" or (torque_mode == "file" and task.torque == "robot"):
+    if torque_mode == "robot" or (torque_mode == "file" and isinstance(task.torque, str)):
         torque = robot.effort_limits
         if torque is None:
             raise InputError(f'robot {robot.name!r} has no effort limits (torque = "robot")')

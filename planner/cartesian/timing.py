@@ -360,10 +360,13 @@ class _Planner:
     def _interval(self, i0: int, i1: int) -> _Interval:
         b, p, lim = self.bound, self.path, self.limits
         V = float(b.sd[i0 : i1 + 1].max()) * (1.0 - 2.0 * TCP_MARGIN)
-        A = float(np.abs(b.sdd[i0:i1]).max()) if i1 > i0 else 1.0
         s = np.linspace(b.ss[i0], b.ss[i1], 16)
         q1 = np.abs(p(s, 1)).max(axis=0)
-        J = 0.8 * float(np.min(lim.jerk / np.maximum(q1, 1e-12)))
+        # TOPP-RA's largest |sdd| here, but at least what the joint accelerations allow with
+        # the path's own curvature terms ignored (a plateau of the profile has sdd = 0)
+        A_joint = 0.8 * float(np.min(lim.acceleration / np.maximum(q1, 1e-12)))
+        A = max(float(np.abs(b.sdd[i0:i1]).max()) if i1 > i0 else 0.0, A_joint)
+        J = float(np.min(lim.jerk / np.maximum(q1, 1e-12)))
         return _Interval(float(b.ss[i0]), float(b.ss[i1]), i0, i1, max(V, 1e-9),
                          max(A, 1e-9), max(J, 1e-9))  # fmt: skip
 
