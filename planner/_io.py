@@ -408,6 +408,16 @@ def atomic_dir(path: str | os.PathLike[str], command: str | None = None) -> Iter
 # --------------------------------------------------------------------------------------------
 
 
+def named_os_error(exc: OSError, path: str | os.PathLike[str], what: str) -> OSError:
+    """``exc`` with the file's name: an error raised while reading an open file (``EIO``)
+    carries none, so its message would not say which file failed. Returns ``exc`` itself when it
+    already names a file (or has no errno), else a copy of the same class naming ``path`` and
+    ``what`` (e.g. "waypoint file")."""
+    if exc.filename is not None or exc.errno is None:
+        return exc
+    return type(exc)(exc.errno, f"{exc.strerror} while reading the {what}", str(path))
+
+
 class _CappedRaw(io.RawIOBase):
     """A binary stream over ``raw`` that raises FileFormatError once more than ``cap`` bytes
     have been read through it (the counting works on pipes and devices such as /dev/zero)."""
@@ -429,7 +439,10 @@ class _CappedRaw(io.RawIOBase):
         room = self._cap + 1 - self.count
         if room <= 0:
             self._refuse()
-        n = self._raw.readinto(view[: min(len(view), room)])  # type: ignore[attr-defined]
+        try:
+            n = self._raw.readinto(view[: min(len(view), room)])  # type: ignore[attr-defined]
+        except OSError as exc:  # EIO and the like carry no file name: add it (and the kind)
+            raise named_os_error(exc, self._name, self._what) from None
         if n is None:  # pragma: no cover - non-blocking streams are never opened here
             return 0
         self.count += n

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from planner._io import REPO_ROOT, parse_toml_text, robots_dir
+from planner._io import REPO_ROOT, named_os_error, parse_toml_text, robots_dir
 from planner.case.results import Case
 from planner.errors import FileFormatError, InputError
 
@@ -67,7 +67,10 @@ class TaskRef:
         if self.data is not None:
             return self.data
         p = robots_dir() / "irb2600" / "paper_case.toml" if self.path is None else self.path
-        return p.read_bytes()
+        try:
+            return p.read_bytes()
+        except OSError as exc:
+            raise named_os_error(exc, p, "task file") from None
 
     def fingerprint(self) -> str:
         """SHA-256 (hex) of the task's source bytes, its preset and robot override."""
@@ -111,6 +114,10 @@ class TaskRef:
             )
         # the file's own robot: a URDF path is relative to the file
         robot = load_robot(robot_spec, relative_to=None if self.robot else Path(self.spec))
+        if self.robot and spec.robot is not None:
+            from planner.commands._common import check_same_robot
+
+            check_same_robot(self.robot, robot, spec.robot, Path(self.spec))
         return case_from_spec(robot, spec, robot_name=robot.name)
 
 
@@ -131,8 +138,11 @@ def task_ref(spec: str, robot: str | None = None) -> TaskRef:
                          f"{' / '.join(BUILTIN_TASKS)})")
     from planner.case.waypoints import MAX_FILE_BYTES
 
-    with p.open("rb") as fh:  # capped: a huge file fails as its task, in the worker
-        data = fh.read(MAX_FILE_BYTES + 1)
+    try:
+        with p.open("rb") as fh:  # capped: a huge file fails as its task, in the worker
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise named_os_error(exc, p, "task file") from None
     return TaskRef(spec=s, name=p.stem, preset=None, robot=robot, data=data)
 
 

@@ -32,6 +32,7 @@ both ends. Format (every key is checked; an unknown key or a bad value raises
     [search]                        # optional
     lower_s = 0.1                   # box for every segment duration (s), default 0.1
     upper_s = 4.0                   # default: max(4, 5 x the time each segment needs at rest)
+                                    # (both in [1e-6, 1e6] s, lower < upper)
     manual_durations_s = [4.0, 4.0, 4.0]   # a hand-picked baseline to compare with, N-1
                                     # values (default: none)
 
@@ -210,6 +211,13 @@ MAX_JOINTS = 64
 #: Largest |joint value| accepted (rad) and |position| (m): anything larger is a unit error.
 MAX_ABS_JOINT_RAD = 1.0e3
 MAX_ABS_POSITION_M = 1.0e4
+#: Accepted range of ``[search] lower_s`` / ``upper_s`` (s): a segment duration from 1 us to
+#: 1e6 s (11.6 days; far beyond any real motion, and far from where the polynomial
+#: coefficients ~ 1 / T^5 overflow).
+MIN_SEGMENT_S = 1.0e-6
+#: Waypoints closer than this (rad or m, in every coordinate) are the same point.
+SAME_POINT_TOL = 1.0e-12
+MAX_SEGMENT_S = 1.0e6
 
 
 def _fail(src: str, field_name: str, msg: str) -> FileFormatError:
@@ -365,6 +373,7 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
         for k in ("rotations", "rpy_rad", "rpy_deg", "seed_rad", "seed_deg"):
             if k in wp:
                 raise _fail(src, f"[waypoints] {k}", "only allowed with Cartesian positions")
+        _check_moves(src, f"[waypoints] {key}", spec_kw["joints"])
     else:
         key = cart_keys[0]
         arr = _array(src, f"[waypoints] {key}", wp[key], (None, 3))
@@ -398,6 +407,13 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
             k = rot_keys[0]
             rpy = _array(src, f"[waypoints] {k}", wp[k], (n_pts, 3))
             spec_kw["rotations"] = rpy_to_matrix(np.deg2rad(rpy) if k.endswith("deg") else rpy)
+        rot = spec_kw.get("rotations")
+        _check_moves(
+            src,
+            f"[waypoints] {key}",
+            spec_kw["positions"] if rot is None else np.hstack([spec_kw["positions"],
+                                                                 rot.reshape(n_pts, 9)]),
+        )  # fmt: skip
         seed_keys = [k for k in ("seed_rad", "seed_deg") if k in wp]
         if len(seed_keys) > 1:
             raise _fail(src, "[waypoints]", "give at most one of seed_rad, seed_deg")
@@ -432,6 +448,13 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
             v = search[k]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise _fail(src, f"[search] {k}", f"expected a finite number, got {v!r}")
+            if not (MIN_SEGMENT_S <= v <= MAX_SEGMENT_S):
+                raise _fail(
+                    src,
+                    f"[search] {k}",
+                    f"{v!r} s is outside the accepted range [{MIN_SEGMENT_S:g}, "
+                    f"{MAX_SEGMENT_S:g}] s (a segment duration)",
+                )
     lower = float(search.get("lower_s", 0.1))
     upper = float(search["upper_s"]) if "upper_s" in search else None
     if not (0 < lower and (upper is None or lower < upper)):
@@ -451,6 +474,12 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
             )
         if np.any(man <= 0):
             raise _fail(src, "[search] manual_durations_s", f"must be > 0, got {man.tolist()}")
+        if np.any(man > MAX_SEGMENT_S):
+            raise _fail(
+                src,
+                "[search] manual_durations_s",
+                f"{float(man.max())!r} s is longer than {MAX_SEGMENT_S:g} s (a segment duration)",
+            )
         spec_kw["manual_durations"] = man
     spec_kw.update(_obstacle_tables(data, src))
     return WaypointSpec(**spec_kw)
@@ -475,6 +504,19 @@ def _check_count(src: str, name: str, n: int) -> None:
         )
     if n > MAX_WAYPOINTS:
         raise _fail(src, name, f"has {n} rows; expected at most {MAX_WAYPOINTS} waypoints")
+
+
+def _check_moves(src: str, name: str, rows: np.ndarray) -> None:
+    """Refuse a task whose waypoints are all the same point (``rows (N, k)``, SI): there is no
+    motion to plan. Some equal consecutive waypoints (a dwell) are fine: the jerk-limited
+    family stops there, the polynomial family passes through the point twice."""
+    if float(np.ptp(rows, axis=0).max()) <= SAME_POINT_TOL:
+        raise _fail(
+            src,
+            name,
+            f"all {rows.shape[0]} waypoints are the same point; a motion needs at least two "
+            "different waypoints (equal consecutive waypoints, a dwell, are fine)",
+        )
 
 
 def load_waypoints(path: str | Path) -> WaypointSpec:

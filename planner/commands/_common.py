@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["case_from_args", "command_line", "load_robot"]
+__all__ = ["case_from_args", "check_same_robot", "command_line", "load_robot"]
 
 
 def load_robot(spec: str, tool_frame: str = "tool0", relative_to: Path | None = None) -> Any:
@@ -78,6 +78,8 @@ def case_from_args(robot: str | None, waypoints: Path | None, limits: str | None
 
     rob = load_robot(robot) if robot else None  # a bad name fails first
     spec = load_waypoints(waypoints)
+    if rob is not None and spec.robot is not None:
+        check_same_robot(robot, rob, spec.robot, Path(waypoints))
     if rob is None:
         if spec.robot is None:
             raise InputError(
@@ -85,6 +87,29 @@ def case_from_args(robot: str | None, waypoints: Path | None, limits: str | None
             )
         rob = load_robot(spec.robot, relative_to=Path(waypoints))
     return case_from_spec(rob, spec, robot_name=rob.name)
+
+
+def check_same_robot(arg: str, rob: Any, named: str, task: Path) -> None:
+    """Refuse ``--robot arg`` (loaded as ``rob``) when the task file ``task`` was written for
+    another robot (``robot = named``): the same text, the same robot name or the same URDF file
+    (a relative one beside the task file) pass; anything else raises
+    :class:`planner.errors.InputError` naming both (the waypoints and limits of one robot are
+    no plan for another)."""
+    from planner.errors import InputError
+
+    if arg == named or getattr(rob, "name", None) == named:
+        return
+    mine = getattr(rob, "urdf_path", None)
+    for cand in (task.parent / named, Path(named)):
+        try:
+            if mine is not None and cand.is_file() and cand.resolve() == Path(mine).resolve():
+                return
+        except OSError:
+            continue
+    raise InputError(
+        f"--robot {arg} is not the robot {task} was written for (robot = \"{named}\"): drop "
+        f"--robot, or change robot = ... in the file to plan its waypoints on {arg}"
+    )
 
 
 def command_line() -> str:

@@ -1,0 +1,210 @@
+"""The defects of issue 19 ("found when tried"), each through the real command line.
+
+Every case writes real task / trajectory files into ``tmp_path`` and runs ``python -m planner``
+in a subprocess: it ends in a plan (whose outputs are checked against independent numbers) or
+in one line on stderr with exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+UR5_3 = [
+    [0.000, -89.954, 89.954, -89.954, -89.954, 0.000],
+    [22.310, -119.802, 134.359, -65.429, -134.660, -18.332],
+    [-3.286, -92.698, 112.144, -114.047, -99.588, -64.152],
+]
+QUICK = ("--runs", "0", "--fes", "1500", "--no-animation", "--quiet")
+
+
+def _rows(rows: list[list[float]]) -> str:
+    return "[\n" + "".join(f"  {r!r},\n" for r in rows) + "]"
+
+
+def _task(
+    path: Path,
+    rows: list[list[float]] = UR5_3,
+    limits: str = "velocity_rad_s = 3.0\nacceleration_rad_s2 = 8.0\njerk_rad_s3 = 80.0\n",
+    extra: str = "",
+    robot: str = "ur5",
+) -> Path:
+    path.write_text(
+        f'robot = "{robot}"\n[waypoints]\njoints_deg = {_rows(rows)}\n[limits]\n{limits}{extra}',
+        encoding="utf-8",
+    )
+    return path
+
+
+def _run(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "planner", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+    )
+
+
+def _one_line_error(res: subprocess.CompletedProcess, command: str) -> str:
+    """The run failed with exit 2 and exactly one stderr line, no traceback; that line."""
+    assert res.returncode == 2, (res.returncode, res.stderr[-2000:])
+    assert "Traceback" not in res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith(f"planner {command}: error: ")
+    return lines[0]
+
+
+# --------------------------------------------------------------------------------------------
+# 3. a duration box far beyond any motion is refused when the file is read
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("search", "value"),
+    [("upper_s = 1e300", "1e+300"), ("upper_s = 2e6", "2000000.0"), ("lower_s = 1e-9", "1e-09")],
+)
+def test_search_box_out_of_range_is_refused_when_read(tmp_path, search, value):
+    task = _task(tmp_path / "t.toml", extra=f"[search]\n{search}\n")
+    res = _run("plan", "--waypoints", str(task), "--out", "out", *QUICK, cwd=tmp_path)
+    line = _one_line_error(res, "plan")
+    key = search.split(" ")[0]
+    assert f"[search] {key}: {value} s is outside the accepted range [1e-06, 1e+06] s" in line
+    assert "RuntimeWarning" not in res.stderr and "overflow" not in res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_manual_durations_beyond_the_range_are_refused(tmp_path):
+    task = _task(tmp_path / "t.toml", extra="[search]\nmanual_durations_s = [4.0, 1e300]\n")
+    line = _one_line_error(_run("plan", "--waypoints", str(task), *QUICK, cwd=tmp_path), "plan")
+    assert "[search] manual_durations_s: 1e+300 s is longer than 1e+06 s" in line
+
+
+# --------------------------------------------------------------------------------------------
+# 4. all waypoints the same point: refused naming them; a dwell (equal consecutive) plans
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("n", [2, 3])
+def test_all_waypoints_identical_is_refused(tmp_path, n):
+    task = _task(tmp_path / "same.toml", rows=[UR5_3[0]] * n)
+    line = _one_line_error(_run("plan", "--waypoints", str(task), *QUICK, cwd=tmp_path), "plan")
+    assert f"[waypoints] joints_deg: all {n} waypoints are the same point" in line
+    assert "need at least 2 samples" not in line
+
+
+def test_all_cartesian_waypoints_identical_is_refused(tmp_path):
+    task = tmp_path / "cart.toml"
+    task.write_text(
+        'robot = "ur5"\n[waypoints]\npositions_m = [[0.4, 0.1, 0.3], [0.4, 0.1, 0.3]]\n'
+        "[limits]\nvelocity_rad_s = 3.0\n",
+        encoding="utf-8",
+    )
+    line = _one_line_error(_run("plan", "--waypoints", str(task), *QUICK, cwd=tmp_path), "plan")
+    assert "[waypoints] positions_m: all 2 waypoints are the same point" in line
+
+
+def test_a_dwell_between_different_waypoints_plans(tmp_path):
+    import numpy as np
+
+    rows = [UR5_3[0], UR5_3[1], UR5_3[1], UR5_3[2]]
+    task = _task(tmp_path / "dwell.toml", rows=rows)
+    res = _run("plan", "--waypoints", str(task), "--out", "out", *QUICK, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    data = np.genfromtxt(tmp_path / "out" / "trajectory.csv", delimiter=",", names=True)
+    q = np.column_stack([data[f"q{j + 1}"] for j in range(6)])
+    W = np.radians(np.array(rows))
+    # every waypoint is passed: the nearest sample to each is within the sampling error
+    for w in W:
+        assert np.abs(q - w).max(axis=1).min() < 1e-6
+    # the jerk-limited plan stops at the dwell: some sample at waypoint 2 is at rest
+    qd = np.column_stack([data[f"qd{j + 1}"] for j in range(6)])
+    at_dwell = np.abs(q - W[1]).max(axis=1) < 1e-9
+    assert at_dwell.any() and np.abs(qd[at_dwell]).max() < 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# 5. --robot that is not the task file's robot
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("command", ["plan", "pareto"])
+def test_robot_option_differing_from_the_task_file_is_refused(tmp_path, command):
+    task = _task(tmp_path / "ur5task.toml")
+    flags = ("--no-animation", "--quiet") if command == "pareto" else QUICK
+    res = _run(command, "--waypoints", str(task), "--robot", "ur10", "--out", "o", *flags,
+               cwd=tmp_path)  # fmt: skip
+    line = _one_line_error(res, command)
+    assert "--robot ur10 is not the robot" in line and 'robot = "ur5"' in line
+    assert str(task) in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_robot_option_naming_the_same_robot_plans(tmp_path):
+    task = _task(tmp_path / "ur5task.toml")
+    res = _run("plan", "--waypoints", str(task), "--robot", "ur5", "--out", "o", *QUICK,
+               cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (tmp_path / "o" / "trajectory.csv").is_file()
+
+
+def test_batch_robot_override_differing_from_a_task_fails_that_task(tmp_path):
+    import csv
+
+    task = _task(tmp_path / "ur5task.toml")
+    res = _run("batch", str(task), "--robot", "ur10", "--out", "b", "--runs", "0", "--fes",
+               "300", "--quiet", cwd=tmp_path)  # fmt: skip
+    assert "Traceback" not in res.stderr
+    with open(tmp_path / "b" / "summary.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 1
+    assert "--robot ur10 is not the robot" in rows[0]["error"]
+
+
+# --------------------------------------------------------------------------------------------
+# 6. I/O errors name the file
+# --------------------------------------------------------------------------------------------
+_EIO_FILE = "/proc/self/mem"  # reading offset 0 of a process's own memory gives EIO
+
+
+def _gives_eio() -> bool:
+    try:
+        with open(_EIO_FILE, "rb", buffering=0) as fh:
+            fh.read(16)
+    except OSError as exc:
+        return exc.errno == 5
+    return False
+
+
+@pytest.mark.skipif(not _gives_eio(), reason="/proc/self/mem does not give EIO on this system")
+@pytest.mark.parametrize(
+    ("args", "what"),
+    [
+        (("plan", "--waypoints", _EIO_FILE), "waypoint file"),
+        (("pareto", "--waypoints", _EIO_FILE), "waypoint file"),
+        (("animate", "--robot", "ur5", "--trajectory", _EIO_FILE, "-o", "x.html"),
+         "trajectory file"),
+        (("export", "--robot", "ur5", "--trajectory", _EIO_FILE), "trajectory file"),
+        (("urdf", _EIO_FILE, "-o", "x.urdf"), "DH file"),
+        (("batch", _EIO_FILE, "--out", "b"), "task file"),
+    ],  # fmt: skip
+)
+def test_an_io_error_while_reading_names_the_file(tmp_path, args, what):
+    res = _run(*args, cwd=tmp_path)
+    line = _one_line_error(res, args[0])
+    assert "Input/output error" in line and _EIO_FILE in line and what in line, line
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("plan", "--waypoints", "DIR"),
+        ("pareto", "--waypoints", "DIR"),
+        ("animate", "--robot", "ur5", "--trajectory", "DIR", "-o", "x.html"),
+        ("export", "--robot", "ur5", "--trajectory", "DIR"),
+        ("simulate", "--robot", "ur5", "--trajectory", "DIR", "-o", "sim"),
+        ("urdf", "DIR", "-o", "x.urdf"),
+    ],
+)
+def test_a_folder_given_as_a_file_is_named(tmp_path, args):
+    (tmp_path / "DIR").mkdir()
+    line = _one_line_error(_run(*args, cwd=tmp_path), args[0])
+    assert "DIR" in line, line
