@@ -208,3 +208,73 @@ def test_a_folder_given_as_a_file_is_named(tmp_path, args):
     (tmp_path / "DIR").mkdir()
     line = _one_line_error(_run(*args, cwd=tmp_path), args[0])
     assert "DIR" in line, line
+
+
+# --------------------------------------------------------------------------------------------
+# 9. planner pareto resolves its family as planner plan does
+# --------------------------------------------------------------------------------------------
+PARETO_QUICK = ("--fes", "300", "--pop", "12", "--weighted-sum", "none", "--no-animation")
+
+
+def _front_times(folder: Path) -> list[float]:
+    import csv
+
+    with open(folder / "front.csv", newline="", encoding="utf-8") as fh:
+        return [float(r["time_s"]) for r in csv.DictReader(fh)]
+
+
+def _poly_optimum(task: Path) -> float:
+    """The 353 family's minimum time on the task, from the reference solver in this process."""
+    from planner import Robot
+    from planner.case import case_from_spec, load_waypoints
+    from planner.timing import DurationProblem, reference_optimum
+
+    case = case_from_spec(Robot.load("ur5"), load_waypoints(task))
+    ref = reference_optimum(DurationProblem(case.waypoints, case.limits, case.bounds))
+    assert ref.feasible
+    return float(ref.total_s)
+
+
+def test_pareto_defaults_to_the_family_plan_plans(tmp_path):
+    import json
+
+    task = _task(tmp_path / "aj.toml")  # acceleration and jerk limits: plan plans jerk-limited
+    res = _run("pareto", "--waypoints", str(task), "--out", "auto", *PARETO_QUICK, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "family jerk-limited (auto: the case gives acceleration and jerk limits" in res.stderr
+    rd = json.loads((tmp_path / "auto" / "report.json").read_text(encoding="utf-8"))
+    assert rd["family"] == "jerk-limited"
+    poly = _poly_optimum(task)
+    # the jerk-limited front starts below the fastest polynomial motion (1.85 s vs 1.56 s here)
+    assert min(_front_times(tmp_path / "auto")) < poly - 0.1
+    # --family 353 still gives the polynomial front, never faster than its optimum
+    res = _run("pareto", "--waypoints", str(task), "--family", "353", "--out", "poly", "--quiet",
+               *PARETO_QUICK, cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-2000:]
+    rd = json.loads((tmp_path / "poly" / "report.json").read_text(encoding="utf-8"))
+    assert rd["family"] == "353"
+    assert min(_front_times(tmp_path / "poly")) >= poly * (1 - 1e-6)
+
+
+@pytest.mark.parametrize(
+    ("rows", "limits", "objectives", "why"),
+    [
+        (UR5_3[:2], "velocity_rad_s = 3.0\nacceleration_rad_s2 = 8.0\njerk_rad_s3 = 80.0\n",
+         "time,energy", "2 waypoints leave the jerk-limited family no knot state"),
+        (UR5_3, "velocity_rad_s = 3.0\n", "time,energy", "no acceleration and jerk limits"),
+        (UR5_3, "velocity_rad_s = 3.0\nacceleration_rad_s2 = 8.0\njerk_rad_s3 = 80.0\n",
+         "time,peak-jerk", "the peak-jerk objective is 1 for every jerk-limited motion"),
+    ],  # fmt: skip
+)
+def test_pareto_auto_falls_back_to_353_where_jerk_limited_cannot_search(
+    tmp_path, rows, limits, objectives, why
+):
+    import json
+
+    task = _task(tmp_path / "t.toml", rows=rows, limits=limits)
+    res = _run("pareto", "--waypoints", str(task), "--objectives", objectives, "--out", "o",
+               *PARETO_QUICK, cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert f"family 353 (auto: {why}" in res.stderr or why in res.stderr, res.stderr
+    rd = json.loads((tmp_path / "o" / "report.json").read_text(encoding="utf-8"))
+    assert rd["family"] == "353"

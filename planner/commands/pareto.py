@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from planner.errors import InputError
-from planner.families import FAMILY_NAMES
+from planner.families import METHOD_CHOICES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,9 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "time,energy",
     )  # fmt: skip
     parser.add_argument(
-        "--family", choices=FAMILY_NAMES, default="353",
+        "--family", choices=METHOD_CHOICES, default=None,
         help="trajectory family: 353 (the 3-5-...-5-3 polynomials; decision = segment "
-        "durations; default) or jerk-limited (ruckig segments; decision = knot states)",
+        "durations), jerk-limited (ruckig segments; decision = knot states) or auto (default, "
+        "as `planner plan`: the task file's method, else jerk-limited when the case gives "
+        "acceleration and jerk limits; 353 for 2 waypoints (no free knot state) or the "
+        "peak-jerk objective)",
     )  # fmt: skip
     parser.add_argument(
         "--algorithm", default=None,
@@ -92,6 +95,35 @@ def _case(args: argparse.Namespace):
     return case_from_args(args.robot, args.waypoints, args.limits)
 
 
+def resolve_pareto_family(method: str | None, case, objectives) -> tuple[str, str]:
+    """The family of the front and why: ``method`` (``--family``; ``None``: the task file's
+    ``method``) resolved as ``planner plan`` resolves it
+    (:func:`planner.families.resolve_family`: jerk-limited when the case gives acceleration and
+    jerk limits, else 353), except that ``auto`` falls back to 353 where the jerk-limited front
+    has nothing to search (2 waypoints: no free knot state) or the objective is meaningless
+    there (peak-jerk: 1 for every jerk-limited motion)."""
+    from planner.families import JERK_LIMITED, POLYNOMIAL, resolve_family
+
+    asked = case.method if method is None else method
+    fam = resolve_family(asked, case.limits)
+    if asked not in (None, "auto"):
+        if method is not None:
+            return fam.name, f"--family {fam.name}"
+        return fam.name, f"the task file's method = \"{asked}\""
+    if fam is not JERK_LIMITED:
+        return POLYNOMIAL.name, "auto: no acceleration and jerk limits, so the 353 family"
+    if case.n_points < 3:
+        return POLYNOMIAL.name, (
+            "auto: acceleration and jerk limits, but 2 waypoints leave the jerk-limited family "
+            "no knot state to search, so the 353 family"
+        )
+    if "peak-jerk" in objectives:
+        return POLYNOMIAL.name, (
+            "auto: the peak-jerk objective is 1 for every jerk-limited motion, so the 353 family"
+        )
+    return JERK_LIMITED.name, "auto: the case gives acceleration and jerk limits, as `plan`"
+
+
 def _summary(rd: dict, out: Path, wall: float) -> str:
     objs = rd["objectives"]
     kn = rd["knee"]
@@ -129,8 +161,11 @@ def run(args: argparse.Namespace) -> int:
     case = _case(args)
     out = args.out or Path("out") / f"pareto-{Path(case.name).stem}"
     say = None if args.quiet else (lambda msg: print(f"planner pareto: {msg}", file=sys.stderr))
+    fam, why = resolve_pareto_family(args.family, case, names)
+    if say is not None:
+        say(f"family {fam} ({why})")
     plan = plan_pareto(
-        case, names, family=args.family, algorithm=args.algorithm, max_fes=args.fes,
+        case, names, family=fam, algorithm=args.algorithm, max_fes=args.fes,
         pop_size=args.pop, seed=args.seed, weighted_sum=ws, ws_weights=args.ws_weights,
         ws_pop=args.ws_pop, ref_point=ref,
         torque_limits=False if args.no_torque_check else None, samples_per_piece=args.samples,
