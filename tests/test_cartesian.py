@@ -345,3 +345,27 @@ def test_torque_limits_hold_and_bind():
     ratio = np.abs(tau).max(axis=0) / np.array(doc["limits"]["torque_nm"])
     assert ratio.max() <= 1.0 + 5e-3
     assert ratio.max() > 0.97  # binding
+
+
+def test_dls_robot_through_the_wrist_singularity_is_refused():
+    """UR5 (DLS IK): a line whose end needs the wrist flipped (q5 from +15 to -15 deg)."""
+    robot = Robot.load("ur5")
+    qa = np.radians([0.0, -90.0, 90.0, -90.0, 15.0, 0.0])
+    qb = np.radians([0.0, -90.0, 90.0, -90.0, -15.0, 0.0])
+    T = robot.fk(qb)
+    R = T[:3, :3]
+    rpy = [math.atan2(R[2, 1], R[2, 2]), math.asin(-R[2, 0]), math.atan2(R[1, 0], R[0, 0])]
+    assert np.allclose(_rpy(*rpy), R, atol=1e-9)
+    doc = {
+        "start": {"joints_rad": qa.tolist()},
+        "limits": {"acceleration_deg_s2": 360.0, "jerk_deg_s3": 3600.0},
+        "moves": [
+            {"kind": "line", "to_xyz_m": [0.3, 0.1, 0.5]},
+            {"kind": "line", "to_xyz_m": T[:3, 3].tolist(), "to_rpy_deg": np.degrees(rpy).tolist()},
+        ],
+    }
+    doc["moves"][0]["to_xyz_m"] = robot.fk(qa)[:3, 3] + np.array([0.0, 0.0, -0.05])
+    doc["moves"][0]["to_xyz_m"] = doc["moves"][0]["to_xyz_m"].tolist()
+    doc["moves"][1]["to_xyz_m"] = (T[:3, 3] + np.array([0.0, 0.0, -0.05])).tolist()
+    with pytest.raises(IKError, match=r"move 2 \(line\).*singularity"):
+        plan_moves(parse_moves(doc), robot)
