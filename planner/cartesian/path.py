@@ -10,16 +10,20 @@ orientation ``R(s)``.
   angular rate per move: ``R(u) = R0 Exp(u / L log(R0^T R1))``).
 * A zone of radius ``z`` between moves i and i + 1 replaces the last ``z`` of move i and the
   first ``z`` of move i + 1 (arc lengths; for lines the distance from the corner, as RAPID's
-  zone sphere) by a quintic Bezier curve ``B(w)`` that matches position, tangent and
-  curvature vector at both ends: ``P1 = P0 + l T0 / 5``, ``P2 = P0 + 2 l T0 / 5 + l^2 K0 / 20``
-  (``B'(0) = l T0``, ``B''(0) = l^2 K0``, ``K`` = the curvature vector ``p''(s)``) and the
-  mirror image at the end; the end speed ``l`` (0.8 to 2 times the chord ``|P5 - P0|``) is
-  the one whose curvature and curvature rate let the tool through the zone fastest under
-  reference tool limits (:data:`BLEND_A_REF`, :data:`BLEND_J_REF`). So the path is G2 (curvature
-  continuous) and, re-parametrised by arc length, ``p(s)`` is C2: the joint path and hence the
-  jerk stay bounded through the zone. The zone is shortened to half of the shorter of the two
-  moves (as a robot controller does); a zone where the path reverses (tangents more than 175 deg
-  apart) becomes a fine point.
+  zone sphere) by a Bezier curve ``B(w)`` of degree 7 that matches position, tangent, curvature
+  vector ``K = p''(s)`` and its rate ``dK/ds`` at both ends (G3): ``P1 = P0 + l T0 / 7``,
+  ``P2 = 2 P1 - P0 + l^2 K0 / 42``, ``P3 = 3 P2 - 3 P1 + P0 + l^3 dK0 / 210`` (so the first three
+  derivatives at ``w = 0`` are ``l T0``, ``l^2 K0``, ``l^3 dK0``) and the mirror image at the
+  end (:data:`BLEND_DEGREE` = 5 gives the G2 quintic instead). The end speed ``l`` (0.8 to 2
+  times the chord ``|P7 - P0|``) is the one whose curvature and curvature rate let the tool
+  through the zone fastest under reference tool limits (:data:`BLEND_A_REF`,
+  :data:`BLEND_J_REF`). So the path is curvature continuous with a continuous curvature rate;
+  re-parametrised by arc length (a cubic spline of the inverse arc-length table) ``p(s)`` is
+  C2 with a third derivative continuous up to that table's accuracy: the joint path's third
+  derivative has no jump at the zone's ends, and the jerk stays bounded through the zone.
+  The zone is shortened to half of the shorter of the two moves (as a robot controller
+  does); a zone where the path reverses (tangents more than 175 deg apart) becomes a fine
+  point.
 * In a blend the orientation goes from move i's slerp (continued) to move i + 1's (continued
   backwards) with a C2 smoothstep weight ``w = 10 t^3 - 15 t^4 + 6 t^5`` in the relative
   rotation: ``R = R_i Exp(w log(R_i^T R_{i+1}))`` -- equal to each move's own orientation with
@@ -61,6 +65,8 @@ REVERSAL_DEG = 175.0
 #: the speed these allow (curvature and its derivative along the curve) is kept.
 BLEND_FACTORS = np.linspace(0.8, 2.0, 25)
 BLEND_A_REF = 10.0
+#: Degree of the blend curves: 5 (G2) or 7 (G3: also the curvature's rate matches).
+BLEND_DEGREE = 7
 BLEND_J_REF = 100.0
 #: Gauss-Legendre table of the blends' arc length: panels and points per panel.
 _GL_PANELS = 256
@@ -107,6 +113,9 @@ class _Primitive:
     def distance(self, P: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def curvature_rate(self, u: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
     def rotation(self, u: np.ndarray) -> np.ndarray:
         """Orientation ``(m, 3, 3)`` at arc lengths ``u (m,)`` (slerp, extrapolated outside)."""
         u = np.atleast_1d(np.asarray(u, dtype=float))
@@ -146,6 +155,10 @@ class Line(_Primitive):
         return np.broadcast_to(self.t, (u.size, 3)).copy()
 
     def curvature(self, u):
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        return np.zeros((u.size, 3))
+
+    def curvature_rate(self, u):
         u = np.atleast_1d(np.asarray(u, dtype=float))
         return np.zeros((u.size, 3))
 
@@ -218,6 +231,10 @@ class Arc(_Primitive):
         c, s = self._cs(u)
         return -(c * self.e1 + s * self.e2) / self.radius
 
+    def curvature_rate(self, u):
+        """``d/du`` of the curvature vector: ``-T / r^2``."""
+        return -self.tangent(u) / self.radius**2
+
     def distance(self, P):
         """Distance (m) of points ``(m, 3)`` from the arc (the circle between its ends)."""
         P = np.atleast_2d(P)
@@ -256,17 +273,28 @@ class Blend:
         P5, T5, K5 = b.point(ub)[0], b.tangent(ub)[0], b.curvature(ub)[0]
         chord = float(np.linalg.norm(P5 - P0))
 
+        D0, D5 = a.curvature_rate(ua)[0], b.curvature_rate(ub)[0]
+
         def ctrl(lam: float) -> np.ndarray:
-            return np.array(
-                [
-                    P0,
-                    P0 + lam * T0 / 5.0,
-                    P0 + 2.0 * lam * T0 / 5.0 + lam**2 * K0 / 20.0,
-                    P5 - 2.0 * lam * T5 / 5.0 + lam**2 * K5 / 20.0,
-                    P5 - lam * T5 / 5.0,
-                    P5,
-                ]
-            )
+            if BLEND_DEGREE == 5:  # position, tangent, curvature at both ends (G2)
+                return np.array(
+                    [
+                        P0,
+                        P0 + lam * T0 / 5.0,
+                        P0 + 2.0 * lam * T0 / 5.0 + lam**2 * K0 / 20.0,
+                        P5 - 2.0 * lam * T5 / 5.0 + lam**2 * K5 / 20.0,
+                        P5 - lam * T5 / 5.0,
+                        P5,
+                    ]
+                )
+            # degree 7: also the curvature vector's rate (G3), third derivative l^3 dK/ds
+            Q1 = P0 + lam * T0 / 7.0
+            Q2 = 2.0 * Q1 - P0 + lam**2 * K0 / 42.0
+            Q3 = 3.0 * Q2 - 3.0 * Q1 + P0 + lam**3 * D0 / 210.0
+            Q6 = P5 - lam * T5 / 7.0
+            Q5 = 2.0 * Q6 - P5 + lam**2 * K5 / 42.0
+            Q4 = 3.0 * Q5 - 3.0 * Q6 + P5 - lam**3 * D5 / 210.0
+            return np.array([P0, Q1, Q2, Q3, Q4, Q5, Q6, P5])
 
         best = (math.inf, chord)
         for c in BLEND_FACTORS:  # the end speed l that lets the tool pass fastest
