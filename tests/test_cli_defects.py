@@ -278,3 +278,60 @@ def test_pareto_auto_falls_back_to_353_where_jerk_limited_cannot_search(
     assert f"family 353 (auto: {why}" in res.stderr or why in res.stderr, res.stderr
     rd = json.loads((tmp_path / "o" / "report.json").read_text(encoding="utf-8"))
     assert rd["family"] == "353"
+
+
+# --------------------------------------------------------------------------------------------
+# 7. / 8. planner animate: joint values outside the ranges warn; long motions are capped
+# --------------------------------------------------------------------------------------------
+UR5_Q0 = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
+
+
+def _csv(path: Path, times: list[float], rows: list[list[float]]) -> Path:
+    head = "t," + ",".join(f"q{j + 1}" for j in range(len(rows[0]))) + "\n"
+    body = "".join(
+        ",".join(repr(float(v)) for v in [t, *r]) + "\n"
+        for t, r in zip(times, rows, strict=True)
+    )
+    path.write_text(head + body, encoding="utf-8")
+    return path
+
+
+def test_animate_warns_about_joint_values_outside_the_ranges(tmp_path):
+    # a file written in degrees: the UR5 elbow (range +-pi rad) at 150 "rad"
+    deg = [[0.0, -90.0, 90.0, -90.0, -90.0, 0.0], [5.0, -80.0, 150.0, -50.0, -40.0, 60.0]]
+    csv = _csv(tmp_path / "deg.csv", [0.0, 2.0], deg)
+    res = _run("animate", "--robot", "ur5", "--trajectory", str(csv), "-o", "deg.html",
+               cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("planner animate: warning: ")
+    assert "joint 3 (elbow_joint) reaches 150 rad at t = 2 s, outside its range " \
+           "[-3.14159, 3.14159] rad" in lines[0]  # fmt: skip
+    assert "joint 2 (shoulder_lift_joint) reaches -90 rad at t = 0 s" in lines[0]
+    assert "joint 1 " not in lines[0]  # 5 "rad" is inside +-2 pi
+    assert (tmp_path / "deg.html").is_file()
+    ok = _csv(tmp_path / "rad.csv", [0.0, 2.0], [UR5_Q0, [0.2, -1.2, 1.2, -1.2, -1.2, 0.3]])
+    res = _run("animate", "--robot", "ur5", "--trajectory", str(ok), "-o", "rad.html",
+               cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0 and res.stderr == "", res.stderr
+
+
+def test_animate_caps_the_key_frames_of_a_long_motion(tmp_path):
+    from planner.viz.animation import MAX_KEY_FRAMES
+
+    rows = [UR5_Q0, [0.5, -1.2, 1.2, -1.2, -1.2, 0.5], [1.0, -1.0, 1.0, -1.0, -1.0, 1.0]]
+    long_csv = _csv(tmp_path / "long.csv", [0.0, 600.0, 1200.0], rows)
+    res = _run("animate", "--robot", "ur5", "--trajectory", str(long_csv), "-o", "long.html",
+               cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert (f"planner animate: note: 1200 s at 30 fps would be 36,001 key frames; capped at "
+            f"{MAX_KEY_FRAMES:,}") in res.stderr  # fmt: skip
+    # a motion just below the cap (99 s: 2,971 key frames) gives about the same page
+    short_csv = _csv(tmp_path / "short.csv", [0.0, 49.5, 99.0], rows)
+    res = _run("animate", "--robot", "ur5", "--trajectory", str(short_csv), "-o", "short.html",
+               cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0 and "note" not in res.stderr, res.stderr
+    long_size = (tmp_path / "long.html").stat().st_size
+    short_size = (tmp_path / "short.html").stat().st_size
+    assert long_size < 1.05 * short_size, (long_size, short_size)
+    assert long_size < 8e6  # was 39 MB before the cap

@@ -11,6 +11,7 @@ The page replays the motion in real time, looping, with no server and no network
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -89,11 +90,35 @@ def _load_waypoints(path: Path):
 def run(args: argparse.Namespace) -> int:
     """Read the trajectory, build the scene, write the HTML; print one summary line."""
     from planner._io import prepare_output_file
-    from planner.viz.animation import ROBOT_COLOR, read_trajectory_csv, write_animation
+    from planner.viz.animation import (
+        MAX_KEY_FRAMES,
+        ROBOT_COLOR,
+        joints_outside_ranges,
+        key_frame_count,
+        read_trajectory_csv,
+        write_animation,
+    )
 
     prepare_output_file(args.output, force=args.force, suffixes=HTML_SUFFIXES, what="--output")
     robot = _load_robot(args.robot, args.tool_frame)
     times, q = read_trajectory_csv(args.trajectory, nq=robot.nq)
+    outside = joints_outside_ranges(robot, times, q)
+    if outside:
+        print(
+            f"planner animate: warning: {args.trajectory}: {'; '.join(outside)} (joint values "
+            "are read in rad: a file in degrees?); animating it anyway",
+            file=sys.stderr,
+        )
+    if args.fps is not None and 1.0 <= args.fps <= 240.0:
+        n_keys = key_frame_count(float(times[-1] - times[0]), args.fps)
+        if n_keys > MAX_KEY_FRAMES:
+            print(
+                f"planner animate: note: {times[-1] - times[0]:.6g} s at {args.fps:g} fps would "
+                f"be {n_keys:,} key frames; capped at {MAX_KEY_FRAMES:,}, equally spaced "
+                f"(one every {(times[-1] - times[0]) / (MAX_KEY_FRAMES - 1):.3g} s; the browser "
+                "interpolates between them)",
+                file=sys.stderr,
+            )
     waypoints = _load_waypoints(args.waypoints) if args.waypoints is not None else None
     start = time.perf_counter()
     out = write_animation(

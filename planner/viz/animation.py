@@ -69,8 +69,13 @@ CLOSEST_COLOR: tuple[float, float, float] = (0.9, 0.05, 0.05)
 
 #: Meshcat path of everything this module draws.
 SCENE_ROOT = "/meshcat/planner"
-#: Longest motion animated (s): one hour of frames at 30 fps is ~108,000 keyframes.
-MAX_DURATION_S = 3600.0
+#: Longest motion animated (s): only a bound against unit errors (times in ns); the page's
+#: size is bounded by :data:`MAX_KEY_FRAMES`, whatever the duration.
+MAX_DURATION_S = 1.0e9
+#: Most animation key frames of a page (about 1 kB of HTML each, besides the ~3 MB viewer):
+#: a motion longer than ``(MAX_KEY_FRAMES - 1) / fps`` (100 s at 30 fps) gets this many key
+#: frames, equally spaced in time (the browser interpolates between them; still real time).
+MAX_KEY_FRAMES = 3000
 #: Largest trajectory CSV read (bytes).
 MAX_CSV_BYTES = 256 * 1024 * 1024
 #: Vertical field of view of Meshcat's default camera (degrees).
@@ -535,6 +540,29 @@ class SceneInfo:
     via_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
+def joints_outside_ranges(robot: Any, times: np.ndarray, q: np.ndarray, tol: float = 1e-6
+                          ) -> list[str]:
+    """One description per joint whose values ``q (T, nq)`` (rad) leave the robot's range
+    (``robot.lower``, ``robot.upper``, rad) by more than ``tol``: its number and name, the value
+    farthest outside, when, and the range. ``[]`` when every joint stays inside (or the robot
+    has no ranges)."""
+    lo = getattr(robot, "lower", None)
+    hi = getattr(robot, "upper", None)
+    if lo is None or hi is None:
+        return []
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    names = list(getattr(robot, "joint_names", [])) or [f"q{j + 1}" for j in range(q.shape[1])]
+    out = []
+    excess = np.maximum(lo - q, q - hi)  # (T, nq), > 0 outside
+    for j in np.flatnonzero(excess.max(axis=0) > tol):
+        i = int(np.argmax(excess[:, j]))
+        out.append(
+            f"joint {j + 1} ({names[j]}) reaches {q[i, j]:.6g} rad at t = {times[i]:.6g} s, "
+            f"outside its range [{lo[j]:.6g}, {hi[j]:.6g}] rad"
+        )
+    return out
+
+
 def _tool_positions(robot: Any, q: np.ndarray) -> np.ndarray:
     """End-effector positions [m] (N, 3) at configurations ``q`` (N, nq)."""
     fk_batch = getattr(robot, "fk_batch", None)
@@ -575,7 +603,18 @@ def _fit_distance(spheres: np.ndarray, centre: np.ndarray, direction: np.ndarray
     return float(max(need.max(), 1e-2))
 
 
-def _frame_times(t0: float, t1: float, fps: float) -> np.ndarray:
+def key_frame_count(duration: float, fps: float) -> int:
+    """Key frames of a ``duration`` (s) motion at ``fps`` without the cap (the last sample
+    included)."""
+    n = int(math.floor(duration * fps + 1e-9)) + 1
+    return n + 1 if duration - (n - 1) / fps > 1e-9 else n
+
+
+def _frame_times(t0: float, t1: float, fps: float, max_frames: int = MAX_KEY_FRAMES) -> np.ndarray:
+    """Key-frame times (s): every ``1 / fps`` from ``t0`` and ``t1``; more than ``max_frames``
+    of them become ``max_frames`` equally spaced ones (:data:`MAX_KEY_FRAMES`)."""
+    if key_frame_count(t1 - t0, fps) > max_frames:
+        return np.linspace(t0, t1, max_frames)
     n = int(math.floor((t1 - t0) * fps + 1e-9)) + 1
     tf = t0 + np.arange(n) / fps
     if t1 - tf[-1] > 1e-9:
@@ -727,7 +766,8 @@ def build_scene(
     model, gmodel = robot.model, robot.visual_model
     data, gdata = model.createData(), pin.GeometryData(gmodel)
 
-    # Animation key frames at fps, real time: key k is at trajectory time t0 + k / fps.
+    # Animation key frames at fps, real time: key k is at trajectory time t0 + k / fps (at
+    # most MAX_KEY_FRAMES of them, equally spaced, for a long motion).
     tf = _frame_times(float(t[0]), float(t[-1]), fps)
     qf = _interp(t, qa, tf)
     n_geom = len(gmodel.geometryObjects)
@@ -947,6 +987,7 @@ def write_animation(
 __all__ = [
     "CAMERA_FOV_DEG",
     "CLOSEST_COLOR",
+    "MAX_KEY_FRAMES",
     "OBSTACLE_COLOR",
     "OfflineWindow",
     "PATH_COLOR",
@@ -959,6 +1000,8 @@ __all__ = [
     "WAYPOINT_COLOR",
     "animation_html",
     "build_scene",
+    "joints_outside_ranges",
+    "key_frame_count",
     "read_trajectory_csv",
     "read_trajectory_table",
     "static_page",
