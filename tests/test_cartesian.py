@@ -369,3 +369,38 @@ def test_dls_robot_through_the_wrist_singularity_is_refused():
     doc["moves"][1]["to_xyz_m"] = (T[:3, 3] + np.array([0.0, 0.0, -0.05])).tolist()
     with pytest.raises(IKError, match=r"move 2 \(line\).*singularity"):
         plan_moves(parse_moves(doc), robot)
+
+
+def test_animation_draws_the_programmed_path(tmp_path):
+    import base64
+    import json
+    import re
+
+    import umsgpack
+
+    from planner.cartesian.report import programmed_polyline, write_moves_outputs
+    from planner.viz.animation import SCENE_ROOT
+
+    task = parse_moves(
+        {
+            "start": {"joints_deg": [0.0, 10.0, 20.0, 0.0, 60.0, 180.0]},
+            "limits": {"tcp_speed_m_s": 0.5},
+            "moves": [
+                {"kind": "line", "to_xyz_m": [1.2, 0.0, 0.7], "zone_m": 0.03},
+                {"kind": "line", "to_xyz_m": [1.2, 0.3, 0.7]},
+            ],
+        }
+    )
+    plan = plan_moves(task, Robot.load("irb2600"))
+    write_moves_outputs(plan, tmp_path / "out")
+    html = (tmp_path / "out" / "animation.html").read_text()
+    payload = re.search(r"var planner_commands = (\[.*?\]);\n", html, re.S)
+    cmds = [umsgpack.unpackb(base64.b64decode(c)) for c in json.loads(payload.group(1))]
+    line = next(c for c in cmds if c.get("path") == f"{SCENE_ROOT}/programmed_path")
+    assert line["object"]["object"]["type"] == "Line"
+    raw = line["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
+    pts = np.frombuffer(getattr(raw, "data", raw), dtype=np.float32).reshape(-1, 3)
+    prog = programmed_polyline(plan)
+    assert pts.shape == prog.shape and np.allclose(pts, prog, atol=1e-6)
+    # the programmed corner is at the first target; the lines pass through it
+    assert np.linalg.norm(pts - [1.2, 0.0, 0.7], axis=1).min() < 1e-6

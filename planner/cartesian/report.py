@@ -249,6 +249,16 @@ def programmed_polyline(plan: MovesPlan, step: float = 0.005) -> np.ndarray:
     return np.concatenate(pts)
 
 
+def move_targets(plan: MovesPlan) -> np.ndarray:
+    """Tool positions ``(k, 3)`` of the program's start and every move's end (m)."""
+    pts = [plan.robot.fk(plan.segments[0].ik.q[0])[:3, 3]]
+    pts += [plan.robot.fk(sg.ik.q[-1])[:3, 3] for sg in plan.segments]
+    for mv in plan.task.moves:
+        if mv.to_xyz is not None:
+            pts.append(np.asarray(mv.to_xyz, dtype=float))
+    return np.unique(np.round(np.array(pts), 9), axis=0)
+
+
 def write_moves_outputs(plan: MovesPlan, out_dir: str | Path, command: str = "",
                         animation: bool = True) -> dict[str, Any]:  # fmt: skip
     """Write every output of ``plan`` into ``out_dir`` atomically; return report.json's dict."""
@@ -267,8 +277,10 @@ def write_moves_outputs(plan: MovesPlan, out_dir: str | Path, command: str = "",
         if animation:
             from planner.viz.animation import write_animation
 
-            write_animation(plan.robot, t, q, tmp / "animation.html",
-                            waypoints=programmed_polyline(plan, step=0.02))  # fmt: skip
+            write_animation(
+                plan.robot, t, q, tmp / "animation.html", waypoints=move_targets(plan),
+                programmed_path=programmed_polyline(plan),
+            )  # fmt: skip
         (tmp / "report.json").write_text(json.dumps(rd, indent=2) + "\n", encoding="utf-8")
         (tmp / "report.md").write_text(moves_report_md(plan, rd, command), encoding="utf-8")
         folder = tmp

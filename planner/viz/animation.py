@@ -16,6 +16,8 @@ What the scene holds (paths under ``/meshcat/planner``):
 - ``via/via<i>`` (optional): one cube per via point the router added (:data:`VIA_COLOR`): a
   pass-through point, drawn distinct from the user's waypoints;
 - ``ee_path``: the end-effector path as a line (:data:`PATH_COLOR`);
+- ``programmed_path`` (optional): a programmed tool path (e.g. the lines and arcs of a
+  ``[[moves]]`` program) as a thin dark line (:data:`PROGRAMMED_COLOR`);
 - ``obstacles/<name>`` (optional): fixed obstacles (:class:`planner.kinematics.collision.Obstacle`
   or anything with ``name``, ``pose`` and ``geometry()``), translucent (:data:`OBSTACLE_COLOR`);
 - ``closest/p1``, ``closest/p2``, ``closest/segment`` (optional): the two closest points of the
@@ -62,6 +64,8 @@ WAYPOINT_COLOR: tuple[float, float, float, float] = (0.1, 0.35, 1.0, 1.0)
 VIA_COLOR: tuple[float, float, float, float] = (0.85, 0.1, 0.85, 1.0)
 #: Colour of the end-effector path line (RGB).
 PATH_COLOR: tuple[float, float, float] = (0.0, 0.6, 0.25)
+#: Colour of a programmed tool path (RGB in [0, 1]).
+PROGRAMMED_COLOR: tuple[float, float, float] = (0.15, 0.15, 0.15)
 #: Colour of obstacles (RGBA, translucent grey-blue).
 OBSTACLE_COLOR: tuple[float, float, float, float] = (0.45, 0.5, 0.6, 0.55)
 #: Colour of the closest-approach markers (RGB, red).
@@ -719,6 +723,7 @@ def build_scene(
     obstacles: Sequence[Any] = (),
     closest: Any = None,
     via_points: Any = None,
+    programmed_path: Any = None,
 ) -> SceneInfo:
     """Draw the robot, waypoints, end-effector path, camera and animation into ``vis``.
 
@@ -852,6 +857,19 @@ def build_scene(
         T = np.eye(4)
         T[:3, 3] = p
         vis[path].set_transform(T)
+    if programmed_path is not None:
+        prog = np.asarray(programmed_path, dtype=float)
+        if prog.ndim != 2 or prog.shape[1] != 3 or prog.shape[0] < 2 or not np.isfinite(prog).all():
+            raise InputError(
+                f"programmed_path has shape {prog.shape}; expected (k >= 2, 3) finite positions"
+            )
+        path = f"{SCENE_ROOT}/programmed_path"
+        geom = mg.PointsGeometry(prog.T.astype(np.float32))
+        mat = mg.LineBasicMaterial(color=_rgb_int(PROGRAMMED_COLOR), linewidth=1)
+        obj = mg.Line(geom, mat)
+        for el, key in ((geom, "#geometry"), (mat, "#material"), (obj, "#object")):
+            _det_uuid(el, path + key)
+        vis[path].set_object(obj)
     if len(ee) >= 2:
         path = f"{SCENE_ROOT}/ee_path"
         geom = mg.PointsGeometry(ee.T.astype(np.float32))
@@ -914,6 +932,7 @@ def animation_html(
     obstacles: Sequence[Any] = (),
     closest: Any = None,
     via_points: Any = None,
+    programmed_path: Any = None,
 ) -> str:
     """Self-contained HTML page that replays a joint trajectory in real time, looping.
 
@@ -940,6 +959,8 @@ def animation_html(
             ``points (2, 3)`` in m): two red spheres and the segment between them.
         via_points: joint values ``(v, nq)`` of the via points the router added (drawn as
             cubes at the tool position, :data:`VIA_COLOR`); none by default.
+        programmed_path: tool positions ``(k, 3)`` [m] of a programmed path, drawn as a thin
+            dark line (:data:`PROGRAMMED_COLOR`); none by default.
 
     Returns:
         The HTML text (viewer JavaScript and scene inlined; loads nothing from the network).
@@ -962,6 +983,7 @@ def animation_html(
         obstacles=obstacles,
         closest=closest,
         via_points=via_points,
+        programmed_path=programmed_path,
     )
     return window.get_scene(title=title or f"{_robot_label(robot)}: planned motion")
 
@@ -991,6 +1013,7 @@ __all__ = [
     "OBSTACLE_COLOR",
     "OfflineWindow",
     "PATH_COLOR",
+    "PROGRAMMED_COLOR",
     "ROBOT_COLOR",
     "SCENE_ROOT",
     "SceneInfo",
