@@ -16,6 +16,12 @@ no self pairs). Measured:
 3. the jerk-limited plan (``plan_jerk_limited``, default budgets) with and without the
    constraint.
 
+``--ratios`` instead measures the issue-21 target: every obstacle task of robots/tasks planned
+end to end with the CLI (``planner plan --runs 0 --no-animation --quiet``, default budgets) and the
+same task without its ``[[obstacles]]`` and ``[clearance]`` tables, alternately in one run
+(``--repeats`` pairs, the smallest wall time of each kept): the ratio with / without (target
+<= 3). A task no timing can solve (exit 2) is timed to its refusal.
+
 ``--write-docs`` replaces the block between ``<!-- bench_clearance:begin -->`` and
 ``<!-- bench_clearance:end -->`` in docs/performance.md and docs/collisions.md.
 """
@@ -26,7 +32,12 @@ import argparse
 import dataclasses
 import os
 import platform
+import re
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -47,10 +58,10 @@ def _counting(checker):
     stats = {"calls": 0, "configs": 0}
     orig = checker.min_distance
 
-    def md(Q, cutoff=None):
+    def md(Q, cutoff=None, exact_cutoff=None):
         stats["calls"] += 1
         stats["configs"] += len(Q)
-        return orig(Q, cutoff=cutoff)
+        return orig(Q, cutoff=cutoff, exact_cutoff=exact_cutoff)
 
     checker.min_distance = md
     return stats, orig
@@ -127,6 +138,49 @@ def bench_jerk_limited(case) -> list[list[str]]:
     return rows
 
 
+OBSTACLE_TASKS = ("irb2600_obstacle", "irb2600_obstacle_blocked", "ur5_obstacle")
+
+
+def _strip(text: str) -> str:
+    """The task without its ``[[obstacles]]`` and ``[clearance]`` tables."""
+    out, skip = [], False
+    for line in text.splitlines():
+        if re.match(r"^\s*\[", line):
+            skip = line.strip() in ("[[obstacles]]", "[clearance]")
+        if not skip:
+            out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def _cli(task: Path, out: Path) -> tuple[float, int]:
+    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
+    cmd = [sys.executable, "-m", "planner", "plan", "--waypoints", str(task), "--runs", "0",
+           "--no-animation", "--quiet", "--force", "--out", str(out)]  # fmt: skip
+    t0 = time.perf_counter()
+    rc = subprocess.run(cmd, env=env, capture_output=True, check=False).returncode
+    return time.perf_counter() - t0, rc
+
+
+def bench_ratios(repeats: int) -> list[list[str]]:
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in OBSTACLE_TASKS:
+            task = REPO_ROOT / "robots" / "tasks" / f"{name}.toml"
+            free = Path(tmp) / f"{name}_free.toml"
+            free.write_text(_strip(task.read_text(encoding="utf-8")), encoding="utf-8")
+            best = {"with": (np.inf, 0), "without": (np.inf, 0)}
+            for _ in range(repeats):
+                for key, path in (("without", free), ("with", task)):
+                    wall, rc = _cli(path, Path(tmp) / "out")
+                    if wall < best[key][0]:
+                        best[key] = (wall, rc)
+            w, wo = best["with"], best["without"]
+            rows.append([name, f"{wo[0]:.1f}", f"{w[0]:.1f}" + (" (refused, exit 2)" if w[1] == 2
+                         else ""), f"{w[0] / wo[0]:.2f}"])  # fmt: skip
+            print(rows[-1], flush=True)
+    return rows
+
+
 def table(header: list[str], rows: list[list[str]]) -> str:
     out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     return "\n".join(out + ["| " + " | ".join(r) + " |" for r in rows])
@@ -139,8 +193,15 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=2, help="runs of each plan (min is kept)")
     ap.add_argument("--write-docs", action="store_true", help="update docs/performance.md and "
                     "docs/collisions.md")  # fmt: skip
+    ap.add_argument("--ratios", action="store_true", help="measure planner plan with / without "
+                    "the obstacles of every obstacle task (prints only)")  # fmt: skip
     args = ap.parse_args()
     load0 = os.getloadavg()[0]
+    if args.ratios:
+        rows = bench_ratios(args.repeats)
+        print(f"load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
+        print(table(["task", "without obstacles (s)", "with (s)", "ratio"], rows))
+        return 0
     robot = Robot.load("irb2600")
     case = case_from_spec(robot, load_waypoints(TASK))
     rng = np.random.default_rng(args.seed)

@@ -18,9 +18,9 @@ Prints (UR5 from example-robot-data, torque limits at half its URDF effort):
    ``--full-reference`` also the reference solver's full budget on the torque problem; unless
    ``--quick`` also ``plan_case`` (polynomial family, default budget) with and without the
    torque limits;
-4. the jerk-limited family: the kinematic plan slowed down onto the torque limits
-   (``slow_down_onto``) against a knot-state search with the torque limit inside
-   (``KnotStateProblem(constraints=[TorqueLimit])``, TFHO, 600 chains);
+4. the jerk-limited family: the kinematic plan slowed down onto the torque limits uniformly
+   (``slow_down_onto``) and per segment (``planner.timing.torque_segments.slow_segments``),
+   against TOPP-RA on that plan's own path (the 4-waypoint motion and ur5_6 at three limits);
 5. the closed loop of the paper's case (3 motions, RK4 at 1 kHz): CPU per simulated second.
 
 Timings depend on the machine's load (printed): on the shared 2-core machine they are
@@ -185,28 +185,47 @@ def whole_plan(robot, rows: list[list[str]]) -> None:
         rows.append(list(line))
 
 
-def jerk_limited(robot, rows: list[list[str]]) -> None:
-    from planner.optimize import minimize
-    from planner.timing.knot_states import KnotStateProblem, plan_jerk_limited
+def _toppra_jl_path(robot, traj, lim, case) -> float:
+    """TOPP-RA under the torque (and v, a) limits on the jerk-limited plan's own path (a cubic
+    spline through 600 samples of it, parametrised by its time): the bound for that path."""
+    import toppra
 
-    lim = np.array([75.0, 55.0, 75.0, 14.0, 14.0, 14.0])
-    case = _case(robot, lim)
-    jl, wj, cj = _timed(lambda: plan_jerk_limited(case.waypoints, case.limits, seed=0))
-    tl = TorqueLimit(robot, lim)
-    (slowed, sp), ws, cs = _timed(lambda: slow_down_onto(tl, jl.trajectory))
-    prob = KnotStateProblem(case.waypoints, case.limits, constraints=[tl])
-    res, wq, cq = _timed(lambda: minimize(prob, prob.bounds, algorithm="tfho", max_fes=600,
-                                          pop_size=20, seed=0))  # fmt: skip
-    best = res.fun if prob.is_feasible(res.x[None, :])[0] else float("nan")
-    line = (
-        f"jerk-limited, torque [75, 55, 75, 14, 14, 14] N m: kinematic plan {jl.total_s:.4f} s "
-        f"({cj:.1f} s CPU), slowed by {sp.factor:.4f} -> {sp.total_s:.4f} s (+{cs:.2f} s CPU)",
-        "knot-state search with the torque limit inside (TFHO, 600 chains): "
-        + (f"{best:.4f} s" if np.isfinite(best) else "no feasible plan")
-        + f" ({cq:.1f} s CPU)",
-    )
-    print(" | ".join(line))
-    rows.append(list(line))
+    from planner.baseline.toppra import retime_path_torque
+
+    t = np.linspace(0.0, traj.duration, 600)
+    path = toppra.SplineInterpolator(t, traj.evaluate(t, 0))
+    return float(retime_path_torque(path, robot, lim, case.limits.velocity,
+                                    case.limits.acceleration).duration)  # fmt: skip
+
+
+def jerk_limited(robot, rows: list[list[str]]) -> None:
+    """The kinematic jerk-limited plan slowed down uniformly and per segment
+    (:func:`planner.timing.torque_segments.slow_segments`) against TOPP-RA on its path."""
+    from planner.timing.knot_states import plan_jerk_limited
+    from planner.timing.torque_segments import slow_segments
+
+    tasks = [("4-waypoint motion", np.array([75.0, 55.0, 75.0, 14.0, 14.0, 14.0]), None)]
+    ur5_6 = case_from_spec(robot, load_waypoints(REPO / "robots/tasks/ur5_6.toml"))
+    for lim in ([75.0, 55.0, 75.0, 14.0, 14.0, 14.0], [60.0, 60.0, 60.0, 10.0, 10.0, 10.0],
+                [50.0, 50.0, 50.0, 7.0, 7.0, 7.0]):  # fmt: skip
+        tasks.append(("ur5_6", np.array(lim), ur5_6))
+    for name, lim, case in tasks:
+        case = _case(robot, lim) if case is None else case
+        jl, wj, cj = _timed(lambda case=case: plan_jerk_limited(case.waypoints, case.limits,
+                                                                 seed=0))  # fmt: skip
+        tl = TorqueLimit(robot, lim)
+        (slowed, sp), ws, cs = _timed(lambda tl=tl, jl=jl: slow_down_onto(tl, jl.trajectory))
+        seg, wg, cg = _timed(lambda tl=tl, jl=jl: slow_segments(tl, jl.trajectory))
+        top = _toppra_jl_path(robot, jl.trajectory, lim, case)
+        line = (
+            f"jerk-limited, {name}, torque {lim.tolist()} N m: kinematic plan {jl.total_s:.4f} s "
+            f"({cj:.1f} s CPU); TOPP-RA on its path {top:.4f} s",
+            f"uniform x{sp.factor:.4f} -> {sp.total_s:.4f} s ({sp.total_s / top:.3f} x TOPP-RA); "
+            f"per segment (factors {', '.join(f'{f:.3f}' for f in seg.factors)}) -> "
+            f"{seg.total_s:.4f} s ({seg.total_s / top:.3f} x TOPP-RA, {cg:.2f} s CPU)",
+        )
+        print(" | ".join(line))
+        rows.append(list(line))
 
 
 def closed_loop(rows: list[list[str]]) -> None:

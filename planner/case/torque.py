@@ -25,13 +25,16 @@ the best timing is polished (SLSQP) on the same problem sampled at :data:`FINE_S
 piece. The returned plan is re-checked on an independent 1 ms sampling; if that shows an
 excess (what the sampling missed), the plan is slowed down by the closed-form factor.
 
-The jerk-limited family (:meth:`TorqueContext.slow_down`)
----------------------------------------------------------
+The jerk-limited family (:meth:`TorqueContext.slow_segments`)
+--------------------------------------------------------------
 The jerk-limited plan (and ruckig stopping at every waypoint) is planned kinematically, then
-slowed down uniformly by the closed-form torque factor of its dense samples: a uniformly slowed
-jerk-limited trajectory stays within its kinematic limits (velocities scale by ``1/k``,
-accelerations ``1/k^2``, jerks ``1/k^3``). A search over the knot states with the torque limit
-inside can do better; ``scripts/bench_torque.py`` measures the difference.
+slowed down onto the torque limits PER SEGMENT (:mod:`planner.timing.torque_segments`: every
+ruckig segment re-planned with its own slowed limits ``v / k_s``, ``a / k_s^2``, ``j / k_s^3``,
+the knot states slowed by the larger neighbour's factor; rounds of the closed-form factor per
+segment until the dense check certifies it), or uniformly (the closed-form torque factor of its
+dense samples: velocities scale by ``1/k``, accelerations ``1/k^2``, jerks ``1/k^3``) when
+that is shorter. Both stay within the kinematic limits. ``scripts/bench_torque.py`` measures
+both against TOPP-RA on the same path.
 """
 
 from __future__ import annotations
@@ -159,15 +162,22 @@ class SlowedPlan:
     total_s: float
     factor: float
     check: TorqueCheck
+    method: str = "uniform"
+    segment_factors: tuple[float, ...] = ()
+    uniform_total_s: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values."""
-        return {
+        out = {
             "kinematic_total_s": self.kinematic_total_s,
             "total_s": self.total_s,
             "factor": self.factor,
             "check": self.check.to_dict(),
         }
+        if self.method != "uniform":
+            out.update(method=self.method, segment_factors=list(self.segment_factors),
+                       uniform_total_s=self.uniform_total_s)  # fmt: skip
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,13 +316,54 @@ class TorqueContext:
         self.compute_s += time.perf_counter() - t0
         return out
 
+    def slow_segments(self, traj: Any) -> tuple[Any, SlowedPlan]:
+        """``traj`` slowed down onto the torque limits per segment
+        (:func:`planner.timing.torque_segments.slow_segments`) when that is shorter than the
+        uniform slow-down (:meth:`slow_down`, kept otherwise and for other families)."""
+        from planner.timing.torque_segments import slow_segments
+        from planner.trajectory.jerk_limited import JerkLimitedTrajectory
+
+        out, sp = self.slow_down(traj)
+        if sp.factor == 1.0 or not isinstance(traj, JerkLimitedTrajectory):
+            return out, sp
+        t0 = time.perf_counter()
+        try:
+            seg = slow_segments(self.limit, traj)
+        except (InfeasibleError, InputError) as exc:  # the uniform one stands
+            self.notes.append(f"The per-segment torque slow-down failed ({exc}); uniform kept.")
+            seg = None
+        self.compute_s += time.perf_counter() - t0
+        if seg is None or seg.total_s >= sp.total_s:
+            return out, sp
+        return seg.trajectory, SlowedPlan(
+            float(traj.duration), seg.total_s, seg.total_s / float(traj.duration), seg.check,
+            method="per segment", segment_factors=tuple(float(f) for f in seg.factors),
+            uniform_total_s=sp.total_s,
+        )  # fmt: skip
+
     def slow_jerk_limited(self, res: Any) -> None:
-        """Slow ``res.jerk_limited`` and ``res.ruckig_stop`` down onto the torque limits."""
+        """Slow ``res.jerk_limited`` and ``res.ruckig_stop`` down onto the torque limits: per
+        segment (each ruckig segment with its own slowed limits) where that is shorter than
+        the uniform slow-down."""
         if res.jerk_limited is not None:
             plan = res.jerk_limited
-            traj, sp = self.slow_down(plan.trajectory)
+            traj, sp = self.slow_segments(plan.trajectory)
             k = sp.factor
-            if k != 1.0:
+            if sp.method != "uniform":
+                res.jerk_limited = replace(
+                    plan,
+                    trajectory=traj,
+                    total_s=float(traj.duration),
+                    segment_durations=np.asarray(traj.segment_durations),
+                    knot_velocities=np.asarray(traj.knot_velocities),
+                    knot_accelerations=np.asarray(traj.knot_accelerations),
+                    notes=tuple(plan.notes) + (
+                        "slowed down per segment onto the torque limits (factors "
+                        + ", ".join(f"{f:.4f}" for f in sp.segment_factors)
+                        + f"; uniformly it would take {sp.uniform_total_s:.4f} s)",
+                    ),
+                )
+            elif k != 1.0:
                 res.jerk_limited = replace(
                     plan,
                     trajectory=traj,
@@ -327,7 +378,7 @@ class TorqueContext:
             self.jerk_limited = sp
         if res.ruckig_stop is not None:
             stop = res.ruckig_stop
-            traj, sp = self.slow_down(stop.trajectory)
+            traj, sp = self.slow_segments(stop.trajectory)
             if sp.factor != 1.0:
                 res.ruckig_stop = replace(
                     stop, trajectory=traj, total_s=float(traj.duration),
@@ -527,7 +578,14 @@ def finish_torque(res: Any, ctx: TorqueContext, toppra: bool = True) -> None:
     out = []
     for entry in res.comparison:
         sp = slowed.get(entry.key)
-        if sp is not None and sp.factor != 1.0:
+        if sp is not None and sp.method != "uniform":
+            note = (
+                f"slowed down per segment onto the torque limits ({sp.kinematic_total_s:.4f} s "
+                f"-> {sp.total_s:.4f} s; uniformly: {sp.uniform_total_s:.4f} s)"
+            )
+            entry = replace(entry, total_s=float(sp.total_s),
+                            note=f"{entry.note}; {note}" if entry.note else note)  # fmt: skip
+        elif sp is not None and sp.factor != 1.0:
             note = f"slowed down uniformly by {sp.factor:.4f} onto the torque limits"
             entry = replace(entry, note=f"{entry.note}; {note}" if entry.note else note)
         out.append(entry)

@@ -80,7 +80,12 @@ def section_torque(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         if sp is None:
             continue
         how = (
-            f"then slowed down uniformly by {sp.factor:.6f} ({sp.kinematic_total_s:.4f} s -> "
+            f"then slowed down per segment (factors "
+            f"{', '.join(f'{f:.4f}' for f in sp.segment_factors)}; {sp.kinematic_total_s:.4f} s "
+            f"-> {sp.total_s:.4f} s, uniformly {sp.uniform_total_s:.4f} s): every ruckig segment "
+            "re-planned with its own slowed limits stays within the kinematic limits"
+            if getattr(sp, "method", "uniform") != "uniform"
+            else f"then slowed down uniformly by {sp.factor:.6f} ({sp.kinematic_total_s:.4f} s -> "
             f"{sp.total_s:.4f} s): a uniformly slowed jerk-limited trajectory stays within its "
             "kinematic limits"
             if sp.factor != 1.0

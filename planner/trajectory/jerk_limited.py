@@ -576,6 +576,9 @@ class JerkLimitedTrajectory:
     knot_accelerations: ``(N-2, n)`` accelerations there (rad/s^2); None = zeros.
     velocity, acceleration, jerk: ``(n,)`` (or scalar) limits, finite and > 0 (rad/s,
         rad/s^2, rad/s^3).
+    segment_scale: optional ``(N-1,)`` factors ``k_s >= 1``: segment ``s`` is planned with the
+        limits ``velocity / k_s``, ``acceleration / k_s^2``, ``jerk / k_s^3`` (a segment slowed
+        down on its own; the knot states must be admissible under both neighbours' limits).
 
     Rest at both ends. Segment ``k`` is ruckig's time-optimal synchronised motion between the
     states at waypoints ``k`` and ``k + 1``; waypoint ``i`` is hit at ``knots[i]``. Raises
@@ -593,17 +596,30 @@ class JerkLimitedTrajectory:
         velocity: ArrayLike,
         acceleration: ArrayLike,
         jerk: ArrayLike,
+        segment_scale: ArrayLike | None = None,
     ) -> None:
         w = _validate_waypoints(waypoints)
         N, n = w.shape
         vmax, amax, jmax = validate_jerk_limits(velocity, acceleration, jerk, n)
         kv = _as_states(knot_velocities, N, n, "knot_velocities")
         ka = _as_states(knot_accelerations, N, n, "knot_accelerations")
-        self._check_states(kv, ka, vmax, amax, jmax)
+        if segment_scale is None:
+            ks = np.ones(N - 1)
+        else:
+            ks = np.asarray(segment_scale, dtype=float).reshape(-1)
+            if ks.shape != (N - 1,) or not np.all(np.isfinite(ks)) or np.any(ks < 1.0):
+                raise InputError(
+                    f"segment_scale must be {N - 1} finite factors >= 1, got {ks.tolist()}"
+                )
+        kk = np.maximum(ks[:-1], ks[1:]) if N > 2 else np.ones(0)  # the stricter neighbour
+        self._check_states(kv, ka, vmax / kk[:, None], amax / kk[:, None] ** 2,
+                           jmax / kk[:, None] ** 3)  # fmt: skip
         self._waypoints = w
         self._vmax, self._amax, self._jmax = vmax, amax, jmax
         self._kv, self._ka = kv, ka
+        self._segment_scale = ks
         chain = SegmentChain(w, vmax, amax, jmax)
+        chains = {1.0: chain}
         Vl, Al = chain.states(kv, ka)
         P = PHASES_PER_SEGMENT
         K = (N - 1) * P
@@ -616,6 +632,10 @@ class JerkLimitedTrajectory:
         brake = np.zeros((N - 1, n))
         t0 = 0.0
         for k in range(N - 1):
+            f = float(ks[k])
+            if f not in chains:
+                chains[f] = SegmentChain(w, vmax / f, amax / f**2, jmax / f**3)
+            chain = chains[f]
             try:
                 d = chain.segment(k, Vl[k], Al[k], Vl[k + 1], Al[k + 1])
             except SegmentRefused as exc:
@@ -643,18 +663,20 @@ class JerkLimitedTrajectory:
 
     @staticmethod
     def _check_states(kv: _Arr, ka: _Arr, vmax: _Arr, amax: _Arr, jmax: _Arr) -> None:
+        """Limits ``(n,)`` or per knot ``(N-2, n)``."""
         if kv.size == 0:
             return
+        vmax, amax, jmax = (np.broadcast_to(x, kv.shape) for x in (vmax, amax, jmax))
         over = knot_violation(kv, ka, vmax, amax, jmax)
         if np.any(over > KNOT_TOLERANCE):
             i, j = np.unravel_index(int(np.argmax(over)), over.shape)
             v, a = kv[i, j], ka[i, j]
-            need = abs(v) + a * a / (2.0 * jmax[j])
+            need = abs(v) + a * a / (2.0 * jmax[i, j])
             raise InputError(
                 f"knot state at inner waypoint {i + 1}, joint {j + 1} exceeds the limits: "
                 f"velocity {v:.6g} rad/s, acceleration {a:.6g} rad/s^2 need |v| + a^2/(2 jmax) "
-                f"= {need:.6g} <= vmax = {vmax[j]:.6g} rad/s and |a| <= amax = {amax[j]:.6g} "
-                f"rad/s^2 (jmax = {jmax[j]:.6g} rad/s^3)"
+                f"= {need:.6g} <= vmax = {vmax[i, j]:.6g} rad/s and |a| <= amax = "
+                f"{amax[i, j]:.6g} rad/s^2 (jmax = {jmax[i, j]:.6g} rad/s^3)"
             )
 
     # ---- properties -----------------------------------------------------------------------
@@ -677,6 +699,11 @@ class JerkLimitedTrajectory:
     def duration(self) -> float:
         """Total time (s)."""
         return float(self._knots[-1])
+
+    @property
+    def segment_scale(self) -> _Arr:
+        """``(N-1,)`` per-segment slow-down factors of the limits (1: the limits as given)."""
+        return self._segment_scale.copy()
 
     @property
     def knots(self) -> _Arr:

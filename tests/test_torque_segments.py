@@ -1,0 +1,83 @@
+"""Torque limits per segment for the jerk-limited family: every ruckig segment slowed down on
+its own (planner.timing.torque_segments), checked against ``pinocchio.rnea`` called directly on
+a dense sampling of the returned trajectory (not through the planner's torque code)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from planner import Robot
+from planner._io import REPO_ROOT
+from planner.case import case_from_spec, load_waypoints
+from planner.case.torque import slow_down_onto
+from planner.constraints.torque import TorqueLimit
+from planner.errors import InputError
+from planner.timing.knot_states import plan_jerk_limited
+from planner.timing.torque_segments import slow_segments
+from planner.trajectory.jerk_limited import JerkLimitedTrajectory
+
+LIMITS = np.array([75.0, 55.0, 75.0, 14.0, 14.0, 14.0])
+
+
+def rnea_peak_ratio(robot: Robot, traj, limit: np.ndarray, dt: float = 2e-4) -> float:
+    """Largest ``|tau_j| / limit_j`` over ``traj`` sampled every ``dt``, by pinocchio.rnea."""
+    model, data = robot.model, robot.model.createData()
+    t = np.linspace(0.0, traj.duration, int(np.ceil(traj.duration / dt)) + 1)
+    q, qd, qdd = traj.evaluate(t, 0), traj.evaluate(t, 1), traj.evaluate(t, 2)
+    worst = 0.0
+    for i in range(t.size):
+        tau = pin.rnea(model, data, q[i], qd[i], qdd[i])
+        worst = max(worst, float(np.max(np.abs(tau) / limit)))
+    return worst
+
+
+@pytest.fixture(scope="module")
+def ur5_kinematic():
+    robot = Robot.load("ur5")
+    case = case_from_spec(robot, load_waypoints(REPO_ROOT / "robots" / "tasks" / "ur5_6.toml"))
+    return robot, case, plan_jerk_limited(case.waypoints, case.limits)
+
+
+def test_per_segment_slow_down_keeps_torque_and_beats_the_uniform_one(ur5_kinematic):
+    robot, case, plan = ur5_kinematic
+    kin = plan.trajectory
+    limit = TorqueLimit(robot, LIMITS)
+    assert rnea_peak_ratio(robot, kin, LIMITS, 1e-3) > 1.05  # the kinematic plan breaks it
+    uniform, sp = slow_down_onto(limit, kin)
+    seg = slow_segments(limit, kin)
+    # no sample above the limit (independent RNEA, 0.2 ms)
+    assert rnea_peak_ratio(robot, seg.trajectory, LIMITS) <= 1.0 + 1e-6
+    # shorter than the uniform slow-down of the same kinematic plan
+    assert seg.total_s < uniform.duration - 0.1
+    assert np.any(seg.factors == 1.0) and np.all(seg.factors >= 1.0)
+    # still within the kinematic limits and through the same waypoints
+    pk = seg.trajectory.peaks()
+    assert np.all(pk.qd <= case.limits.velocity * (1 + 1e-9))
+    assert np.all(pk.qdd <= case.limits.acceleration * (1 + 1e-9))
+    assert np.all(pk.qddd <= case.limits.jerk * (1 + 1e-9))
+    np.testing.assert_allclose(seg.trajectory.evaluate(seg.trajectory.knots, 0),
+                               case.waypoints, atol=1e-9)  # fmt: skip
+    # continuous velocity and acceleration at the knots
+    kn = seg.trajectory.knots[1:-1]
+    for order in (1, 2):
+        left = seg.trajectory.evaluate(kn - 1e-9, order)
+        right = seg.trajectory.evaluate(kn + 1e-9, order)
+        np.testing.assert_allclose(left, right, atol=1e-5)
+
+
+def test_segment_scale_one_is_the_plain_trajectory_and_bad_factors_are_refused(ur5_kinematic):
+    _, case, plan = ur5_kinematic
+    kin = plan.trajectory
+    vmax, amax, jmax = kin.limits
+    same = JerkLimitedTrajectory(case.waypoints, kin.knot_velocities, kin.knot_accelerations,
+                                 vmax, amax, jmax, segment_scale=np.ones(5))  # fmt: skip
+    np.testing.assert_array_equal(same.segment_durations, kin.segment_durations)
+    with pytest.raises(InputError, match="segment_scale"):
+        JerkLimitedTrajectory(case.waypoints, None, None, vmax, amax, jmax,
+                              segment_scale=[1.0, 0.5, 1.0, 1.0, 1.0])  # fmt: skip
+    # a slowed segment with the neighbours' knot states unchanged is refused (a brake needed)
+    with pytest.raises(InputError, match="knot state"):
+        JerkLimitedTrajectory(case.waypoints, kin.knot_velocities, kin.knot_accelerations,
+                              vmax, amax, jmax, segment_scale=[1, 1, 3, 1, 1])  # fmt: skip
