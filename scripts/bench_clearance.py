@@ -51,6 +51,18 @@ from planner.trajectory.batch import PolyBatch
 
 TASK = REPO_ROOT / "robots" / "tasks" / "irb2600_obstacle.toml"
 BEGIN, END = "<!-- bench_clearance:begin -->", "<!-- bench_clearance:end -->"
+RATIOS_BEGIN = "<!-- bench_clearance_ratios:begin -->"
+RATIOS_END = "<!-- bench_clearance_ratios:end -->"
+
+
+def _write_block(path: Path, begin: str, end: str, text: str) -> None:
+    doc = path.read_text(encoding="utf-8")
+    if begin not in doc or end not in doc:
+        raise SystemExit(f"{path}: no {begin} ... {end} block to replace")
+    head, rest = doc.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    write_text_atomic(path, head + begin + "\n" + text + "\n" + end + tail)
+    print("wrote", path)
 
 
 def _counting(checker):
@@ -199,8 +211,22 @@ def main() -> int:
     load0 = os.getloadavg()[0]
     if args.ratios:
         rows = bench_ratios(args.repeats)
-        print(f"load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
-        print(table(["task", "without obstacles (s)", "with (s)", "ratio"], rows))
+        text = "\n".join([
+            f"Command: `PYTHONPATH=. python scripts/bench_clearance.py --ratios --repeats "
+            f"{args.repeats}`: `planner plan --runs 0 --no-animation --quiet` (default budgets) "
+            "on every obstacle task of robots/tasks and on the same task without its "
+            "`[[obstacles]]` and `[clearance]` tables, alternately in one run, the smallest wall "
+            f"time of {args.repeats} pair(s) each. Machine: {os.cpu_count()} CPUs, "
+            f"{platform.processor() or platform.machine()}, Python {platform.python_version()}; "
+            f"load average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end (other "
+            "engineers' jobs: both sides of each ratio ran under the same load). Target "
+            "(issue 21): ratio <= 3.",
+            "",
+            table(["task", "without obstacles (s)", "with (s)", "ratio"], rows),
+        ])  # fmt: skip
+        print(text)
+        if args.write_docs:
+            _write_block(REPO_ROOT / "docs" / "performance.md", RATIOS_BEGIN, RATIOS_END, text)
         return 0
     robot = Robot.load("irb2600")
     case = case_from_spec(robot, load_waypoints(TASK))
