@@ -289,7 +289,7 @@ class SegmentPlan:
             ``s(t)``.
         repairs: iterations of the repair loop; slowdown: the final uniform slow-down (1 none).
         compute_s: wall time of the jerk-limited part (s).
-        worst: the largest ratio of the dense check per kind
+        worst: the largest ratio to the limit in the dense check per kind
             (``velocity``, ``acceleration``, ``jerk``, ``tcp_speed``, ``torque``).
     """
 
@@ -617,5 +617,8 @@ def time_segment(ik: IKPath, limits: PathLimits, tcp_speed=None) -> SegmentPlan:
         repairs=repairs,
         slowdown=lam_total,
         compute_s=time.perf_counter() - t0,
-        worst=worst_all,
+        worst={
+            k: v * (1.0 - (TCP_MARGIN if k == "tcp_speed" else LIMIT_MARGIN))
+            for k, v in worst_all.items()
+        },  # fmt: skip
     )
