@@ -339,9 +339,18 @@ class PlanningProblem:
         lim = case.limits
         robot = case.robot
         notes: list[str] = []
+        from planner.case.plan import case_constraints
+
+        #: the constraint hooks' limits that join the front (planner.case.hooks, in_pareto)
+        self.extra = case_constraints(case, pareto=True)
+        if self.extra:
+            notes.append(
+                "Every front point also keeps: "
+                + "; ".join(c.describe() for c in self.extra) + "."
+            )
         if poly:
             self.problem: Any = POLYNOMIAL.problem(
-                case.waypoints, lim, case.bounds, objective="penalty"
+                case.waypoints, lim, case.bounds, objective="penalty", constraints=self.extra
             )
             self.bounds = self.problem.bounds.copy()
         else:
@@ -353,7 +362,7 @@ class PlanningProblem:
                     f"{' and '.join(missing)} not given (add [limits] acceleration_* / jerk_* "
                     "to the task file, or use --family 353)"
                 )
-            self.problem = JERK_LIMITED.problem(case.waypoints, lim)
+            self.problem = JERK_LIMITED.problem(case.waypoints, lim, constraints=self.extra)
             if self.problem.dim == 0:
                 raise InputError(
                     "the jerk-limited family with 2 waypoints has no free knot state: its only "

@@ -32,6 +32,7 @@ import numpy as np
 
 from planner._machine import planning_call
 from planner.case.ablation import AblationRunner
+from planner.case.hooks import HookContext, PlanConstraint, case_hooks
 from planner.case.paper import solve_ik_chain
 from planner.case.results import (
     Case,
@@ -207,7 +208,10 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         obstacles=tuple(spec.obstacles),
         clearance=spec.clearance,
         checker=checker,
+        constraint_specs=dict(spec.constraint_specs),
     )
+    for hook in case_hooks(case):
+        hook.check_case()
     if torque is not None:
         from planner.case.torque import check_torque_waypoints
 
@@ -245,15 +249,14 @@ def _waypoint_checker(robot: Any, spec: WaypointSpec, W: np.ndarray) -> Any:
     return checker
 
 
-def case_constraints(case: Case) -> list[Constraint]:
-    """The constraints of ``case`` beyond its joint limits: the certified clearance
-    (:class:`planner.constraints.clearance.ClearanceLimit`) when it has obstacles or a
-    ``[clearance]`` table, else none."""
-    if case.checker is None:
-        return []
-    from planner.constraints.clearance import ClearanceLimit
-
-    return [ClearanceLimit(case.checker)]
+def case_constraints(case: Case, pareto: bool = False) -> list[Constraint]:
+    """The constraints of ``case`` beyond its joint limits, for the timing problems of both
+    families: every active constraint hook's (:mod:`planner.case.hooks`: the certified
+    clearance when the case has obstacles or a ``[clearance]`` table, ...); ``pareto``: only
+    the hooks that join the Pareto problem."""
+    return [
+        c for h in case_hooks(case) if h.in_pareto or not pareto for c in h.constraints()
+    ]
 
 
 # ------------------------------------------------------------------------------------------
@@ -426,22 +429,22 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
             list(coupled_ref.binding),
         )
     coupled_problem, unconstrained = kinematic_problem, coupled_ref
-    extra = case_constraints(case)
+    hooks = case_hooks(case)
+    ctx = HookContext(settings=s, timings=timings, notes=notes, unconstrained=unconstrained)
+    extra = [c for h in hooks for c in h.constraints()]
     if extra:
         want_jl = resolve_family(method, lim) is JERK_LIMITED
-        coupled_problem, coupled_ref = _constrained_reference(
-            case, extra, objective, coupled_ref, timings, notes, allow_infeasible=want_jl,
-            progress=progress,
-        )
-    torque_ctx = None
-    if case.torque_limits is not None:
-        from planner.case.torque import torque_setup
-
-        t1 = time.perf_counter()
-        torque_ctx, coupled_problem, coupled_ref = torque_setup(
-            case, coupled_problem, coupled_ref, objective, extra=extra
-        )
-        timings["torque_reference"] = time.perf_counter() - t1
+        own = next((h for h in hooks if h.has_reference_stage), None)
+        if own is not None:  # clearance: its lazy reference, with every hook's constraint
+            coupled_problem, coupled_ref = own.reference(
+                coupled_ref, ctx, extra, allow_infeasible=want_jl, progress=progress
+            )
+        else:
+            coupled_problem, coupled_ref = _hooks_reference(
+                case, extra, objective, coupled_ref, timings, notes, want_jl, hooks
+            )
+    for h in hooks:
+        coupled_problem, coupled_ref = h.setup(coupled_problem, coupled_ref, ctx, extra)
     # the ablation depends on nothing but the case: start it now, it overlaps the other phases
     runner = AblationRunner(case, s.ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
     runner.start()
@@ -467,18 +470,16 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
         res = _plan_phases(
             case, algorithm, max_fes, pop_size, seed, objective, progress, toppra, timings,
             notes, coupled_problem, coupled_ref, joint_problems, refs, runner, do_per_joint,
-            torque_ctx, full_check=_full_check(case, extra),
+            hooks, full_check=_full_check(case, extra),
         )  # fmt: skip
         res.settings = s
         _jerk_limited_phase(
-            res, method, has_aj, jerk_limited, algorithm, seed, progress, torque_ctx
+            res, method, has_aj, jerk_limited, algorithm, seed, progress, hooks, ctx
         )
-        if torque_ctx is not None:
-            from planner.case.torque import finish_torque
-
-            finish_torque(res, torque_ctx, toppra)
-        if extra:
-            res.clearance = _clearance_report(res, extra[0], unconstrained)
+        for h in sorted(hooks, key=lambda h: h.finish_order):
+            report = h.finish(res, ctx)
+            if report is not None:
+                res.constraint_reports[h.key] = report
         _dynamics_phase(res, s.dynamics, s.closed_loop, s.closed_loop_model_error)
         res.pending_ablation = runner
         if not s.defer_ablation:
@@ -507,7 +508,7 @@ def _plan_phases(
     refs: dict[int, Any],
     runner: AblationRunner,
     do_per_joint: bool,
-    torque_ctx: Any = None,
+    hooks: list[PlanConstraint] = (),  # type: ignore[assignment]
     full_check: Any = None,
 ) -> PlanResult:
     W = case.waypoints
@@ -572,8 +573,8 @@ def _plan_phases(
             dc, planned_by = dp, f"{algorithm} + local polish (SLSQP)"
         if coupled_ref.total_s < dc.sum():
             dc, planned_by = coupled_ref.durations.copy(), "reference solver (shorter)"
-    if torque_ctx is not None:
-        dc, planned_by = torque_ctx.finish(coupled_problem, dc, planned_by)
+    for h in hooks:
+        dc, planned_by = h.finish_polynomial(coupled_problem, dc, planned_by)
     if note:
         notes.append(note)
     coupled = check_timing(
@@ -675,7 +676,8 @@ def _jerk_limited_phase(
     algorithm: str,
     seed: int,
     progress: Progress | None,
-    torque_ctx: Any = None,
+    hooks: list[PlanConstraint] = (),  # type: ignore[assignment]
+    ctx: HookContext | None = None,
 ) -> None:
     """Plan the jerk-limited family and the stop-at-every-waypoint baseline (slowed down onto
     the torque limits when there are any), choose the plan, fill the comparison."""
@@ -688,16 +690,36 @@ def _jerk_limited_phase(
         t0 = time.perf_counter()
         jl_lim, source = _jerk_limits(res)
         res.jerk_limits, res.jerk_limits_source = jl_lim, source
-        extra = case_constraints(case)
+        extra = [c for h in hooks for c in h.constraints()]
+        # the hooks a uniform slow-down repairs (after_jerk_limited) may be left to it when no
+        # knot states satisfy them: the search is retried without them
+        firm = [c for h in hooks if not h.slow_down_repairs for c in h.constraints()]
         try:
-            res.jerk_limited = plan_jerk_limited(
-                case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3),
-                constraints=extra,
-                starts=_jerk_limited_starts(res, jl_lim), progress=progress,
-            )  # fmt: skip
+            try:
+                res.jerk_limited = plan_jerk_limited(
+                    case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3),
+                    constraints=extra,
+                    starts=_jerk_limited_starts(res, jl_lim), progress=progress,
+                )  # fmt: skip
+            except InfeasibleError:
+                if len(firm) == len(extra):
+                    raise
+                res.jerk_limited = plan_jerk_limited(
+                    case.waypoints, jl_lim, algorithm=algorithm, seed=_child_seed(seed, 3),
+                    constraints=firm, starts=_jerk_limited_starts(res, jl_lim),
+                    progress=progress,
+                )  # fmt: skip
+                kinds = sorted({h.key for h in hooks if h.slow_down_repairs and h.constraints()})
+                res.notes.append(
+                    "No jerk-limited knot states keep the "
+                    + ", ".join(kinds)
+                    + " limit inside the segments; the jerk-limited plan was searched without "
+                    "it and then slowed down onto it."
+                )
         except PlannerError as exc:
-            if extra and isinstance(exc, InfeasibleError) and exc.least_violating is not None:
-                exc = _with_closest(exc, case, jl_lim)
+            if extra and isinstance(exc, InfeasibleError):
+                for h in hooks:
+                    exc = h.explain_jerk_limited(exc, jl_lim)
             if method == JERK_LIMITED.name or (want_jl and not (extra and res.coupled.feasible)):
                 raise exc from None
             res.notes.append(f"The jerk-limited plan was skipped: {exc}")
@@ -710,10 +732,8 @@ def _jerk_limited_phase(
         res.timings["ruckig_stop"] = time.perf_counter() - t0
         if progress:
             progress("jerk_limited", 1)
-    if torque_ctx is not None:
-        t0 = time.perf_counter()
-        torque_ctx.slow_jerk_limited(res)
-        res.timings["torque_slow_down"] = time.perf_counter() - t0
+    for h in hooks:
+        h.after_jerk_limited(res, ctx)
     if want_jl and res.jerk_limited is None:
         res.method_reason = (
             "auto: the case gives acceleration and jerk limits, but no jerk-limited plan keeps "
@@ -999,6 +1019,65 @@ def _constrained_reference(
         f"({rounds})."
     )
     return lazy_problem, ref
+
+
+def _hooks_reference(
+    case: Case,
+    extra: list[Constraint],
+    objective: str,
+    unconstrained: Any,
+    timings: dict[str, float],
+    notes: list[str],
+    allow_infeasible: bool,
+    hooks: list[PlanConstraint],
+) -> tuple[DurationProblem, Any]:
+    """The coupled problem with the hooks' constraints ``extra`` and its reference optimum, for
+    hooks without a reference stage of their own (clearance has one:
+    :func:`_constrained_reference`, lazy).
+
+    The constraints only remove timings, so when the kinematic optimum ``unconstrained``
+    already satisfies them it is the constrained optimum too; else the reference solver runs
+    on the constrained problem (the smallest of the hooks' ``reference_budget``). Raises the
+    first violated hook's :class:`InfeasibleError` when no timing satisfies them, unless
+    ``allow_infeasible`` (the jerk-limited family plans): then the kinematic optimum stays the
+    polynomial entry of the comparison, marked infeasible.
+    """
+    hooks = [h for h in hooks if h.constraints()]
+    t0 = time.perf_counter()
+    problem = DurationProblem(
+        case.waypoints, case.limits, case.bounds, objective=objective, constraints=extra
+    )
+
+    def clock() -> None:
+        for h in hooks:
+            timings[f"{h.key}_reference"] = time.perf_counter() - t0
+
+    if problem.is_feasible(unconstrained.durations[None, :])[0]:
+        notes.extend(h.inactive_note() for h in hooks)
+        clock()
+        return problem, unconstrained
+    budget: dict[str, int] = {}
+    for h in hooks:
+        for k, v in h.reference_budget.items():
+            budget[k] = min(v, budget.get(k, v))
+    ref = reference_optimum(problem, **budget)
+    clock()
+    if not ref.feasible:
+        lv = ref.least_violating
+        failing = [
+            h for h in hooks
+            if lv is not None and np.all(np.isfinite(lv))
+            and not DurationProblem(
+                case.waypoints, None, case.bounds, constraints=h.constraints()
+            ).is_feasible(np.asarray(lv, dtype=float)[None, :])[0]
+        ] or hooks  # fmt: skip
+        err, note = failing[0].infeasible(ref, unconstrained)
+        if allow_infeasible:
+            notes.append(note)
+            return problem, unconstrained
+        raise err
+    notes.extend(h.active_note(unconstrained.total_s, ref.total_s) for h in hooks)
+    return problem, ref
 
 
 def closest_approach(checker: Any, trajectory: Any, tol: float = PLAN_CLEARANCE_TOL) -> str:

@@ -127,6 +127,9 @@ class Case:
     route: the :class:`planner.route.RouteResult` when OMPL added via points (then
         ``waypoints`` holds the user's waypoints and the via points, ``route.is_via`` says
         which), else ``None``.
+    constraint_specs: hook key -> configuration of the constraint hooks
+        (:mod:`planner.case.hooks`) the case uses beyond torque and clearance (e.g.
+        ``"tcp_speed"``); set from the task file, or by hand before planning.
     """
 
     name: str
@@ -152,6 +155,7 @@ class Case:
     clearance: Any = None
     checker: Any = None
     route: Any = None
+    constraint_specs: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n(self) -> int:

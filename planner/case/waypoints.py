@@ -55,7 +55,7 @@ Units are converted to SI (rad, m, s) when the file is read.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -143,6 +143,8 @@ class WaypointSpec:
     obstacles: the ``[[obstacles]]`` (:class:`planner.kinematics.collision.Obstacle`, SI).
     clearance: the ``[clearance]`` table (:class:`planner.case.obstacles.ClearanceSpec`), or
         ``None`` when the file has neither obstacles nor that table (no clearance check).
+    constraint_specs: hook key -> its configuration, parsed by the constraint hooks of
+        :mod:`planner.case.hooks` from the ``[limits]`` keys they own (e.g. ``tcp_speed``).
     """
 
     kind: str
@@ -163,6 +165,7 @@ class WaypointSpec:
     torque: np.ndarray | float | str | None = None
     obstacles: tuple = ()
     clearance: Any = None
+    constraint_specs: dict = field(default_factory=dict)
 
     @property
     def n_points(self) -> int:
@@ -425,7 +428,10 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
     lim = data.get("limits")
     if not isinstance(lim, dict):
         raise _fail(src, "[limits]", "missing table (velocity_rad_s or velocity_deg_s required)")
-    _check_keys(src, "[limits]", lim, set(_LIMIT_KEYS) | {"torque_nm", "torque"})
+    from planner.case import hooks
+
+    allowed = set(_LIMIT_KEYS) | {"torque_nm", "torque"} | hooks.limit_keys()
+    _check_keys(src, "[limits]", lim, allowed)
     for kind in ("velocity", "acceleration", "jerk"):
         keys = [k for k, (what, _) in _LIMIT_KEYS.items() if what == kind and k in lim]
         if len(keys) > 1:
@@ -438,6 +444,7 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
         val = _limit(src, k, lim[k])
         spec_kw[kind] = val * _LIMIT_KEYS[k][1]
     spec_kw["torque"] = _torque(src, lim)
+    spec_kw["constraint_specs"] = hooks.parse_limits(src, lim)
 
     search = data.get("search", {})
     if not isinstance(search, dict):

@@ -29,6 +29,7 @@ from planner.case.results import PlanResult, TimingCheck
 
 __all__ = [
     "clearance_dict",
+    "constraints_dict",
     "clearance_result_dict",
     "limit_ratios",
     "report_dict",
@@ -234,6 +235,19 @@ def clearance_dict(res: PlanResult) -> dict[str, Any] | None:
     }
 
 
+def constraints_dict(res: PlanResult) -> dict[str, Any]:
+    """report.json's ``constraints``: hook key -> the entry of every constraint hook that
+    reported on the plan and has one (:mod:`planner.case.hooks`)."""
+    from planner.case.hooks import reported
+
+    out: dict[str, Any] = {}
+    for hook, report in reported(res):
+        entry = hook.report_json(res, report)
+        if entry is not None:
+            out[hook.key] = entry
+    return out
+
+
 def report_dict(res: PlanResult) -> dict[str, Any]:
     """The content of report.json (SI units)."""
     case = res.case
@@ -316,6 +330,9 @@ def report_dict(res: PlanResult) -> dict[str, Any]:
     from planner.report.route import route_dict
 
     d["route"] = route_dict(res)
+    hooks = constraints_dict(res)
+    if hooks:  # only with a constraint hook beyond torque and clearance (planner.case.hooks)
+        d["constraints"] = hooks
     for key, value in res.extras.items():
         d[key] = value
     if case.waypoints_paper_convention is not None:

@@ -729,6 +729,17 @@ def section_clearance(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     return L
 
 
+def section_constraints(res: PlanResult, rd: dict[str, Any]) -> list[str]:
+    """The section of every constraint hook that reported on the plan
+    (:mod:`planner.case.hooks`; torque and clearance have their own sections above)."""
+    from planner.case.hooks import reported
+
+    L: list[str] = []
+    for hook, report in reported(res):
+        L += hook.report_md(res, report)
+    return L
+
+
 def section_timings(res: PlanResult, rd: dict[str, Any]) -> list[str]:
     """Wall time per phase."""
     return [
@@ -753,6 +764,7 @@ SECTIONS: tuple[Callable[[PlanResult, dict[str, Any]], list[str]], ...] = (
     section_toppra,
     section_clearance,
     section_route,
+    section_constraints,
     section_timings,
 )
 

@@ -200,10 +200,17 @@ def _animation_points(res: PlanResult) -> dict[str, Any]:
 
 
 def _animation_clearance(res: PlanResult) -> dict[str, Any]:
-    """The obstacles and the closest approach of the plan for the animation (none without)."""
-    if res.clearance is None:
-        return {}
-    return {"obstacles": res.clearance.obstacles, "closest": res.clearance.plan.result}
+    """The obstacles and the closest approach of the plan for the animation (none without),
+    and the legend lines of the constraint hooks that reported (:mod:`planner.case.hooks`)."""
+    from planner.case.hooks import legend_lines
+
+    out: dict[str, Any] = {}
+    if res.clearance is not None:
+        out = {"obstacles": res.clearance.obstacles, "closest": res.clearance.plan.result}
+    legend = legend_lines(res)
+    if legend:
+        out["legend"] = legend
+    return out
 
 
 def _make_readable(folder: Path) -> None:

@@ -170,29 +170,46 @@ class OfflineWindow:
             stack.extend(reversed(list(node.children.values())))
         return out
 
-    def get_scene(self, title: str = "MeshCat") -> str:
-        """The self-contained HTML page of the recorded scene (what ``static_html()`` returns)."""
-        return static_page(self.commands(), title=title)
+    def get_scene(self, title: str = "MeshCat", legend: Sequence[str] = ()) -> str:
+        """The self-contained HTML page of the recorded scene (what ``static_html()`` returns),
+        with the ``legend`` lines in a box over the scene (none by default)."""
+        return static_page(self.commands(), title=title, legend=legend)
 
     def get_image(self) -> None:
         """Not available: there is no browser to render the scene."""
         raise PlannerError("OfflineWindow has no browser: render the HTML in a browser instead")
 
 
-def static_page(commands: Sequence[bytes], title: str = "MeshCat") -> str:
+def _escape(text: str) -> str:
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def static_page(
+    commands: Sequence[bytes], title: str = "MeshCat", legend: Sequence[str] = ()
+) -> str:
     """Build a self-contained Meshcat page from msgpack-encoded commands.
 
     The viewer JavaScript is inlined and the commands are decoded and applied synchronously, in
-    order, when the page loads. The global ``viewer`` is the ``MeshCat.Viewer``.
+    order, when the page loads. The global ``viewer`` is the ``MeshCat.Viewer``. ``legend``:
+    lines of text shown in a box at the top left of the scene (``<div id="planner-legend">``,
+    one ``<div>`` per line; none without).
     """
     js = VIEWER_JS.read_text(encoding="utf-8")
     payload = json.dumps([base64.b64encode(c).decode("ascii") for c in commands])
-    safe_title = title.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;") or "MeshCat"
+    safe_title = _escape(title) or "MeshCat"
+    box = ""
+    if legend:
+        rows = "".join(f"<div>{_escape(str(line))}</div>" for line in legend)
+        box = (
+            '<div id="planner-legend" style="position:absolute;top:8px;left:8px;z-index:10;'
+            "background:rgba(255,255,255,0.85);padding:4px 8px;font:12px sans-serif;"
+            f'border-radius:4px;">{rows}</div>\n'
+        )
     return (
         '<!DOCTYPE html>\n<html>\n<head>\n<meta charset="utf-8">\n'
         f"<title>{safe_title}</title>\n"
         "<style>body{margin:0;}#meshcat-pane{width:100vw;height:100vh;overflow:hidden;}</style>\n"
-        '</head>\n<body>\n<div id="meshcat-pane"></div>\n'
+        f'</head>\n<body>\n{box}<div id="meshcat-pane"></div>\n'
         f"<script>\n{js}\n</script>\n"
         "<script>\n"
         'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
@@ -933,6 +950,7 @@ def animation_html(
     closest: Any = None,
     via_points: Any = None,
     programmed_path: Any = None,
+    legend: Sequence[str] = (),
 ) -> str:
     """Self-contained HTML page that replays a joint trajectory in real time, looping.
 
@@ -961,6 +979,7 @@ def animation_html(
             cubes at the tool position, :data:`VIA_COLOR`); none by default.
         programmed_path: tool positions ``(k, 3)`` [m] of a programmed path, drawn as a thin
             dark line (:data:`PROGRAMMED_COLOR`); none by default.
+        legend: lines shown over the scene (e.g. the limits the plan keeps); none by default.
 
     Returns:
         The HTML text (viewer JavaScript and scene inlined; loads nothing from the network).
@@ -985,7 +1004,9 @@ def animation_html(
         via_points=via_points,
         programmed_path=programmed_path,
     )
-    return window.get_scene(title=title or f"{_robot_label(robot)}: planned motion")
+    return window.get_scene(
+        title=title or f"{_robot_label(robot)}: planned motion", legend=tuple(legend)
+    )
 
 
 def write_animation(
