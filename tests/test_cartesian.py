@@ -404,3 +404,41 @@ def test_animation_draws_the_programmed_path(tmp_path):
     assert pts.shape == prog.shape and np.allclose(pts, prog, atol=1e-6)
     # the programmed corner is at the first target; the lines pass through it
     assert np.linalg.norm(pts - [1.2, 0.0, 0.7], axis=1).min() < 1e-6
+
+
+def _random_program(seed: int) -> dict:
+    """Five lines/arcs around (1.1, 0, 0.7) m, tool down, random zones and speeds (seeded)."""
+    rng = np.random.default_rng(seed)
+    p0 = np.array([1.1, 0.0, 0.7])
+    moves, p = [], p0.copy()
+    for k in range(5):
+        q = p0 + rng.uniform([-0.25, -0.35, -0.2], [0.25, 0.35, 0.2])
+        zone = float(rng.choice([0.0, 0.01, 0.05, 0.1]))
+        if k and rng.random() < 0.3:
+            via = (p + q) / 2 + rng.uniform(-0.08, 0.08, 3)
+            via[2] = (p[2] + q[2]) / 2
+            yaw = float(rng.uniform(-30, 30))
+            moves.append({"kind": "arc", "via_xyz_m": via.tolist(), "to_xyz_m": q.tolist(),
+                          "zone_m": zone, "to_rpy_deg": [180.0, 0.0, yaw]})  # fmt: skip
+        else:
+            moves.append({"kind": "line", "to_xyz_m": q.tolist(), "zone_m": zone,
+                          "tcp_speed_m_s": float(rng.uniform(0.2, 1.5))})  # fmt: skip
+        p = q
+    return {"start": {"xyz_m": p0.tolist(), "rpy_deg": [180.0, 0.0, 0.0],
+                      "seed_deg": [0, 10, 20, 0, 60, 180]}, "moves": moves}  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", [3, 4, 7])
+def test_random_programs_converge_and_hold_the_limits(seed):
+    """Sharp corners with 10 mm zones, arcs, fine points: the repair loop converges without
+    the uniform slow-down, and the limits hold (finite differences, 0.5 ms)."""
+    robot = Robot.load("irb2600")
+    plan = plan_moves(parse_moves(_random_program(seed)), robot)
+    assert all(sg.slowdown == 1.0 for sg in plan.segments)
+    assert plan.duration < 2.0 * plan.toppra_duration
+    dt = 5e-4
+    q = plan.evaluate(np.arange(0.0, plan.duration, dt))[0]
+    for order, lim, tol in ((1, robot.velocity_limits, 1e-6), (2, robot.acceleration_limits, 1e-3),
+                            (3, robot.jerk_limits, 1e-3)):  # fmt: skip
+        peak = np.abs(np.diff(q, order, axis=0)).max(axis=0) / dt**order
+        assert np.all(peak <= lim * (1 + tol)), (order, peak / lim)

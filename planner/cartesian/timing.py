@@ -20,8 +20,8 @@ and the tool speed ``|J_v(q) q'(s)| sd``.
   on ``sd, sdd, sddd``: ``V_k`` the TOPP-RA profile's maximum in the interval, ``A_k`` its
   largest ``|sdd|`` there, ``J_k`` from the joint jerk limits over ``|q'|``. Knot velocities
   start at the TOPP-RA profile and are made reachable by a backward and a forward pass (the
-  distance a jerk-limited speed change needs). Then a dense check (every 1 ms and every phase
-  end) of every joint's velocity, acceleration, jerk, the tool speed and the torques: each
+  distance a jerk-limited speed change needs). Then a dense check (every 0.5 ms, every phase
+  end and both sides of every spline knot passed) of every joint's velocity, acceleration, jerk, the tool speed and the torques: each
   violated interval lowers the limit whose term dominates the worst sample (or gets a new knot
   where the velocity bound is exceeded on a flank), until nothing is violated. A final uniform
   slow-down guarantees termination. Everything holds in the dense check to ``1e-9``.
@@ -59,7 +59,7 @@ __all__ = [
 logging.getLogger("toppra").setLevel(logging.ERROR)
 
 #: Step of the dense limit check of the jerk-limited plan (s).
-CHECK_DT = 1e-3
+CHECK_DT = 5e-4
 #: Grid spacing of TOPP-RA along the path (m of tool travel or rad of joint distance), and
 #: the grid sizes allowed.
 GRID_STEP = 0.003
@@ -356,6 +356,7 @@ class _Planner:
         self.intervals = [self._interval(a, b) for a, b in zip(idx[:-1], idx[1:], strict=True)]
         self.v = np.array([0.0, *(sd[i] * 0.999 for i in idx[1:-1]), 0.0])
         self.lowered: set[int] = set()
+        self._knots = np.asarray(path.spline.x, dtype=float)
 
     def _interval(self, i0: int, i1: int) -> _Interval:
         b, p, lim = self.bound, self.path, self.limits
@@ -433,6 +434,13 @@ class _Planner:
             inner = st[(st > ta) & (st < tb)]
             t = np.union1d(t, inner)
             s, sd, sdd, sddd = _eval_phases(phases, t)
+            # both sides of every spline knot passed (the path's third derivative steps there)
+            xk = self._knots[(self._knots > s[0]) & (self._knots < s[-1])]
+            if xk.size and s[-1] > s[0]:
+                tk = np.interp(xk, s, t)
+                eps = 1e-7 * max(tb - ta, 1e-3)
+                t = np.union1d(t, np.clip(np.concatenate([tk - eps, tk + eps]), ta, tb))
+                s, sd, sdd, sddd = _eval_phases(phases, t)
             q, qd, qdd, qddd = _joint_derivatives(self.path, s, sd, sdd, sddd)
             keep = 1.0 - LIMIT_MARGIN
             r = {
@@ -476,7 +484,6 @@ class _Planner:
             print(
                 "repair", k, key, round(rho, 4), it, self.v[k : k + 2], "sd", sd[i], "sdd", sdd[i]
             )
-        i_s = int(np.searchsorted(self.bound.ss, si))
         p = self.path
         ss = np.array([si])
         # which term of the worst sample dominates: a profile limit (A, J: lowered on the whole
@@ -500,12 +507,23 @@ class _Planner:
                 speed_term = False
         if not speed_term:
             return True
-        if it.i1 - it.i0 >= 8 and it.i0 + 2 < i_s < it.i1 - 2:
+        if it.i1 - it.i0 >= 8:  # a knot there (near an end: a short interval next to it)
             return self.split(k, si, float(sd[i]) / g)
+        if it.i1 - it.i0 < 8:
+            # a short interval: slow it down as a whole (time scaling by g: speeds / g,
+            # accelerations / g^2, jerks / g^3), both of its knots included
+            it.V /= g
+            it.A /= g * g
+            it.J /= g**3
+            for kv in (k, k + 1):
+                if kv not in self.lowered:
+                    self.lowered.add(kv)
+                    self.v[kv] /= g
+            return True
         near_start = abs(si - it.s0) <= abs(it.s1 - si)
         kv = k if near_start else k + 1
-        if key in ("velocity", "tcp_speed") and (it.i1 - it.i0 < 8 or abs(sdd[i]) <= 1e-3 * it.A):
-            it.V = min(it.V, float(sd[i]) / g)  # cruising too fast (or a short interval)
+        if key in ("velocity", "tcp_speed") and abs(sdd[i]) <= 1e-3 * it.A:
+            it.V = min(it.V, float(sd[i]) / g)  # cruising too fast
         if kv not in self.lowered:  # a knot's sample is in both its intervals: lower it once
             self.lowered.add(kv)
             self.v[kv] = min(self.v[kv] / g, it.V)
@@ -513,7 +531,7 @@ class _Planner:
 
     def split(self, k: int, s_new: float, v_new: float) -> bool:
         it = self.intervals[k]
-        i_new = int(np.clip(np.searchsorted(self.bound.ss, s_new), it.i0 + 2, it.i1 - 2))
+        i_new = int(np.clip(np.searchsorted(self.bound.ss, s_new), it.i0 + 3, it.i1 - 3))
         a = self._interval(it.i0, i_new)
         b = self._interval(i_new, it.i1)
         for x in (a, b):  # keep what was learnt about this interval
