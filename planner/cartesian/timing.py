@@ -18,13 +18,16 @@ and the tool speed ``|J_v(q) q'(s)| sd``.
   profile (where the path's speed must dip: corners, zones, tight arcs). Each segment runs
   from ``(s_k, v_k, 0)`` to ``(s_{k+1}, v_{k+1}, 0)`` under its own limits ``(V_k, A_k, J_k)``
   on ``sd, sdd, sddd``: ``V_k`` the TOPP-RA profile's maximum in the interval, ``A_k`` its
-  largest ``|sdd|`` there, ``J_k`` from the joint jerk limits over ``|q'|``. Knot velocities
-  start at the TOPP-RA profile and are made reachable by a backward and a forward pass (the
-  distance a jerk-limited speed change needs). Then a dense check (every 0.5 ms, every phase
-  end and both sides of every spline knot passed) of every joint's velocity, acceleration, jerk, the tool speed and the torques: each
-  violated interval lowers the limit whose term dominates the worst sample (or gets a new knot
-  where the velocity bound is exceeded on a flank), until nothing is violated. A final uniform
-  slow-down guarantees termination. Everything holds in the dense check to ``1e-9``.
+  largest ``|sdd|`` there (at least the joint accelerations over ``|q'|``), ``J_k`` the joint
+  jerk limits over ``|q'|``. Knot velocities start at the TOPP-RA profile and are made
+  reachable by a backward and a forward pass (the distance a jerk-limited speed change needs).
+  Then a dense check (every 0.5 ms, every phase end and both sides of every spline knot
+  passed) of every joint's velocity, acceleration, jerk, the tool speed and the torques. Each
+  violated interval is repaired by what dominates its worst sample: ``A_k`` or ``J_k`` for the
+  profile terms, else a new knot there with a lower speed (a long interval) or a time scaling
+  of the whole interval (a short one), until nothing is violated. A final uniform slow-down
+  guarantees termination. Everything holds in the dense check to ``1e-9`` with
+  :data:`LIMIT_MARGIN` below the joint limits.
 
 Units: s (path), m or rad; t in s.
 """
