@@ -335,3 +335,49 @@ def test_animate_caps_the_key_frames_of_a_long_motion(tmp_path):
     short_size = (tmp_path / "short.html").stat().st_size
     assert long_size < 1.05 * short_size, (long_size, short_size)
     assert long_size < 8e6  # was 39 MB before the cap
+
+
+# --------------------------------------------------------------------------------------------
+# 2. a slow but feasible task plans, sampled coarser by the stated rule
+# --------------------------------------------------------------------------------------------
+def test_a_slow_task_plans_with_a_coarser_output_step(tmp_path):
+    import json
+    import math
+
+    import numpy as np
+
+    from planner import Robot
+    from planner.case import case_from_spec, load_waypoints
+    from planner.timing import DurationProblem, reference_optimum
+    from planner.trajectory.samples import MAX_OUTPUT_SAMPLES
+
+    slow = _task(tmp_path / "slow.toml", limits="velocity_deg_s = 0.05\n",
+                 extra="[search]\nupper_s = 10000\n")  # fmt: skip
+    res = _run("plan", "--waypoints", str(slow), "--out", "out", "--runs", "0", "--fes", "1500",
+               "--quiet", cwd=tmp_path)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "MemoryError" not in res.stderr and "Traceback" not in res.stderr
+    out = tmp_path / "out"
+    rd = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    total = rd["plan_total_s"]
+    # independent number: with velocity limits only, the optimum scales exactly with 1 / v; the
+    # same waypoints at 1000 x the speed (50 deg/s), solved here, times 1000
+    fast = _task(tmp_path / "fast.toml", limits="velocity_deg_s = 50.0\n",
+                 extra="[search]\nupper_s = 10\n")  # fmt: skip
+    case = case_from_spec(Robot.load("ur5"), load_waypoints(fast))
+    ref = reference_optimum(DurationProblem(case.waypoints, case.limits, case.bounds))
+    assert rd["plan"] == "synchronized_coupled"
+    assert total == pytest.approx(1000.0 * ref.total_s, rel=1e-4)
+    # the rule: at most MAX_OUTPUT_SAMPLES samples (+ knots), step = duration / (cap - 1)
+    data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    t = data["t"]
+    step = total / (MAX_OUTPUT_SAMPLES - 1)
+    assert len(t) <= MAX_OUTPUT_SAMPLES + 3
+    assert np.diff(t).max() <= step * (1 + 1e-9) and t[-1] == pytest.approx(total)
+    qd = np.column_stack([data[f"qd{j + 1}"] for j in range(6)])
+    assert np.abs(qd).max() <= math.radians(0.05) * (1 + 1e-6)
+    assert np.abs(qd).max() >= math.radians(0.05) * (1 - 1e-3)  # the limit binds
+    note = f"The plan lasts {total:.6g} s: trajectory.csv, the figures and the animation sample"
+    assert f"planner plan: note: {note}" in res.stderr
+    assert note in (out / "report.md").read_text(encoding="utf-8")
+    assert (out / "animation.html").stat().st_size < 8e6

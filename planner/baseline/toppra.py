@@ -359,7 +359,9 @@ def _sample(
     ts = np.concatenate([[0.0], np.cumsum(dts)])
     us = 0.5 * (sd[1:] ** 2 - sd[:-1] ** 2) / ds
     duration = float(ts[-1])
-    n = max(2, int(np.ceil(duration / dt)) + 1)
+    from planner.trajectory.samples import MAX_STEP_SAMPLES
+
+    n = max(2, min(int(np.ceil(duration / dt)) + 1, MAX_STEP_SAMPLES))
     times = np.linspace(0.0, duration, n)
     idx = np.clip(np.searchsorted(ts, times, side="right") - 1, 0, len(us) - 1)
     tau = times - ts[idx]

@@ -290,7 +290,9 @@ def _motions(res: Any) -> list[tuple[str, str, Any]]:
 def _sampled(motion: Any) -> tuple[_Arr, _Arr, _Arr, _Arr]:
     if hasattr(motion, "times"):  # a TOPP-RA result: its own samples
         return motion.times, motion.q, motion.qd, motion.qdd
-    t, q, qd, qdd, _ = motion.sample(ENERGY_DT)
+    from planner.trajectory.samples import capped_step
+
+    t, q, qd, qdd, _ = motion.sample(capped_step(float(motion.duration), ENERGY_DT))
     return t, q, qd, qdd
 
 

@@ -481,6 +481,7 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
             if report is not None:
                 res.constraint_reports[h.key] = report
         _dynamics_phase(res, s.dynamics, s.closed_loop, s.closed_loop_model_error)
+        _sample_step_note(res)
         res.pending_ablation = runner
         if not s.defer_ablation:
             res.finish_ablation(progress)
@@ -618,8 +619,38 @@ def _plan_phases(
     return res
 
 
+def _sample_step_note(res: PlanResult) -> None:
+    """Add :func:`sample_step_note` to the plan's notes (when there is one)."""
+    note = sample_step_note(res)
+    if note is not None:
+        res.notes.append(note)
+
+
+def sample_step_note(res: PlanResult) -> str | None:
+    """The note saying that the plan is sampled coarser than :data:`SAMPLE_DT` (a motion over
+    ``MAX_OUTPUT_SAMPLES x SAMPLE_DT``), or ``None``."""
+    from planner.trajectory.samples import MAX_OUTPUT_SAMPLES, MAX_STEP_SAMPLES, capped_step
+
+    duration = float(res.trajectory.duration)
+    step = capped_step(duration, SAMPLE_DT, MAX_OUTPUT_SAMPLES)
+    if step <= SAMPLE_DT:
+        return None
+    return (
+        f"The plan lasts {duration:.6g} s: trajectory.csv, the figures and the animation sample "
+        f"it every {step:.4g} s instead of {SAMPLE_DT * 1e3:g} ms (at most "
+        f"{MAX_OUTPUT_SAMPLES:,} samples, step = max({SAMPLE_DT:g} s, duration / "
+        f"{MAX_OUTPUT_SAMPLES - 1:,}), knots included); energy, torques and TOPP-RA are sampled "
+        f"at most {MAX_STEP_SAMPLES:,} times per motion by the same rule. The limit checks "
+        "are exact (roots of the pieces), whatever the step."
+    )
+
+
 def _samples(case: Case, traj: Any) -> PlanSamples:
-    t, q, qd, qdd, qddd = traj.sample(SAMPLE_DT)
+    """The plan sampled every :data:`SAMPLE_DT`, or coarser for a motion over
+    ``MAX_OUTPUT_SAMPLES x SAMPLE_DT`` (:func:`planner.trajectory.samples.capped_step`)."""
+    from planner.trajectory.samples import MAX_OUTPUT_SAMPLES, capped_step
+
+    t, q, qd, qdd, qddd = traj.sample(capped_step(traj.duration, SAMPLE_DT, MAX_OUTPUT_SAMPLES))
     return PlanSamples(
         t=t,
         q=q,

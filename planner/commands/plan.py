@@ -350,6 +350,11 @@ def run(args: argparse.Namespace) -> int:
             route=args.route,
             route_settings=route_settings,
         )
+        from planner.case.plan import sample_step_note
+
+        note = sample_step_note(res)
+        if note is not None:  # what is written differs from the documented 10 ms: always said
+            print(f"planner plan: note: {note}", file=sys.stderr)
         try:
             # imported here: matplotlib and meshcat load while the ablation workers compute
             from planner.report.write import write_outputs

@@ -355,7 +355,9 @@ class TorqueLimit(Constraint):
         """
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a finite step > 0 s, got {dt!r}")
-        t, q, qd, qdd, _ = trajectory.sample(dt)
+        from planner.trajectory.samples import capped_step
+
+        t, q, qd, qdd, _ = trajectory.sample(capped_step(float(trajectory.duration), dt))
         tau = np.asarray(self.robot.inverse_dynamics(q, qd, qdd), dtype=float)
         g = np.asarray(self.robot.gravity(q), dtype=float)
         peak = np.abs(tau).max(axis=0)

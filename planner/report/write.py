@@ -21,6 +21,7 @@ from planner.case.results import PlanResult
 from planner.report import figures
 from planner.report.json import report_dict
 from planner.report.markdown import report_md
+from planner.trajectory.samples import capped_step
 
 __all__ = ["REPORT_FILES", "csv_header", "trajectory_csv", "write_outputs"]
 
@@ -123,13 +124,13 @@ def _profiles(res: PlanResult) -> tuple[dict, dict]:
     t, _, qd, qdd, _ = (
         (res.samples.t, None, res.samples.qd, res.samples.qdd, None)
         if res.trajectory is poly
-        else poly.sample(0.01)
+        else poly.sample(capped_step(poly.duration, 0.01))
     )
     vel[f"{label} ({poly.duration:.2f} s)"] = (t, qd)
     acc[f"{label} ({poly.duration:.2f} s)"] = (t, qdd)
     if res.jerk_limited is not None:
         jt = res.jerk_limited.trajectory
-        t, _, qd, qdd, _ = jt.sample(0.01)
+        t, _, qd, qdd, _ = jt.sample(capped_step(jt.duration, 0.01))
         vel[f"jerk-limited plan ({jt.duration:.2f} s)"] = (t, qd)
         acc[f"jerk-limited plan ({jt.duration:.2f} s)"] = (t, qdd)
     if res.toppra is not None:

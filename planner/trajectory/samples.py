@@ -13,10 +13,33 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.errors import InputError
 
-__all__ = ["Samples", "PieceSamples", "MAX_SAMPLES", "sample_times"]
+__all__ = [
+    "MAX_OUTPUT_SAMPLES",
+    "MAX_SAMPLES",
+    "MAX_STEP_SAMPLES",
+    "PieceSamples",
+    "Samples",
+    "capped_step",
+    "sample_times",
+]
 
 #: Largest time grid :func:`sample_times` builds (points).
 MAX_SAMPLES = 10_000_000
+#: Most samples of the fixed-step samplings a plan makes for its checks and figures (energy
+#: and torques every 1 ms, TOPP-RA's samples every 2 ms, the figures' every 10 ms): a longer
+#: motion is sampled at ``duration / (MAX_STEP_SAMPLES - 1)`` instead (:func:`capped_step`).
+MAX_STEP_SAMPLES = 200_000
+#: Most rows of a plan's trajectory.csv (and so its figures and animation): 500 s at 10 ms.
+MAX_OUTPUT_SAMPLES = 50_000
+
+
+def capped_step(duration: float, dt: float, max_samples: int = MAX_STEP_SAMPLES) -> float:
+    """The step (s) that samples a ``duration`` (s) motion at ``dt`` (s) with at most
+    ``max_samples`` points: ``max(dt, duration / (max_samples - 1))`` (the knots that
+    :func:`sample_times` adds come on top). The one rule every capped sampling follows."""
+    if not (math.isfinite(duration) and duration > 0):
+        return dt
+    return max(dt, duration / (max_samples - 1))
 
 
 def sample_times(knots: ArrayLike, dt: float) -> NDArray[np.float64]:
