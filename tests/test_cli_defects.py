@@ -60,6 +60,42 @@ def _one_line_error(res: subprocess.CompletedProcess, command: str) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# 1. task velocity limits above the robot's own: clipped to the robot's, said on stderr
+# --------------------------------------------------------------------------------------------
+def test_velocity_limits_above_the_robots_are_clipped_and_said(tmp_path):
+    import json
+
+    import numpy as np
+
+    from planner import Robot
+
+    urdf_v = Robot.load("ur5").velocity_limits  # 3.15, 3.15, 3.15, 3.2, 3.2, 3.2 rad/s
+    limits = (
+        "velocity_rad_s = [10, 2, 10, 10, 10, 10]\nacceleration_rad_s2 = 8.0\njerk_rad_s3 = 80.0\n"
+    )
+    task = _task(tmp_path / "fast.toml", limits=limits)
+    res = _run("plan", "--waypoints", str(task), "--out", "out", *QUICK, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "Traceback" not in res.stderr and "ruckig" not in res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("planner plan: note: The task's velocity "
+                                                   "limit is above the robot's own")  # fmt: skip
+    assert "1 shoulder_pan_joint (10 rad/s in " in lines[0] and "> 3.15 rad/s of ur5" in lines[0]
+    assert "6 wrist_3_joint (10 rad/s in " in lines[0] and "> 3.2 rad/s of ur5" in lines[0]
+    assert "2 shoulder_lift_joint" not in lines[0]  # 2 rad/s is below the robot's 3.15
+    out = tmp_path / "out"
+    assert "The task's velocity limit is above the robot's own" in (out / "report.md").read_text(
+        encoding="utf-8")  # fmt: skip
+    # the motion keeps both limits: the robot's, and the task's 2 rad/s on joint 2
+    data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    qd = np.abs(np.column_stack([data[f"qd{j + 1}"] for j in range(6)])).max(axis=0)
+    both = np.minimum(urdf_v, [10, 2, 10, 10, 10, 10])
+    assert np.all(qd <= both * (1 + 1e-6)), (qd, both)
+    rd = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert rd["plan"] == "jerk_limited" and rd["plan_total_s"] > 0
+
+
+# --------------------------------------------------------------------------------------------
 # 3. a duration box far beyond any motion is refused when the file is read
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize(

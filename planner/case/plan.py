@@ -159,25 +159,17 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         )
         targets = np.asarray(spec.positions, dtype=float)
     lim_arr = spec.limit_arrays(nq)
+    velocity, clip_note = clip_to_robot_velocity(robot, lim_arr["velocity"], spec.source)
+    if clip_note is not None:
+        notes.append(clip_note)
     limits = JointLimits(
         lower=lo,
         upper=up,
-        velocity=lim_arr["velocity"],
+        velocity=velocity,
         acceleration=lim_arr["acceleration"],
         jerk=lim_arr["jerk"],
         n=nq,
     )
-    urdf_v = np.asarray(getattr(robot, "velocity_limits", np.full(nq, np.inf)), dtype=float)
-    over = np.nonzero((urdf_v > 0) & (limits.velocity > urdf_v * (1 + 1e-9)))[0]
-    if over.size:
-        notes.append(
-            "The velocity limit of joint(s) "
-            + ", ".join(
-                f"{j + 1} ({limits.velocity[j]:.4g} rad/s > the robot's {urdf_v[j]:.4g})"
-                for j in over
-            )
-            + " exceeds the robot's own limit from its model; the file's value is used."
-        )
     checker = _waypoint_checker(robot, spec, W)
     n_seg = W.shape[0] - 1
     if spec.upper is None:
@@ -218,6 +210,38 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         check_torque_waypoints(case)
     case.timings["ik"] = time.perf_counter() - t0
     return case
+
+
+#: The start of the note :func:`clip_to_robot_velocity` writes (the CLI also prints it).
+VELOCITY_CLIP_NOTE = "The task's velocity limit is above the robot's own"
+
+
+def clip_to_robot_velocity(
+    robot: Any, velocity: np.ndarray, source: str = "the task"
+) -> tuple[np.ndarray, str | None]:
+    """The task's velocity limits ``(nq,)`` rad/s, clipped to the robot's own (its URDF / DH
+    ``velocity``; a joint without one, 0 or not finite, keeps the task's value), and the note
+    naming every clipped joint with both values (``None`` when nothing is clipped). A plan then
+    keeps both limits: the task's where it is lower, the robot's where it is."""
+    v = np.asarray(velocity, dtype=float)
+    urdf_v = np.asarray(getattr(robot, "velocity_limits", np.full(v.shape, np.inf)), dtype=float)
+    known = np.isfinite(urdf_v) & (urdf_v > 0)
+    over = np.flatnonzero(known & (v > urdf_v * (1 + 1e-9)))
+    if not over.size:
+        return v, None
+    names = list(getattr(robot, "joint_names", [])) or [f"q{j + 1}" for j in range(v.size)]
+    out = v.copy()
+    out[over] = urdf_v[over]
+    note = (
+        f"{VELOCITY_CLIP_NOTE} for joint(s) "
+        + ", ".join(
+            f"{j + 1} {names[j]} ({v[j]:.6g} rad/s in {source} > {urdf_v[j]:.6g} rad/s of "
+            f"{getattr(robot, 'name', 'the robot')})"
+            for j in over
+        )
+        + ": the plan uses the robot's limit there (a motion within both)."
+    )
+    return out, note
 
 
 def _spec_torque(robot: Any, spec: WaypointSpec) -> tuple[np.ndarray | None, str]:

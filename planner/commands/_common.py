@@ -34,13 +34,16 @@ def load_robot(spec: str, tool_frame: str = "tool0", relative_to: Path | None = 
     return Robot.load(spec)
 
 
-def case_from_args(robot: str | None, waypoints: Path | None, limits: str | None) -> Any:
+def case_from_args(
+    robot: str | None, waypoints: Path | None, limits: str | None, prog: str = "planner"
+) -> Any:
     """The :class:`planner.case.Case` of ``--robot``, ``--waypoints`` and ``--limits``.
 
     Without a task file: the paper's IRB 2600 case with the ``paper`` or ``datasheet`` limits
     (the robot, if given, must be that preset's model). With one: its waypoints and limits for
     ``--robot`` or, without it, the file's own ``robot = ...`` (a URDF path is looked up beside
-    the file). Bad combinations raise :class:`planner.errors.InputError` naming them.
+    the file). Bad combinations raise :class:`planner.errors.InputError` naming them. A task
+    velocity limit above the robot's own is clipped to it, which ``prog`` says on stderr.
     """
     from planner.case import case_from_spec, load_paper_case
     from planner.case.paper import PAPER_ROBOTS
@@ -86,7 +89,13 @@ def case_from_args(robot: str | None, waypoints: Path | None, limits: str | None
                 f"no robot: give --robot NAME|FILE.urdf or robot = \"...\" in {waypoints}"
             )
         rob = load_robot(spec.robot, relative_to=Path(waypoints))
-    return case_from_spec(rob, spec, robot_name=rob.name)
+    case = case_from_spec(rob, spec, robot_name=rob.name)
+    from planner.case.plan import VELOCITY_CLIP_NOTE
+
+    for note in case.notes:  # a limit the plan does not take as given: always said
+        if note.startswith(VELOCITY_CLIP_NOTE):
+            print(f"{prog}: note: {note}", file=sys.stderr)
+    return case
 
 
 def check_same_robot(arg: str, rob: Any, named: str, task: Path) -> None:

@@ -92,7 +92,7 @@ def _case(args: argparse.Namespace):
     """The planning case of the arguments (the paper's, or a task file's)."""
     from planner.commands._common import case_from_args
 
-    return case_from_args(args.robot, args.waypoints, args.limits)
+    return case_from_args(args.robot, args.waypoints, args.limits, prog="planner pareto")
 
 
 def resolve_pareto_family(method: str | None, case, objectives) -> tuple[str, str]:

@@ -311,7 +311,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from planner.commands._common import case_from_args
 
-    case = case_from_args(args.robot, args.waypoints, args.limits)
+    case = case_from_args(args.robot, args.waypoints, args.limits, prog="planner plan")
     if args.waypoints is None:
         out = args.out or Path("out") / "irb2600"
     else:

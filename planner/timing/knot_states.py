@@ -463,7 +463,14 @@ class JerkLimitedPlan:
 def _stop_durations(problem: KnotStateProblem) -> _Arr:
     k = problem.n_waypoints - 2
     z = np.zeros((k, problem.n_joints))
-    return np.asarray(problem.chain.durations(z, z), dtype=float)
+    try:
+        return np.asarray(problem.chain.durations(z, z), dtype=float)
+    except SegmentRefused as exc:  # rest to rest: only absurd limits or waypoints get here
+        raise InputError(
+            f"ruckig refused to move from waypoint {exc.segment + 1} to {exc.segment + 2} at "
+            f"rest under the limits (velocity {problem.vmax.tolist()}, acceleration "
+            f"{problem.amax.tolist()}, jerk {problem.jmax.tolist()}): {exc.reason}"
+        ) from None
 
 
 def _dwell_mask(w: _Arr) -> NDArray[np.bool_]:
