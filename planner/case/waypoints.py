@@ -49,7 +49,10 @@ both ends. Format (every key is checked; an unknown key or a bad value raises
 (the obstacle and clearance keys: :mod:`planner.case.obstacles`; with either table the plan
 keeps the clearance, see docs/collisions.md).
 
-Units are converted to SI (rad, m, s) when the file is read.
+Units are converted to SI (rad, m, s) when the file is read. Waypoints that are all the same
+point are refused (nothing moves); equal consecutive waypoints among different ones are a
+dwell and plan. ``[search]`` durations must lie in [:data:`MIN_SEGMENT_S`,
+:data:`MAX_SEGMENT_S`] s.
 """
 
 from __future__ import annotations
