@@ -37,7 +37,11 @@ class InfeasibleError(PlannerError):
 
     Attributes (``None`` / empty when not known): ``min_violation`` the smallest summed relative
     violation found, ``least_violating`` the candidate that had it (a diagnostic, not a plan),
-    ``binding`` the joint limits it violates most, e.g. ``["joint 3 velocity (1.21 x limit)"]``.
+    ``binding`` the joint limits it violates most, e.g. ``["joint 3 velocity (1.21 x limit)"]``;
+    ``segment`` the 0-based segment (between waypoints ``segment`` and ``segment + 1``) of the
+    least violating candidate's closest approach when the clearance is what cannot be kept, and
+    ``time_s`` its instant (s) -- structured data for callers (routing), never parsed from the
+    message.
     """
 
     def __init__(
@@ -46,11 +50,15 @@ class InfeasibleError(PlannerError):
         min_violation: float | None = None,
         least_violating: object = None,
         binding: list[str] | None = None,
+        segment: int | None = None,
+        time_s: float | None = None,
     ) -> None:
         super().__init__(message)
         self.min_violation = min_violation
         self.least_violating = least_violating
         self.binding = list(binding or [])
+        self.segment = segment
+        self.time_s = time_s
 
     @classmethod
     def from_search(
@@ -59,6 +67,8 @@ class InfeasibleError(PlannerError):
         min_violation: float,
         least_violating: object,
         binding: list[str],
+        segment: int | None = None,
+        time_s: float | None = None,
     ) -> InfeasibleError:
         """``"<what>; binding: ...; smallest relative violation ... at ..."``, one line."""
         import numpy as np
@@ -70,6 +80,8 @@ class InfeasibleError(PlannerError):
             min_violation,
             least_violating,
             binding,
+            segment,
+            time_s,
         )
 
 

@@ -255,8 +255,8 @@ def test_blocked_task_is_infeasible_and_names_the_closest_approach(irb, tmp_path
     closest = float(oracle.distances(line).min())
     assert 0.0 < closest < oracle.margin
     out = tmp_path / "out"
-    res = _plan_cli("--waypoints", str(BLOCKED), "--fes", "60", "--no-animation", "--out",
-                    str(out), cwd=tmp_path)  # fmt: skip
+    res = _plan_cli("--waypoints", str(BLOCKED), "--fes", "60", "--no-animation", "--route",
+                    "off", "--out", str(out), cwd=tmp_path)  # fmt: skip
     assert res.returncode == 2, res.stderr
     err = res.stderr.strip()
     assert len(err.splitlines()) == 1, err
@@ -268,8 +268,19 @@ def test_blocked_task_is_infeasible_and_names_the_closest_approach(irb, tmp_path
     # through the API: the error carries what it names
     with pytest.raises(InfeasibleError) as info:
         plan_case(case_from_spec(irb, spec), max_fes=60, runs=0, n_jobs=1, toppra=False,
-                  jerk_limited=False)  # fmt: skip
-    assert info.value.min_violation > 0 and "ball" in info.value.binding[0]
+                  jerk_limited=False, route="off")  # fmt: skip
+    err = info.value
+    assert err.min_violation > 0 and "ball" in err.binding[0]
+    # ... and where, as numbers (routing reads these, never the message): the dense oracle's
+    # closest instant of the least violating timing lies in the segment and near the time
+    case = case_from_spec(irb, spec)
+    traj = poly_trajectory(case.waypoints, err.least_violating)
+    t = np.linspace(0.0, traj.duration, int(math.ceil(traj.duration / 5e-4)) + 1)
+    d = oracle.distances(traj.evaluate(t, 0))
+    knots = np.concatenate([[0.0], np.cumsum(err.least_violating)])
+    t_min = float(t[np.argmin(d)])
+    assert err.segment == int(np.searchsorted(knots, t_min, side="right") - 1) == 0
+    assert err.time_s == pytest.approx(t_min, abs=0.02)
 
 
 # ------------------------------------------------------------------ bad input

@@ -62,6 +62,7 @@ __all__ = [
     "CLEARANCE_OPTIMIZER_FES",
     "CLEARANCE_REFERENCE",
     "closest_approach",
+    "closest_approach_at",
     "METHODS",
     "OBJECTIVES",
     "SAMPLE_DT",
@@ -833,7 +834,7 @@ def _with_closest(exc: InfeasibleError, case: Case, limits: JointLimits) -> Infe
 
     try:
         traj = KnotStateProblem(case.waypoints, limits).trajectory(exc.least_violating)
-        text = closest_approach(case.checker, traj)
+        text, seg, t_c = closest_approach_at(case.checker, traj)
     except PlannerError:  # pragma: no cover - the candidate cannot be rebuilt
         return exc
     out = InfeasibleError(
@@ -842,6 +843,8 @@ def _with_closest(exc: InfeasibleError, case: Case, limits: JointLimits) -> Infe
         exc.min_violation,
         exc.least_violating,
         [text],
+        segment=seg,
+        time_s=t_c,
     )
     return out
 
@@ -1042,7 +1045,9 @@ def _constrained_reference(
     if not feasible:
         margin = float(case.checker.margin)
         least = ref.least_violating if lazy.fixed_piece is None else unconstrained.durations
-        closest = closest_approach(case.checker, poly_trajectory(case.waypoints, least))
+        closest, seg, t_c = closest_approach_at(
+            case.checker, poly_trajectory(case.waypoints, least)
+        )
         binding = [closest] + [b for b in ref.binding if not b.startswith("clearance")]
         why = (
             f"; piece {lazy.fixed_piece + 1} is a straight line in joint space for every "
@@ -1067,6 +1072,8 @@ def _constrained_reference(
             min_v,
             least,
             binding,
+            segment=seg,
+            time_s=t_c,
         )
     notes.append(
         f"The kinematically fastest timing ({unconstrained.total_s:.4f} s) breaks the clearance "
@@ -1139,12 +1146,28 @@ def closest_approach(checker: Any, trajectory: Any, tol: float = PLAN_CLEARANCE_
     """One line naming the closest approach of ``trajectory`` (the checker's certified
     ``clearance_of``): ``"closest approach: link_6 - ball at 15.0 mm (t = 0.550 s), margin
     30 mm, certified >= 14.1 mm"``."""
+    return closest_approach_at(checker, trajectory, tol)[0]
+
+
+def closest_approach_at(
+    checker: Any, trajectory: Any, tol: float = PLAN_CLEARANCE_TOL
+) -> tuple[str, int | None, float]:
+    """:func:`closest_approach` with where it is: ``(line, segment, time_s)``, ``segment`` the
+    0-based segment of ``trajectory`` (its ``segment_durations``) holding the closest approach
+    at ``time_s`` (s), or ``None`` when the motion is certified clear (the clearance is not what
+    breaks). Callers use these numbers (:class:`InfeasibleError` ``segment`` / ``time_s``),
+    never the line."""
     r = checker.clearance_of(trajectory, tol=tol)
     a, b = r.pair
-    return (
+    text = (
         f"closest approach: {a} - {b} at {r.min_distance * 1e3:.1f} mm (t = {r.time:.3f} s), "
         f"margin {r.margin * 1e3:.4g} mm, certified >= {r.lower_bound * 1e3:.1f} mm"
     )
+    d = np.asarray(trajectory.segment_durations, dtype=float)
+    d = d.reshape(-1, d.shape[-1])[0]  # per-joint durations: the first joint's segments
+    knots = np.concatenate([[0.0], np.cumsum(d)])
+    seg = int(np.clip(np.searchsorted(knots, float(r.time), side="right") - 1, 0, d.size - 1))
+    return text, (None if r.clear else seg), float(r.time)
 
 
 def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> ClearanceReport:

@@ -9,7 +9,9 @@ When is a segment blocked?
 * **Proven by the plan**: the plan raises :class:`planner.errors.InfeasibleError` on the
   clearance (no timing keeps the margin, or no jerk-limited plan does). Then every segment
   whose straight line breaks the margin is routed, or, when none does, the segment of the
-  closest approach the error names; the routed case is planned once more.
+  closest approach the error carries (``InfeasibleError.segment``, set where the clearance
+  infeasibility is raised; never parsed from the message); the routed case is planned once
+  more.
 
 The routed case (:func:`routed_case`) has the new waypoints (an added via point is a knot
 like the others: both families pass it with a free velocity, never stopping), a duration box
@@ -21,7 +23,6 @@ the report. OMPL finding nothing in a segment raises :class:`planner.route.Route
 from __future__ import annotations
 
 import dataclasses
-import re
 import time
 from collections.abc import Callable
 from typing import Any
@@ -115,21 +116,6 @@ def _unrouted(case: Any) -> Any:
     )
 
 
-def _segment_of_time(case: Any, exc: InfeasibleError) -> int | None:
-    """The user segment of the closest approach an infeasibility names (``t = ... s`` of the
-    least violating polynomial timing), or None."""
-    if exc.least_violating is None:
-        return None
-    text = " ".join(exc.binding or ()) + " " + str(exc)
-    m = re.search(r"closest approach: .*?\(t = ([0-9.]+) s\)", text)
-    d = np.asarray(exc.least_violating, dtype=float).ravel()
-    if m is None or d.shape != (case.n_points - 1,):
-        return None
-    knots = np.concatenate([[0.0], np.cumsum(d)])
-    return int(np.clip(np.searchsorted(knots, float(m.group(1)), side="right") - 1, 0,
-                       d.size - 1))  # fmt: skip
-
-
 def plan_routed(
     plan: Callable[[Any], Any],
     case: Any,
@@ -155,14 +141,16 @@ def plan_routed(
     try:
         return plan(case)
     except InfeasibleError as exc:
-        if "clearance" not in str(exc) and not any("clearance" in b for b in exc.binding or ()):
+        if exc.segment is None:  # not the clearance (or not a witnessed closest approach)
             raise
         user = case if case.route is None else _unrouted(case)
         done = set() if case.route is None else {s.segment for s in case.route.segments}
         todo = set(blocked_segments(user.checker, user.waypoints))
-        if not todo and case.route is None:
-            k = _segment_of_time(case, exc)
-            if k is not None:
+        if not todo:  # the closest approach's segment (structured, see InfeasibleError)
+            k = int(exc.segment)
+            if case.route is not None:  # a segment of the routed waypoints: the user's one
+                k = int(np.searchsorted(case.route.user_index, k, side="right") - 1)
+            if 0 <= k < user.n_points - 1:
                 todo = {k}
         if not todo or todo <= done:
             raise
