@@ -296,3 +296,38 @@ def test_animation_draws_via_points_distinct(irb, routed) -> None:
     assert info.waypoint_positions.shape == (4, 3)
     assert info.via_positions.shape == (routed.n_added, 3)
     np.testing.assert_allclose(info.via_positions, irb.fk_batch(q[routed.is_via])[:, :3, 3])
+
+
+def test_ruckig_stop_baseline_rests_at_user_waypoints_only(blocked_case, routed) -> None:
+    """The stop-at-every-waypoint baseline of a routed plan stops at the user's waypoints and
+    passes the via points: velocity and acceleration zero at the user's knots (evaluated), not
+    at the via points; every waypoint is passed; shorter than stopping at every knot."""
+    import ruckig
+
+    from planner.baseline.ruckig_stop import ruckig_stop
+
+    lim = blocked_case.limits
+    W = routed.waypoints
+    res = ruckig_stop(W, lim, ~routed.is_via)
+    every = ruckig_stop(W, lim)
+    traj = res.trajectory
+    knots = np.concatenate([[0.0], np.cumsum(res.segment_durations)])
+    q, qd, qdd = (traj.evaluate(knots, k) for k in (0, 1, 2))
+    np.testing.assert_allclose(q, W, atol=1e-9)
+    user = ~routed.is_via
+    assert np.abs(qd[user]).max() < 1e-9 and np.abs(qdd[user]).max() < 1e-9
+    assert np.linalg.norm(qd[routed.is_via], axis=1).min() > 0.1  # rad/s: passed, not a stop
+    assert res.total_s < every.total_s
+    # a user segment without via points is ruckig's own rest-to-rest motion (ruckig directly)
+    k = int(np.flatnonzero(user)[-2])  # the last user segment (not routed)
+    assert not routed.is_via[k + 1]
+    inp = ruckig.InputParameter(W.shape[1])
+    inp.current_position, inp.target_position = W[k].tolist(), W[k + 1].tolist()
+    inp.current_velocity = inp.current_acceleration = [0.0] * W.shape[1]
+    inp.target_velocity = inp.target_acceleration = [0.0] * W.shape[1]
+    inp.max_velocity = np.asarray(lim.velocity).tolist()
+    inp.max_acceleration = np.asarray(lim.acceleration).tolist()
+    inp.max_jerk = np.asarray(lim.jerk).tolist()
+    out = ruckig.Trajectory(W.shape[1])
+    ruckig.Ruckig(W.shape[1]).calculate(inp, out)
+    assert res.segment_durations[k] == pytest.approx(out.duration, rel=1e-9)

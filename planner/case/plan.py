@@ -782,7 +782,15 @@ def _jerk_limited_phase(
         res.timings["jerk_limited"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         try:
-            res.ruckig_stop = ruckig_stop(case.waypoints, jl_lim)
+            route = getattr(case, "route", None)  # stop at the user's waypoints only
+            stops = None if route is None else ~route.is_via
+            res.ruckig_stop = ruckig_stop(case.waypoints, jl_lim, stops, _child_seed(seed, 3))
+            if stops is not None:
+                res.notes.append(
+                    "ruckig stopping at every waypoint rests at the user's waypoints only: it "
+                    "passes OMPL's via points with the jerk-limited planner's knot states of "
+                    "each stretch between two user waypoints (rest to rest)."
+                )
         except PlannerError as exc:
             res.notes.append(f"ruckig stopping at every waypoint was skipped: {exc}")
         res.timings["ruckig_stop"] = time.perf_counter() - t0
