@@ -194,14 +194,33 @@ TWO = TASKS / "irb2600_two_obstacles_blocked.toml"
 ENCLOSED = TASKS / "irb2600_enclosed.toml"
 
 
-def _cli(*args: str):
+def _cli(*args: str, command: str = "plan"):
     import subprocess
     import sys
 
     return subprocess.run(
-        [sys.executable, "-m", "planner", "plan", *args], capture_output=True, text=True,
+        [sys.executable, "-m", "planner", command, *args], capture_output=True, text=True,
         timeout=900,
     )  # fmt: skip
+
+
+def _csv_clear_and_ordered(irb, task: Path, csv: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The CSV keeps the margin under the dense oracle and reaches every user waypoint in
+    order; returns its ``t`` and ``q``."""
+    data = np.genfromtxt(csv, delimiter=",", names=True)
+    names = data.dtype.names
+    t = np.asarray(data[names[0]], dtype=float)
+    q = np.column_stack([data[c] for c in names[1:7]])
+    qd = np.column_stack([data[c] for c in names[7:13]])
+    oracle = SphereOracle(irb, task)
+    assert oracle.distances(_hermite_dense(t, q, qd)).min() >= oracle.margin
+    hits = []
+    for w in case_from_spec(irb, load_waypoints(task)).waypoints:
+        k = int(np.argmin(np.abs(q - w).max(axis=1)))
+        assert np.abs(q[k] - w).max() < 1e-6
+        hits.append(t[k])
+    assert np.all(np.diff(hits) > 0)
+    return t, q
 
 
 def _hermite_dense(t, q, qd, k: int = 8) -> np.ndarray:
@@ -251,6 +270,20 @@ def test_planner_plan_routes_the_blocked_task(irb, task, tmp_path) -> None:
         assert np.abs(q[k] - w).max() < 1e-6
         hits.append(t[k])
     assert np.all(np.diff(hits) > 0)
+    # the export path takes the routed CSV: the ROS 2 message holds its samples
+    import yaml
+
+    p = _cli("--trajectory", str(out / "trajectory.csv"), "--robot", "irb2600", "-o",
+             str(out / "traj.yaml"), command="export")  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    msg = yaml.safe_load((out / "traj.yaml").read_text())
+    pts = msg["points"]
+    assert len(pts) == len(t)
+    np.testing.assert_allclose([pt["positions"] for pt in pts], q, atol=1e-9)
+    ts = [pt["time_from_start"]["sec"] + 1e-9 * pt["time_from_start"]["nanosec"] for pt in pts]
+    np.testing.assert_allclose(ts, t, atol=1e-8)
+    for v in np.array(seg["via_points_rad"]):  # the via points are in the exported motion
+        assert np.abs(np.array([pt["positions"] for pt in pts]) - v).max(axis=1).min() < 1e-6
     if task == TWO:
         assert route["n_added"] >= 2
         # one via point does not suffice: through the waypoints plus any single one of them,
@@ -331,3 +364,37 @@ def test_ruckig_stop_baseline_rests_at_user_waypoints_only(blocked_case, routed)
     out = ruckig.Trajectory(W.shape[1])
     ruckig.Ruckig(W.shape[1]).calculate(inp, out)
     assert res.segment_durations[k] == pytest.approx(out.duration, rel=1e-9)
+
+
+def test_pareto_routes_the_blocked_task(irb, tmp_path) -> None:
+    """planner pareto on the blocked task routes first: report.json's route, the knee point's
+    CSV keeps the margin under the dense oracle and reaches the user's waypoints in order."""
+    import json
+
+    out = tmp_path / "p"
+    p = _cli("--waypoints", str(BLOCKED), "--fes", "200", "--pop", "10", "--weighted-sum",
+             "none", "--out", str(out), "--quiet", command="pareto")  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    rd = json.loads((out / "report.json").read_text())
+    assert rd["route"]["found_by"] == "OMPL" and rd["route"]["n_added"] >= 1
+    assert rd["route"]["segments"][0]["clearance_before_m"] < 0
+    assert "## Route around the obstacles (OMPL)" in (out / "report.md").read_text()
+    _csv_clear_and_ordered(irb, BLOCKED, out / "trajectory.csv")
+    p = _cli("--waypoints", str(BLOCKED), "--fes", "200", "--pop", "10", "--weighted-sum",
+             "none", "--route", "off", "--out", str(tmp_path / "off"), "--quiet",
+             command="pareto")  # fmt: skip
+    # without routing no front point keeps the margin (the first piece is straight)
+    assert p.returncode == 2 and "clearance margin" in p.stderr, p.stderr
+
+
+def test_batch_routes_the_blocked_task(irb, tmp_path) -> None:
+    import json
+
+    out = tmp_path / "b"
+    p = _cli(str(BLOCKED), "--out", str(out), "--fes", "200", "--no-toppra", "--no-animation",
+             "--quiet", command="batch")  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    task = out / BLOCKED.stem
+    rd = json.loads((task / "report.json").read_text())
+    assert rd["route"]["found_by"] == "OMPL" and rd["route"]["n_added"] >= 1
+    _csv_clear_and_ordered(irb, BLOCKED, task / "trajectory.csv")

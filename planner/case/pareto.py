@@ -674,6 +674,56 @@ def _verify(pp: PlanningProblem, result: Any) -> tuple[Any, _Arr | None, int, fl
     return out, R[keep], removed, worst
 
 
+#: Tolerance (m) of the certified clearance check of every front point.
+FRONT_CLEARANCE_TOL = 0.005
+
+
+def _route_for_front(
+    case: Case, route: str, settings: Any, progress: Progress | None,
+    timings: dict[str, float],
+) -> Case:  # fmt: skip
+    """``case`` with OMPL's via points in every segment whose straight joint line breaks the
+    margin (``route="auto"``), else ``case``."""
+    from planner.case.routing import ROUTE_MODES, route_case
+    from planner.route import blocked_segments
+
+    if route not in ROUTE_MODES:
+        raise InputError(f"route must be one of {', '.join(ROUTE_MODES)}, got {route!r}")
+    if route == "off" or getattr(case, "route", None) is not None:
+        return case
+    blocked = blocked_segments(case.checker, case.waypoints)
+    if not blocked:
+        return case
+    if progress:
+        progress(f"routing {len(blocked)} blocked segment(s) with OMPL")
+    out = route_case(case, blocked, settings)  # its note names the routed segments
+    timings["route"] = out.timings.get("route", 0.0)
+    return out
+
+
+def _verify_clearance(
+    pp: PlanningProblem, result: Any, tratio: _Arr | None = None
+) -> tuple[Any, _Arr | None, int]:
+    """Certified clearance check of every front point (``clearance_of``): ``(result without
+    the points that break the margin, ``tratio`` rows of the kept ones, removed count)``."""
+    if result.n_points == 0:
+        return result, tratio, 0
+    checker = pp.case.checker
+    keep = np.array([checker.clearance_of(pp.trajectory(x), tol=FRONT_CLEARANCE_TOL).clear
+                     for x in result.X], dtype=bool)  # fmt: skip
+    removed = int((~keep).sum())
+    if removed == 0:
+        return result, tratio, 0
+    X, F = result.X[keep], result.F[keep]
+    for a in (X, F):
+        a.setflags(write=False)
+    from planner.optimize import hypervolume
+
+    hv = hypervolume(F, result.ref_point, strict=False) if F.shape[0] else 0.0
+    out = replace(result, X=X, F=F, hypervolume=float(hv), success=bool(F.shape[0]))
+    return out, (None if tratio is None else tratio[keep]), removed
+
+
 def _knee_plan(pp: PlanningProblem, result: Any) -> KneePlan:
     from planner.case.results import PlanSamples
 
@@ -726,8 +776,17 @@ def plan_pareto(
     samples_per_piece: int = DEFAULT_SAMPLES,
     reference: bool = True,
     progress: Progress | None = None,
+    route: str = "auto",
+    route_settings: Any = None,
 ) -> ParetoPlan:
     """Plan the Pareto front of ``objectives`` for one family of ``case`` (module docstring).
+
+    A case with obstacles (``case.checker``): with ``route="auto"`` every segment whose straight
+    joint line breaks the clearance margin (certified) is routed first (OMPL via points,
+    :func:`planner.case.routing.route_case` with ``route_settings``; the front has no single
+    plan that could fail, so the straight line decides), the front is searched through the
+    user's waypoints plus the via points, and every front point is then certified against the
+    margin (``clearance_of``): the points that break it are removed (a note says how many).
 
     Parameters
     ----------
@@ -762,6 +821,8 @@ def plan_pareto(
     from planner.optimize.pareto import default_ref_point
 
     timings: dict[str, float] = {}
+    if getattr(case, "checker", None) is not None:
+        case = _route_for_front(case, route, route_settings, progress, timings)
     t0 = time.perf_counter()
     pp = PlanningProblem(case, objectives, family, torque_limits, samples_per_piece)
     k = pp.k
@@ -857,6 +918,27 @@ def plan_pareto(
     for label, res, wall in others:
         r2, _, rem, _ = _verify(pp, res)
         checked.append((label, r2, wall, rem))
+    if getattr(case, "checker", None) is not None:
+        if progress:
+            progress("certified clearance of the front points")
+        front, tratio, c_removed = _verify_clearance(pp, front, tratio)
+        removed += c_removed
+        notes.append(
+            f"Every front point was certified against the clearance margin "
+            f"{case.checker.margin * 1e3:.4g} mm (clearance_of, {FRONT_CLEARANCE_TOL * 1e3:g} mm "
+            f"tolerance): {c_removed} point(s) of the {front.algorithm} front broke it and were "
+            "removed (the front's search does not see the obstacles)."
+        )
+        if front.n_points == 0:
+            raise InfeasibleError(
+                "every front point breaks the clearance margin; route the blocked segments "
+                "(--route auto) or plan one motion with `planner plan`, whose search keeps it"
+            )
+        checked2 = []
+        for lb, r2, wall, rem in checked:
+            r3, _, rc = _verify_clearance(pp, r2)
+            checked2.append((lb, r3, wall, rem + rc))
+        checked = checked2
     timings["verify"] = time.perf_counter() - t0
 
     allF = np.vstack([front.F] + [c[1].F for c in checked if c[1].n_points])

@@ -7,7 +7,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["case_from_args", "check_same_robot", "command_line", "load_robot"]
+__all__ = [
+    "add_route_arguments",
+    "case_from_args",
+    "check_same_robot",
+    "command_line",
+    "load_robot",
+    "route_settings",
+]
 
 
 def load_robot(spec: str, tool_frame: str = "tool0", relative_to: Path | None = None) -> Any:
@@ -129,4 +136,39 @@ def command_line() -> str:
         return shlex.join(["planner", *sys.argv[1:]])
     return shlex.join(
         ["python", f"scripts/{argv0}" if argv0.endswith(".py") else argv0, *sys.argv[1:]]
+    )
+
+
+def add_route_arguments(parser: Any, what: str = "the plan passes through them") -> None:
+    """``--route``, ``--route-planner``, ``--route-budget``, ``--route-seed`` (OMPL routing of
+    blocked segments, :mod:`planner.route`)."""
+    parser.add_argument(
+        "--route",
+        choices=("auto", "off"),
+        default="auto",
+        help="auto (default): when the clearance proves a segment blocked, OMPL adds via points "
+        f"around the obstacles and {what}; off: report it infeasible",
+    )
+    parser.add_argument(
+        "--route-planner",
+        choices=("rrtconnect", "bitstar", "rrtstar"),
+        default="rrtconnect",
+        help="OMPL planner of the route: rrtconnect (default), bitstar or rrtstar "
+        "(asymptotically optimal)",
+    )
+    parser.add_argument(
+        "--route-budget",
+        type=float,
+        default=10.0,
+        help="OMPL's time budget per blocked segment in s (default 10)",
+    )
+    parser.add_argument("--route-seed", type=int, default=1, help="OMPL's seed (default 1)")
+
+
+def route_settings(args: Any) -> Any:
+    """The :class:`planner.route.RouteSettings` of :func:`add_route_arguments`' options."""
+    from planner.route import RouteSettings
+
+    return RouteSettings(
+        planner=args.route_planner, time_budget_s=args.route_budget, seed=args.route_seed
     )

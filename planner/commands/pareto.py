@@ -84,6 +84,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", type=Path, default=None,
         help="output folder (default out/pareto-<case>); replaced whole",
     )  # fmt: skip
+    from planner.commands._common import add_route_arguments
+
+    add_route_arguments(parser, "the front passes through them (every front point is then "
+                        "certified against the margin)")
     parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
     parser.add_argument("--quiet", action="store_true", help="no progress lines, no summary")
 
@@ -148,6 +152,7 @@ def run(args: argparse.Namespace) -> int:
     """Plan the front and write the folder; bad input raises (one line, exit 2, by the CLI)."""
     t_start = time.perf_counter()
     from planner.case.pareto import parse_objectives, parse_ref_point, plan_pareto
+    from planner.commands._common import route_settings
     from planner.commands.plan import _command_line
 
     names = parse_objectives(args.objectives)  # bad names fail before any loading
@@ -169,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
         pop_size=args.pop, seed=args.seed, weighted_sum=ws, ws_weights=args.ws_weights,
         ws_pop=args.ws_pop, ref_point=ref,
         torque_limits=False if args.no_torque_check else None, samples_per_piece=args.samples,
-        progress=say,
+        progress=say, route=args.route, route_settings=route_settings(args),
     )  # fmt: skip
     from planner.report.pareto_report import write_pareto_outputs
 

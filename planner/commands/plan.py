@@ -130,27 +130,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="model error of the closed-loop controller: its masses and inertias x (1 + E) "
         "(default 0)",
     )
-    parser.add_argument(
-        "--route",
-        choices=("auto", "off"),
-        default="auto",
-        help="auto (default): when the clearance proves a segment blocked, OMPL adds via points "
-        "around the obstacles and the plan passes through them; off: report it infeasible",
-    )
-    parser.add_argument(
-        "--route-planner",
-        choices=("rrtconnect", "bitstar", "rrtstar"),
-        default="rrtconnect",
-        help="OMPL planner of the route: rrtconnect (default), bitstar or rrtstar "
-        "(asymptotically optimal)",
-    )
-    parser.add_argument(
-        "--route-budget",
-        type=float,
-        default=10.0,
-        help="OMPL's time budget per blocked segment in s (default 10)",
-    )
-    parser.add_argument("--route-seed", type=int, default=1, help="OMPL's seed (default 1)")
+    from planner.commands._common import add_route_arguments
+
+    add_route_arguments(parser)
     parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
     parser.add_argument("--quiet", action="store_true", help="no progress bars, no summary")
 
@@ -304,12 +286,10 @@ def run(args: argparse.Namespace) -> int:
     e = args.closed_loop_model_error
     if not (-1.0 < e <= 10.0):
         raise InputError(f"--closed-loop-model-error must be in (-1, 10], got {e!r}")
-    from planner.route import RouteSettings
-
-    route_settings = RouteSettings(
-        planner=args.route_planner, time_budget_s=args.route_budget, seed=args.route_seed
-    )
     from planner.commands._common import case_from_args
+    from planner.commands._common import route_settings as _route_settings
+
+    route_settings = _route_settings(args)
 
     case = case_from_args(args.robot, args.waypoints, args.limits, prog="planner plan")
     if args.waypoints is None:

@@ -177,6 +177,7 @@ def pareto_report_dict(plan: ParetoPlan, command: str = "") -> dict[str, Any]:
         "torque_source": plan.torque_source,
         "timings_s": dict(plan.timings),
         "notes": list(plan.notes),
+        "route": _route(plan),
     }
 
 
@@ -291,6 +292,25 @@ def section_knee(plan: ParetoPlan, rd: dict[str, Any]) -> list[str]:
     return L
 
 
+def _route(plan: ParetoPlan) -> dict[str, Any] | None:
+    """report.json's ``route`` (the plan's format, :func:`planner.report.route.route_dict`; the
+    "after" clearance of the knee point's motion), ``None`` for an unrouted case."""
+    if getattr(plan.case, "route", None) is None:
+        return None
+    from types import SimpleNamespace
+
+    from planner.report.route import route_dict
+
+    return route_dict(SimpleNamespace(case=plan.case, trajectory=plan.knee.trajectory))
+
+
+def section_route(plan: ParetoPlan, rd: dict[str, Any]) -> list[str]:
+    """The plan report's Route section (the knee point is "the plan"); nothing unrouted."""
+    from planner.report.route import section_route as route_section
+
+    return route_section(None, rd)  # type: ignore[arg-type]
+
+
 def section_notes(plan: ParetoPlan, rd: dict[str, Any]) -> list[str]:
     """Notes, timings."""
     L = ["## Notes", ""]
@@ -302,7 +322,7 @@ def section_notes(plan: ParetoPlan, rd: dict[str, Any]) -> list[str]:
 
 
 #: The sections of report.md, in order.
-SECTIONS = (section_front, section_comparison, section_knee, section_notes)
+SECTIONS = (section_front, section_comparison, section_knee, section_route, section_notes)
 
 
 def pareto_report_md(plan: ParetoPlan, rd: dict[str, Any], command: str = "") -> str:
@@ -355,8 +375,11 @@ def write_pareto_outputs(
         if animation:
             from planner.viz.animation import write_animation
 
-            write_animation(plan.case.robot, s.t, s.q, tmp / "animation.html",
-                            waypoints=plan.case.waypoints)  # fmt: skip
+            route = getattr(plan.case, "route", None)
+            shown = ({"waypoints": plan.case.waypoints} if route is None else
+                     {"waypoints": route.user_waypoints,
+                      "via_points": route.waypoints[route.is_via]})  # fmt: skip
+            write_animation(plan.case.robot, s.t, s.q, tmp / "animation.html", **shown)
         rd = pareto_report_dict(plan, command)
         (tmp / "report.json").write_text(json.dumps(rd, indent=2) + "\n", encoding="utf-8")
         (tmp / "report.md").write_text(pareto_report_md(plan, rd, command), encoding="utf-8")
