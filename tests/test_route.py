@@ -398,3 +398,25 @@ def test_batch_routes_the_blocked_task(irb, tmp_path) -> None:
     rd = json.loads((task / "report.json").read_text())
     assert rd["route"]["found_by"] == "OMPL" and rd["route"]["n_added"] >= 1
     _csv_clear_and_ordered(irb, BLOCKED, task / "trajectory.csv")
+
+
+def test_ur5_task_routes_its_blocked_last_segment(tmp_path) -> None:
+    """Routing on a robot it was not built around: the UR5 (collision meshes), a sphere on the
+    straight joint line of the last segment (the 3-5-...-5-3 family's last piece is straight for
+    every timing): planned with --method 353 it routes segment 5 and keeps the margin under the
+    dense oracle (coal on the UR5's meshes directly)."""
+    import json
+
+    ur5 = Robot.load("ur5")
+    task = TASKS / "ur5_obstacle_blocked.toml"
+    c = case_from_spec(ur5, load_waypoints(task))
+    oracle = SphereOracle(ur5, task)
+    assert oracle.line(c.waypoints[-2], c.waypoints[-1]) < oracle.margin  # blocked
+    assert oracle.distances(c.waypoints).min() >= oracle.margin
+    out = tmp_path / "u"
+    p = _cli("--waypoints", str(task), "--method", "353", "--fes", "200", "--no-animation",
+             "--out", str(out), "--quiet")  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    route = json.loads((out / "report.json").read_text())["route"]
+    assert [s["segment"] for s in route["segments"]] == [5] and route["n_added"] >= 1
+    _csv_clear_and_ordered(ur5, task, out / "trajectory.csv")
