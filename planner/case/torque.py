@@ -79,6 +79,11 @@ FINE_SAMPLES = 48
 REFERENCE_BUDGET = {"n_sobol": 64, "de_maxiter": 40, "local_iter": 60}
 #: Relative margin added to a closed-form slow-down factor (rounding).
 _MARGIN = 1e-9
+#: Slow-down the dense check may ask of the search's timing before the search is re-run with
+#: denser samples (lazy sampling of the torque constraint).
+MISS_TOLERANCE = 0.01
+#: Most samples per piece of that re-run.
+MAX_SEARCH_SAMPLES = 32
 
 
 # ------------------------------------------------------------------------------------------
@@ -534,6 +539,9 @@ def torque_setup(
             least_violating=slowed.copy(),
             method=ref.method + "; the kinematic optimum slowed onto the torque limits was shorter",
         )  # fmt: skip
+    if ref.feasible:
+        ref, problem, limit = _denser_if_missed(case, objective, extra, limit, problem, ref, ctx)
+        ctx.limit = limit
     if not ref.feasible:
         why = ""
         lv = ref.least_violating
@@ -555,6 +563,53 @@ def torque_setup(
         )
     ctx.compute_s = time.perf_counter() - t0
     return ctx, problem, ref
+
+
+def _certified_total(limit: TorqueLimit, W: _Arr, d: _Arr) -> float:
+    """Total (s) of the timing ``d`` after the uniform slow-down the dense check asks."""
+    from planner.timing.problem import poly_trajectory
+
+    try:
+        _, k = _certify(limit, lambda f: poly_trajectory(W, d * f), "the timing")
+    except InfeasibleError:
+        return math.inf
+    return float(k * np.sum(d))
+
+
+def _denser_if_missed(
+    case: Any, objective: str, extra: Any, limit: TorqueLimit, problem: Any, ref: Any,
+    ctx: TorqueContext,
+) -> tuple[Any, Any, TorqueLimit]:
+    """Lazy sampling of the torque constraint: when the dense check of the reference's timing
+    needs more than :data:`MISS_TOLERANCE` of slow-down (the search's samples missed a peak, e.g.
+    where gravity leaves little room), the reference solver runs again with twice the samples per
+    piece (up to :data:`MAX_SEARCH_SAMPLES`); the timing with the shortest certified total wins.
+    Returns ``(reference, problem, limit)`` of the winner."""
+    from planner.timing import DurationProblem, reference_optimum
+
+    W = case.waypoints
+    best = (_certified_total(limit, W, ref.durations), ref, problem, limit)
+    samples = limit.samples_per_piece
+    while best[0] > (1.0 + MISS_TOLERANCE) * best[1].total_s and samples < MAX_SEARCH_SAMPLES:
+        samples = min(2 * samples, MAX_SEARCH_SAMPLES)
+        lim2 = limit.with_samples(samples)
+        p2 = DurationProblem(W, case.limits, case.bounds, objective=objective,
+                             constraints=[*extra, lim2])  # fmt: skip
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="The balance properties of Sobol")
+            r2 = reference_optimum(p2, **REFERENCE_BUDGET)
+        if not r2.feasible:
+            break
+        tot = _certified_total(lim2, W, r2.durations)
+        ctx.notes.append(
+            f"The dense torque check of the search's timing ({best[1].total_s:.4f} s) asked a "
+            f"slow-down to {best[0]:.4f} s (the {best[3].samples_per_piece} samples per piece "
+            f"missed a peak); with {samples} samples per piece the reference solver found "
+            f"{r2.total_s:.4f} s ({tot:.4f} s after the dense check)."
+        )
+        if tot < best[0]:
+            best = (tot, r2, p2, lim2)
+    return best[1], best[2], best[3]
 
 
 def _peak_ratio(peaks: Any, limit: Any) -> float | None:

@@ -130,3 +130,4 @@ def slow_segments(
         f"(joint {check.joint}, {check.max_ratio:.6f} x limit)",
         binding=[f"joint {check.joint} torque"],
     )
+
