@@ -442,3 +442,10 @@ def test_random_programs_converge_and_hold_the_limits(seed):
                             (3, robot.jerk_limits, 1e-3)):  # fmt: skip
         peak = np.abs(np.diff(q, order, axis=0)).max(axis=0) / dt**order
         assert np.all(peak <= lim * (1 + tol)), (order, peak / lim)
+
+
+def test_waypoint_reader_points_a_moves_file_to_planner_plan():
+    from planner.case.waypoints import load_waypoints
+
+    with pytest.raises(FileFormatError, match=r"\[\[moves\]\].*planner plan --waypoints"):
+        load_waypoints(TASK)

@@ -15,8 +15,17 @@ __all__ = ["is_moves_file", "run_moves"]
 
 
 def is_moves_file(path: str | Path) -> bool:
-    """True when the task file has ``[[moves]]`` (a bad file raises the reader's error)."""
-    return is_moves_document(read_toml(Path(path), "waypoint file", MAX_FILE_BYTES))
+    """True when the task file has ``[[moves]]``; False for a file that is missing or not
+    TOML (the waypoint reader then reports it, after the robot name is checked)."""
+    from planner.errors import PlannerError
+
+    p = Path(path)
+    if not p.is_file():
+        return False
+    try:
+        return is_moves_document(read_toml(p, "waypoint file", MAX_FILE_BYTES))
+    except (PlannerError, OSError):
+        return False
 
 
 def run_moves(args: argparse.Namespace, command: str = "") -> int:

@@ -329,6 +329,13 @@ def parse_waypoints(data: dict, source: str = "<string>") -> WaypointSpec:
     src = source
     if not isinstance(data, dict):
         raise FileFormatError(f"{src}: expected a TOML table at the top level")
+    if "moves" in data:
+        raise _fail(
+            src,
+            "[[moves]]",
+            "a program of Cartesian moves, planned by `planner plan --waypoints FILE` "
+            "(docs/cartesian.md); this reader takes joint-space waypoint tasks",
+        )
     _check_keys(src, "top-level", data, _TOP_KEYS)
     for key in ("name", "robot", "method"):
         if key in data and not isinstance(data[key], str):
