@@ -574,7 +574,7 @@ def _plan_phases(
     t0 = time.perf_counter()
     sync_max = check_timing(case, per_d.max(axis=0)) if do_per_joint else None
     fes = max_fes
-    if full_check is not None and coupled_problem.constraints.fixed:
+    if full_check is not None and coupled_problem.constraints.get("clearance") is not None:
         # the clearance is in the search: every candidate samples the arm (a bounded budget)
         fes = min(max_fes, CLEARANCE_OPTIMIZER_FES)
         if fes < max_fes:
