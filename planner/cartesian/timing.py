@@ -74,7 +74,6 @@ KNOT_HYSTERESIS = 0.02
 MAX_REPAIRS = 80
 #: Relative tolerance of the dense check.
 CHECK_TOL = 1e-9
-_DEBUG = False
 #: The plan keeps this relative margin below the tool speed limit (its Jacobian norm along the
 #: path is interpolated from 201 points).
 TCP_MARGIN = 1e-4
@@ -483,10 +482,6 @@ class _Planner:
         )
         g = fac**power
         si = float(s[i])
-        if _DEBUG:
-            print(
-                "repair", k, key, round(rho, 4), it, self.v[k : k + 2], "sd", sd[i], "sdd", sdd[i]
-            )
         p = self.path
         ss = np.array([si])
         # which term of the worst sample dominates: a profile limit (A, J: lowered on the whole
@@ -614,8 +609,6 @@ def time_segment(ik: IKPath, limits: PathLimits, tcp_speed=None) -> SegmentPlan:
         if repairs < MAX_REPAIRS:
             for k, _t, s, sd, sdd, sddd, r in reversed(results):  # reversed: splits keep indices
                 if float(sd.min()) < -1e-9:
-                    if _DEBUG:
-                        print("reverse", k, pl.intervals[k], pl.v[k : k + 2], float(sd.min()))
                     pl.v[k : k + 2] *= 0.98
                     changed = True
                 elif pl.repair(k, s, sd, sdd, sddd, r):
