@@ -92,6 +92,18 @@ def run_once(
     return float(np.sum(d)), feas, np.asarray(res.history.nfev), np.asarray(res.history.best)
 
 
+def _worker_init() -> None:
+    """A forked worker dies of SIGTERM at once (``Pool.terminate``), whatever it waits in.
+
+    It would otherwise inherit the CLI's Python-level handler (:func:`planner.cli.
+    sigterm_as_interrupt`), which runs only when the worker's interpreter gets to it: an idle
+    worker blocked on the task queue's lock never did (seen in ~1 of 8 terminations), and
+    ``Pool.terminate`` then waited for it for ever."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _indexed(item: tuple[int, tuple]) -> tuple[int, tuple]:
     return item[0], run_once(*item[1])
 
@@ -139,9 +151,19 @@ class AblationRunner:
         #: runs redone in this process because a worker died or the workers stalled
         #: (:data:`STALL_TIMEOUT_S`)
         self.stalled_runs = 0
+        #: results by job index, the indices still missing, the thread that takes them
+        self._out: list[tuple | None] = [None] * len(self.jobs)
+        self._pending: set[int] = set(range(len(self.jobs)))
+        self._drain: Any = None
+        self._closing = False
 
-    def start(self) -> AblationRunner:
-        """Hand the runs to forked workers (no-op for ``n_jobs == 1`` or no fork)."""
+    def start(self, progress: Progress | None = None) -> AblationRunner:
+        """Hand the runs to forked workers (no-op for ``n_jobs == 1`` or no fork).
+
+        With ``progress``, a background thread takes the results as they come back and calls
+        ``progress("ablation", 1)`` for each, so the ablation's bar moves while the other phases
+        run; :meth:`collect` then waits for that thread (same results, same order).
+        """
         if self.n_jobs > 1 and self.jobs:
             import multiprocessing as mp
 
@@ -149,14 +171,50 @@ class AblationRunner:
                 ctx = mp.get_context("fork")
             except ValueError:  # pragma: no cover - no fork on this platform
                 return self
-            self._pool = ctx.Pool(self.n_jobs)
+            self._pool = ctx.Pool(self.n_jobs, initializer=_worker_init)
             # the first workers (the pool forgets a dead one within 0.1 s, replacing it)
             self._procs = list(getattr(self._pool, "_pool", []))
             items = list(enumerate(a for _, a in self.jobs))
             # chunksize 1: imap_unordered returns its iterator (with next(timeout)), not a generator
             self._iter = self._pool.imap_unordered(_indexed, items, chunksize=1)
+            if progress is not None:
+                import threading
+
+                self._drain = threading.Thread(
+                    target=self._drain_results, args=(progress,), name="ablation-results",
+                    daemon=True,
+                )  # fmt: skip
+                self._drain.start()
         self.t_start = time.perf_counter()
         return self
+
+    def _drain_results(self, progress: Progress | None) -> None:
+        """Take the workers' results into :attr:`_out` until all are back, a worker died, the
+        workers stalled (:data:`STALL_TIMEOUT_S`) or :meth:`close` was called; the runs still
+        missing stay in :attr:`_pending` (:meth:`collect` redoes them in this process)."""
+        import multiprocessing as mp
+
+        last = time.perf_counter()
+        while self._pending and not self._closing:
+            try:
+                i, r = self._iter.next(timeout=1.0)
+            except mp.TimeoutError:
+                # a worker that died mid-run never sends its result (the pool replaces the
+                # worker and waits for ever): stop at once; a silent stall after the timeout
+                if self._worker_died() or time.perf_counter() - last > STALL_TIMEOUT_S:
+                    self.stalled_runs = len(self._pending)
+                    break
+                continue
+            except StopIteration:  # pragma: no cover - every index arrives before it
+                break
+            except Exception:  # a run that raised: redone (and raising) in this process
+                self.stalled_runs = len(self._pending)
+                break
+            last = time.perf_counter()
+            self._out[i] = r
+            self._pending.discard(i)
+            if progress:
+                progress("ablation", 1)
 
     def _worker_died(self) -> bool:
         """True if a worker process ended with an error (a crash, a signal); the pool's
@@ -168,41 +226,36 @@ class AblationRunner:
 
     def close(self) -> None:
         """Stop the workers (also on errors and Ctrl-C)."""
+        self._closing = True
+        drain, self._drain = self._drain, None
+        if drain is not None and drain.is_alive():
+            drain.join(timeout=2.0)  # it sees the flag within 1 s
         if self._pool is not None:
-            self._pool.terminate()
+            if self._iter is not None and not self._pending and not self.stalled_runs:
+                # every run is back: the workers are idle, let them end (terminate's SIGTERM
+                # can go unanswered by an idle worker blocked on the task queue)
+                self._pool.close()
+            else:
+                self._pool.terminate()
             self._pool.join()
             self._pool = None
 
     def _results(self, progress: Progress | None) -> list[tuple]:
         args = [a for _, a in self.jobs]
-        out: list[tuple | None] = [None] * len(args)
         if self._iter is not None:
-            import multiprocessing as mp
-
-            pending = set(range(len(args)))
-            last = time.perf_counter()
-            while pending:
-                try:
-                    i, r = self._iter.next(timeout=1.0)
-                except mp.TimeoutError:
-                    # a worker that died mid-run never sends its result (the pool replaces the
-                    # worker and waits for ever): stop at once; a silent stall after the timeout
-                    if self._worker_died() or time.perf_counter() - last > STALL_TIMEOUT_S:
-                        self.stalled_runs = len(pending)
-                        break
-                    continue
-                except StopIteration:  # pragma: no cover - every index arrives before it
-                    break
-                last = time.perf_counter()
-                out[i] = r
-                pending.discard(i)
-                if progress:
-                    progress("ablation", 1)
+            if self._drain is None:  # no thread took them: take them here
+                self._drain_results(progress)
+            else:
+                while self._drain.is_alive():  # short joins: Ctrl-C still interrupts
+                    self._drain.join(timeout=0.5)
+                self._drain = None
             self.close()
-            for i in sorted(pending):
+            out = self._out
+            for i in sorted(self._pending):
                 out[i] = run_once(*args[i])
                 if progress:
                     progress("ablation", 1)
+            self._pending.clear()
         elif self.n_jobs > 1:  # pragma: no cover - platforms without fork
             from joblib import Parallel, delayed
 
@@ -210,6 +263,7 @@ class AblationRunner:
             if progress:
                 progress("ablation", len(args))
         else:
+            out = [None] * len(args)
             for i, a in enumerate(args):
                 out[i] = run_once(*a)
                 if progress:

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.case.progress import start_phase, step
 from planner.errors import PlannerError
 
 __all__ = [
@@ -297,7 +298,10 @@ def _sampled(motion: Any) -> tuple[_Arr, _Arr, _Arr, _Arr]:
 
 
 def simulate_closed_loop(
-    res: Any, motions: list[tuple[str, str, Any]], model_error: float = 0.0
+    res: Any,
+    motions: list[tuple[str, str, Any]],
+    model_error: float = 0.0,
+    progress: Any = None,
 ) -> ClosedLoopReport:
     """Simulate the motions of :data:`CLOSED_LOOP_KEYS` under one controller
     (:data:`CLOSED_LOOP_SETTINGS`, saturation at the robot's effort limits when known)."""
@@ -319,7 +323,9 @@ def simulate_closed_loop(
                            **CLOSED_LOOP_SETTINGS)  # fmt: skip
         except PlannerError as exc:
             notes.append(f"{label}: the simulation failed: {exc}")
+            step(progress, "dynamics")
             continue
+        step(progress, "dynamics")
         mt = sim.metrics
         rate = np.abs(np.diff(sim.tau, axis=0)).max(axis=1) / np.diff(sim.t)
         entries.append(
@@ -358,9 +364,11 @@ def dynamics_report(
     enabled: bool | None = None,
     closed_loop: bool | None = None,
     model_error: float = 0.0,
+    progress: Any = None,
 ) -> DynamicsReport:
     """Torques and energy of every motion of ``res`` (a :class:`planner.case.PlanResult` with
-    its comparison filled), and the closed loop.
+    its comparison filled), and the closed loop; ``progress``: ``callback(phase, steps)``
+    (phase ``"dynamics"``: one step per motion and per closed-loop simulation).
 
     ``enabled``: ``None`` = when the robot has inertias; ``closed_loop``: ``None`` = when the
     robot has inertias and the simulated motions last at most :data:`CLOSED_LOOP_AUTO_MAX_S`;
@@ -387,12 +395,16 @@ def dynamics_report(
     else:
         limits, kind = None, None
     motions = _motions(res)
+    sim_s = sum(float(m.duration) + CLOSED_LOOP_SETTINGS["hold"]
+                for k, _, m in motions if k in CLOSED_LOOP_KEYS)  # fmt: skip
+    run = sim_s <= CLOSED_LOOP_AUTO_MAX_S if closed_loop is None else bool(closed_loop)
+    n_sim = sum(1 for k, _, _ in motions if k in CLOSED_LOOP_KEYS) if run else 0
+    start_phase(progress, "dynamics", len(motions) + n_sim)
     figures = []
     for key, label, m in motions:
         t, q, qd, qdd = _sampled(m)
         figures.append(motion_dynamics(robot, key, label, t, q, qd, qdd, limits))
-    sim_s = sum(float(m.duration) + CLOSED_LOOP_SETTINGS["hold"]
-                for k, _, m in motions if k in CLOSED_LOOP_KEYS)  # fmt: skip
+        step(progress, "dynamics")
     cl, cl_reason = None, ""
     if closed_loop is None:
         run = sim_s <= CLOSED_LOOP_AUTO_MAX_S
@@ -405,7 +417,7 @@ def dynamics_report(
         run = bool(closed_loop)
         cl_reason = "" if run else "turned off (--no-closed-loop)"
     if run:
-        cl = simulate_closed_loop(res, motions, model_error)
+        cl = simulate_closed_loop(res, motions, model_error, progress)
     return DynamicsReport(
         available=True,
         limit_kind=kind,

@@ -34,6 +34,7 @@ from planner._machine import planning_call
 from planner.case.ablation import AblationRunner
 from planner.case.hooks import HookContext, PlanConstraint, case_hooks
 from planner.case.paper import solve_ik_chain
+from planner.case.progress import start_phase, step
 from planner.case.results import (
     Case,
     ClearanceCheck,
@@ -441,8 +442,12 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
     W, lim, box = case.waypoints, case.limits, case.bounds
     n = case.n
 
+    do_per_joint = (case.paper is not None) if s.per_joint is None else bool(s.per_joint)
+    wanted = set(range(n)) if do_per_joint else ({case.ablation_joint} if runs > 0 else set())
+
     # ---- feasibility first: the reference optimum of the coupled problem -------------------
     t0 = time.perf_counter()
+    start_phase(progress, "reference", 1 + len(wanted))
     kinematic_problem = DurationProblem(W, lim, box, objective=objective)
     coupled_ref = reference_optimum(kinematic_problem)
     if not coupled_ref.feasible:
@@ -470,18 +475,18 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
             )
     for h in hooks:
         coupled_problem, coupled_ref = h.setup(coupled_problem, coupled_ref, ctx, extra)
+    step(progress, "reference")
     # the ablation depends on nothing but the case: start it now, it overlaps the other phases
     runner = AblationRunner(case, s.ablation_objective, runs, pop_size, max_fes, seed, n_jobs)
-    runner.start()
-    do_per_joint = (case.paper is not None) if s.per_joint is None else bool(s.per_joint)
-    wanted = set(range(n)) if do_per_joint else ({case.ablation_joint} if runs > 0 else set())
+    if runner.jobs:
+        start_phase(progress, "ablation", len(runner.jobs))
+    runner.start(progress)
     try:
         joint_problems = [kinematic_problem.joint_problem(j) for j in range(n)]
         refs: dict[int, Any] = {}
         for j in sorted(wanted):
             refs[j] = reference_optimum(joint_problems[j])
-            if progress:
-                progress("reference", 1)
+            step(progress, "reference")
     except BaseException:
         runner.close()
         raise
@@ -505,7 +510,7 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
             report = h.finish(res, ctx)
             if report is not None:
                 res.constraint_reports[h.key] = report
-        _dynamics_phase(res, s.dynamics, s.closed_loop, s.closed_loop_model_error)
+        _dynamics_phase(res, s.dynamics, s.closed_loop, s.closed_loop_model_error, progress)
         _sample_step_note(res)
         res.pending_ablation = runner
         if not s.defer_ablation:
@@ -544,6 +549,8 @@ def _plan_phases(
     t0 = time.perf_counter()
     per_d = np.zeros((n, W.shape[0] - 1))
     fallback = []
+    if do_per_joint:
+        start_phase(progress, "per_joint", n)
     for j in range(n) if do_per_joint else ():
         d, _ = _optimize(
             joint_problems[j], algorithm, pop_size, max_fes, _child_seed(seed, 1, j)
@@ -556,8 +563,7 @@ def _plan_phases(
             fallback.append(j)
             d = refs[j].durations.copy()
         per_d[j] = d
-        if progress:
-            progress("per_joint", 1)
+        step(progress, "per_joint")
     per_joint = (
         PerJointResult(
             durations=per_d,
@@ -572,6 +578,7 @@ def _plan_phases(
 
     # ---- synchronisation ------------------------------------------------------------------
     t0 = time.perf_counter()
+    start_phase(progress, "synchronize", 1)
     sync_max = check_timing(case, per_d.max(axis=0)) if do_per_joint else None
     fes = max_fes
     if full_check is not None and coupled_problem.constraints.get("clearance") is not None:
@@ -607,6 +614,7 @@ def _plan_phases(
         case, dc, coupled_ref, optimizer_total_s=opt_total, planned_by=planned_by, note=note
     )
     timings["synchronize"] = time.perf_counter() - t0
+    step(progress, "synchronize")
 
     # ---- manual baseline ------------------------------------------------------------------
     manual = None if case.manual is None else check_timing(case, case.manual)
@@ -619,7 +627,7 @@ def _plan_phases(
 
     # ---- TOPP-RA ------------------------------------------------------------------------------
     t0 = time.perf_counter()
-    toppra_out = _toppra(case, traj) if toppra else None
+    toppra_out = _toppra(case, traj, progress) if toppra else None
     timings["toppra"] = time.perf_counter() - t0
 
     res = PlanResult(
@@ -744,6 +752,7 @@ def _jerk_limited_phase(
         from planner.timing.knot_states import plan_jerk_limited
 
         t0 = time.perf_counter()
+        start_phase(progress, "jerk_limited", 2)
         jl_lim, source = _jerk_limits(res)
         res.jerk_limits, res.jerk_limits_source = jl_lim, source
         extra = [c for h in hooks for c in h.constraints()]
@@ -780,6 +789,7 @@ def _jerk_limited_phase(
                 raise exc from None
             res.notes.append(f"The jerk-limited plan was skipped: {exc}")
         res.timings["jerk_limited"] = time.perf_counter() - t0
+        step(progress, "jerk_limited")
         t0 = time.perf_counter()
         try:
             route = getattr(case, "route", None)  # stop at the user's waypoints only
@@ -794,8 +804,7 @@ def _jerk_limited_phase(
         except PlannerError as exc:
             res.notes.append(f"ruckig stopping at every waypoint was skipped: {exc}")
         res.timings["ruckig_stop"] = time.perf_counter() - t0
-        if progress:
-            progress("jerk_limited", 1)
+        step(progress, "jerk_limited")
     for h in hooks:
         h.after_jerk_limited(res, ctx)
     if want_jl and res.jerk_limited is None:
@@ -824,14 +833,18 @@ def _jerk_limited_phase(
 
 
 def _dynamics_phase(
-    res: PlanResult, dynamics: bool | None, closed_loop: bool | None, model_error: float
+    res: PlanResult,
+    dynamics: bool | None,
+    closed_loop: bool | None,
+    model_error: float,
+    progress: Progress | None = None,
 ) -> None:
     """Torques, energy and (optionally) closed-loop tracking of every plan
     (:mod:`planner.case.dynamics`); skipped for a robot without inertias (the report says so)."""
     from planner.case.dynamics import dynamics_report
 
     t0 = time.perf_counter()
-    res.dynamics = dynamics_report(res, dynamics, closed_loop, model_error)
+    res.dynamics = dynamics_report(res, dynamics, closed_loop, model_error, progress=progress)
     res.timings["dynamics"] = time.perf_counter() - t0
 
 
@@ -857,7 +870,7 @@ def _with_closest(exc: InfeasibleError, case: Case, limits: JointLimits) -> Infe
     return out
 
 
-def _toppra(case: Case, traj: Any) -> ToppraComparison:
+def _toppra(case: Case, traj: Any, progress: Progress | None = None) -> ToppraComparison:
     """TOPP-RA on the plan's path and on a cubic spline through the waypoints; a path TOPP-RA
     cannot retime is skipped with a note."""
     from planner.baseline import retime_ppoly, retime_spline
@@ -876,15 +889,18 @@ def _toppra(case: Case, traj: Any) -> ToppraComparison:
     tnotes: list[str] = []
     same = spline = None
     t0 = time.perf_counter()
+    start_phase(progress, "toppra", 2)
     try:
         same = retime_ppoly(traj.to_ppoly(), vel, acc)
     except PlannerError as exc:
         tnotes.append(f"TOPP-RA could not retime the plan's own path: {exc}")
+    step(progress, "toppra")
     t1 = time.perf_counter()
     try:
         spline = retime_spline(case.waypoints, vel, acc)
     except PlannerError as exc:
         tnotes.append(f"TOPP-RA could not retime a cubic spline through the waypoints: {exc}")
+    step(progress, "toppra")
     t2 = time.perf_counter()
     return ToppraComparison(
         same_path=same,

@@ -517,7 +517,8 @@ class PlanResult:
                 self.ablation = runner.collect(progress)
             finally:
                 runner.close()
-            self.timings["ablation"] = float(self.ablation.wall_s)
+            if runner.jobs:
+                self.timings["ablation"] = float(self.ablation.wall_s)
             if runner.stalled_runs:
                 self.notes.append(
                     f"An ablation worker process died or stalled; {runner.stalled_runs} of its "

@@ -14,6 +14,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from planner._io import data_path, prepare_output_dir
 from planner.errors import InputError
@@ -150,34 +151,86 @@ def ablation_runs(runs: int | None, case: object) -> int:
     return PAPER_RUNS if getattr(case, "paper", None) is not None else 0
 
 
-class _Progress:
-    """tqdm bars on stderr, one per phase."""
+#: What the user reads beside each phase's bar.
+PHASE_LABELS: dict[str, str] = {
+    "reference": "reference optima",
+    "per_joint": "per-joint optima",
+    "synchronize": "shared timing",
+    "toppra": "TOPP-RA",
+    "jerk_limited": "jerk-limited plan",
+    "dynamics": "torques, closed loop",
+    "write": "writing outputs",
+    "ablation": "ablation (alongside)",
+    "clearance": "clearance rounds",
+    "route": "routing",
+}
 
-    def __init__(self, totals: dict[str, int], enabled: bool) -> None:
-        self.totals = totals
+
+class Progress:
+    """tqdm bars on stderr with known totals: one per phase the user waits for, one after the
+    other on the first line, and the phases that run alongside them
+    (:data:`planner.case.progress.PARALLEL_PHASES`: the ablation's worker processes) on a line
+    of their own below. Called from the planning thread and the ablation's result thread.
+    ``enabled=False`` (``--quiet``) shows nothing."""
+
+    def __init__(self, enabled: bool, totals: dict[str, int] | None = None) -> None:
+        import threading
+
         self.enabled = enabled
+        self.totals = dict(totals or {})
         self.bars: dict = {}
+        self._current: str | None = None
+        self._lock = threading.RLock()
+
+    def _bar(self, phase: str, total: int | None, announced: bool) -> Any:
+        from tqdm import tqdm
+
+        from planner.case.progress import PARALLEL_PHASES
+
+        if phase in PARALLEL_PHASES:
+            position = 1
+        elif announced:  # a phase in sequence: the one before it is done
+            position = 0
+            if self._current is not None and self._current in self.bars:
+                self.bars.pop(self._current).close()
+            self._current = phase
+        else:  # steps of a phase never announced (clearance rounds, routing): inside another
+            position = 2
+        bar = tqdm(
+            total=total,
+            desc=PHASE_LABELS.get(phase, phase),
+            file=sys.stderr,
+            leave=False,
+            dynamic_ncols=True,
+            position=position,
+            mininterval=0.2 if position == 1 else 0.0,  # a phase in sequence: a few long steps
+        )
+        self.bars[phase] = bar
+        return bar
+
+    def start(self, phase: str, total: int) -> None:
+        """A phase of ``total`` steps begins (:func:`planner.case.progress.start_phase`)."""
+        if not self.enabled:
+            return
+        with self._lock:
+            if phase in self.bars:
+                self.bars.pop(phase).close()
+            self._bar(phase, total, announced=True)
 
     def __call__(self, phase: str, steps: int) -> None:
         if not self.enabled:
             return
-        from tqdm import tqdm
-
-        if phase not in self.bars:
-            for bar in self.bars.values():  # one bar at a time: the previous phase is done
-                bar.close()
-            self.bars[phase] = tqdm(
-                total=self.totals.get(phase),
-                desc=phase,
-                file=sys.stderr,
-                leave=False,
-                dynamic_ncols=True,
-            )
-        self.bars[phase].update(steps)
+        with self._lock:
+            bar = self.bars.get(phase) or self._bar(phase, self.totals.get(phase), False)
+            bar.update(steps)
+            if bar.total is not None and bar.n >= bar.total:
+                bar.refresh()  # the last step is shown before the bar goes
 
     def close(self) -> None:
-        for bar in self.bars.values():
-            bar.close()
+        with self._lock:
+            for bar in self.bars.values():
+                bar.close()
+            self.bars.clear()
 
 
 def _summary(rd: dict, out: Path, wall: float) -> str:
@@ -273,7 +326,6 @@ def run(args: argparse.Namespace) -> int:
         if is_moves_file(args.waypoints):
             return run_moves(args, command=_command_line())
     from planner.case import plan_case
-    from planner.case.ablation import ABLATION_ALGORITHMS
 
     if args.fes < 1:
         raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
@@ -302,14 +354,7 @@ def run(args: argparse.Namespace) -> int:
 
     apply_torque_mode(case, args.torque_limits)
     runs = ablation_runs(args.runs, case)
-    progress = _Progress(
-        {
-            "reference": case.n,
-            "per_joint": case.n,
-            "ablation": len(ABLATION_ALGORITHMS) * runs,
-        },
-        enabled=not args.quiet,
-    )
+    progress = Progress(enabled=not args.quiet)
     try:
         res = plan_case(
             case,

@@ -741,13 +741,29 @@ def section_constraints(res: PlanResult, rd: dict[str, Any]) -> list[str]:
 
 
 def section_timings(res: PlanResult, rd: dict[str, Any]) -> list[str]:
-    """Wall time per phase."""
-    return [
-        "",
-        "## Timings (s)",
-        "",
-        md_table(["phase", "seconds"], [[k, f"{v:.3f}"] for k, v in rd["timings_s"].items()]),
+    """Wall time per phase, and which phases overlap."""
+    from planner.case.progress import PARALLEL_PHASES
+
+    t = rd["timings_s"]
+    rows = [
+        [k, f"{v:.3f}", "alongside the others" if k in PARALLEL_PHASES else "in sequence"]
+        for k, v in t.items()
     ]
+    seq = sum(v for k, v in t.items() if k not in PARALLEL_PHASES)
+    rows.append(["**phases in sequence, total**", f"{seq:.3f}", ""])
+    L = ["", "## Timings (s)", "", md_table(["phase", "seconds", "runs"], rows)]
+    if any(k in t for k in PARALLEL_PHASES):
+        ab = res.ablation
+        L += [
+            "",
+            "The phases run one after the other, except the ablation: its runs go to worker "
+            "processes when the reference phase starts and run alongside every later phase "
+            "(its row is its own wall time, from that start until its last run was back), so "
+            "the rows add up to more than the wall time. `ablation_wait` is the part of it the "
+            f"plan waited for after writing the outputs ({ab.runs} runs x "
+            f"{len(ab.rows)} algorithms).",
+        ]
+    return L
 
 
 #: The sections of report.md, in order (each ``(result, report_dict) -> lines``).

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from planner._io import atomic_dir
+from planner.case.progress import start_phase, step
 from planner.case.results import PlanResult
 from planner.report import figures
 from planner.report.json import report_dict
@@ -57,8 +58,17 @@ def trajectory_csv(t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
     return buf.getvalue()
 
 
-def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
-    """The ablation figure (``ablation=True``) or the others."""
+def _n_figures(res: PlanResult) -> int:
+    """How many figures :func:`_figures` writes with ``ablation=False``."""
+    dyn = res.dynamics
+    n = 4
+    if dyn is not None and dyn.available and dyn.motions:
+        n += 1 + bool(dyn.closed_loop is not None and dyn.closed_loop.entries)
+    return n
+
+
+def _figures(res: PlanResult, folder: Path, ablation: bool, progress: Any = None) -> None:
+    """The ablation figure (``ablation=True``) or the others (one ``"write"`` step each)."""
     s = res.samples
     case = res.case
     fig_dir = folder / "figures"
@@ -86,6 +96,7 @@ def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
         title=f"{case.name}: joint trajectories ({res.plan_name}, {res.trajectory.duration:.3f} s)",
         velocity_limits=vel,
     )
+    step(progress, "write")
     figures.plot_ee_path(
         fig_dir / "ee_path.png",
         s.ee,
@@ -93,6 +104,7 @@ def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
         title=f"{case.name}: end-effector path",
         targets=case.targets,
     )
+    step(progress, "write")
     vel_profiles, acc_profiles = _profiles(res)
     figures.plot_toppra(
         fig_dir / "toppra.png",
@@ -100,6 +112,7 @@ def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
         vel if vel is not None else np.full(case.n, np.inf),
         title="Joint velocities: the plans vs TOPP-RA",
     )
+    step(progress, "write")
     lim = res.jerk_limits if res.jerk_limits is not None else case.limits
     acc = lim.acceleration if lim.acceleration is not None else np.full(case.n, np.inf)
     figures.plot_profiles(
@@ -110,9 +123,10 @@ def _figures(res: PlanResult, folder: Path, ablation: bool) -> None:
         "Joint accelerations: continuous for the polynomial and jerk-limited plans, jumps for "
         "TOPP-RA",
     )
+    step(progress, "write")
     from planner.report.dynamics_figures import write_dynamics_figures
 
-    write_dynamics_figures(res, fig_dir)
+    step(progress, "write", len(write_dynamics_figures(res, fig_dir)))
 
 
 def _profiles(res: PlanResult) -> tuple[dict, dict]:
@@ -163,10 +177,13 @@ def write_outputs(
         with atomic_dir(out_dir) as tmp:
             tmp = Path(tmp)
             s = res.samples
+            # trajectory.csv, the figures, animation.html, report.json + report.md
+            start_phase(progress, "write", 1 + _n_figures(res) + bool(animation) + 1)
             (tmp / "trajectory.csv").write_text(
                 trajectory_csv(s.t, s.q, s.qd, s.qdd, s.qddd), encoding="utf-8"
             )
-            _figures(res, tmp, ablation=False)
+            step(progress, "write")
+            _figures(res, tmp, ablation=False, progress=progress)
             if animation:
                 from planner.viz.animation import write_animation
 
@@ -174,10 +191,12 @@ def write_outputs(
                     res.case.robot, s.t, s.q, tmp / "animation.html", **_animation_points(res),
                     **_animation_clearance(res),
                 )  # fmt: skip
+                step(progress, "write")
             t_wait = time.perf_counter()
-            res.finish_ablation(progress)
+            waited = res.finish_ablation(progress).rows
             t_wait = time.perf_counter() - t_wait
-            res.timings["ablation_wait"] = t_wait
+            if waited:
+                res.timings["ablation_wait"] = t_wait
             _figures(res, tmp, ablation=True)
             res.timings["write"] = time.perf_counter() - t0 - t_wait
             rd = report_dict(res)
@@ -186,6 +205,7 @@ def write_outputs(
             (tmp / "report.md").write_text(
                 report_md(res, rd, command, figures=figs), encoding="utf-8"
             )
+            step(progress, "write")
             _make_readable(tmp)
     finally:
         res.close()
