@@ -75,6 +75,8 @@ __all__ = [
 
 #: Sample step of the written trajectory (s); the knots are added.
 SAMPLE_DT = 0.01
+#: Totals closer than this (s) are the same for the report's words ("shorter" only beyond it).
+TIE_TOL_S = 1e-6
 
 Progress = Callable[[str, int], Any]
 
@@ -605,7 +607,13 @@ def _plan_phases(
         if dp.sum() < dc.sum() and (full_check is None or full_check(dp)):
             dc, planned_by = dp, f"{algorithm} + local polish (SLSQP)"
         if coupled_ref.total_s < dc.sum():
-            dc, planned_by = coupled_ref.durations.copy(), "reference solver (shorter)"
+            gain = float(dc.sum() - coupled_ref.total_s)
+            planned_by = (
+                f"reference solver ({gain:.2g} s shorter)"
+                if gain > TIE_TOL_S
+                else "reference solver (the same total as the optimizer's within 1e-6 s)"
+            )
+            dc = coupled_ref.durations.copy()
     for h in hooks:
         dc, planned_by = h.finish_polynomial(coupled_problem, dc, planned_by)
     if note:

@@ -234,6 +234,8 @@ class Progress:
 
 
 def _summary(rd: dict, out: Path, wall: float) -> str:
+    from planner.report.captions import plan_label
+
     lines = []
     pj = rd["per_joint"]
     n_seg = len(rd["synchronized_coupled"]["durations_s"])
@@ -261,8 +263,8 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
             f"({'feasible' if s['feasible'] else 'INFEASIBLE'})"
         )
     lines.append(
-        f"    plan: {rd['plan']} {rd['plan_total_s']:.4f} s ({rd.get('method_reason')}); "
-        f"polynomial timing from {rd.get('planned_by')}"
+        f"    plan: {plan_label(rd['plan'], rd['n_waypoints'])} {rd['plan_total_s']:.4f} s "
+        f"({rd.get('method_reason')}); polynomial timing from {rd.get('planned_by')}"
     )
     if rd["reduction_vs_manual_percent"] is not None:
         lines.append(f"reduction vs manual: {rd['reduction_vs_manual_percent']:.2f} % shorter")

@@ -7,7 +7,7 @@ sections did not embed, so none is written without being shown.
 
 from __future__ import annotations
 
-__all__ = ["FIGURE_CAPTIONS", "figure_md"]
+__all__ = ["FIGURE_CAPTIONS", "figure_md", "plan_label"]
 
 #: file name in ``figures/`` -> (alt text, caption: what to look at)
 FIGURE_CAPTIONS: dict[str, tuple[str, str]] = {
@@ -59,3 +59,15 @@ def figure_md(name: str, folder: str = "figures") -> list[str]:
     file name as caption)."""
     alt, caption = FIGURE_CAPTIONS.get(name, (name.rsplit(".", 1)[0], f"Figure `{name}`."))
     return ["", f"![{alt}]({folder}/{name})", "", f"*{caption}*"]
+
+
+def plan_label(plan_name: str, n_points: int) -> str:
+    """What the user reads for a plan (``"jerk-limited plan"``, ``"3-5-3 polynomial plan"``),
+    never the internal key (``jerk_limited``, ``synchronized_coupled``)."""
+    from planner.families import POLYNOMIAL, family_of_plan
+    from planner.trajectory.piecewise import family_name
+
+    fam = family_of_plan(plan_name)
+    if fam is POLYNOMIAL:
+        return f"{family_name(n_points)} polynomial plan"
+    return f"{fam.name} plan"

@@ -20,6 +20,7 @@ from planner._io import atomic_dir
 from planner.case.progress import start_phase, step
 from planner.case.results import PlanResult
 from planner.report import figures
+from planner.report.captions import plan_label
 from planner.report.json import report_dict
 from planner.report.markdown import report_md
 from planner.trajectory.samples import capped_step
@@ -93,7 +94,8 @@ def _figures(res: PlanResult, folder: Path, ablation: bool, progress: Any = None
         s.qd,
         s.qdd,
         res.trajectory.knots,
-        title=f"{case.name}: joint trajectories ({res.plan_name}, {res.trajectory.duration:.3f} s)",
+        title=f"{case.name}: joint trajectories of the "
+        f"{plan_label(res.plan_name, case.n_points)} ({res.trajectory.duration:.3f} s)",
         velocity_limits=vel,
     )
     step(progress, "write")
