@@ -164,6 +164,8 @@ class AblationRunner:
         ``progress("ablation", 1)`` for each, so the ablation's bar moves while the other phases
         run; :meth:`collect` then waits for that thread (same results, same order).
         """
+        self._out = [None] * len(self.jobs)  # the jobs as they are now (callers may filter)
+        self._pending = set(range(len(self.jobs)))
         if self.n_jobs > 1 and self.jobs:
             import multiprocessing as mp
 
