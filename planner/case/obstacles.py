@@ -32,9 +32,9 @@ from typing import Any
 
 import numpy as np
 
-from planner.case.waypoints import rpy_to_matrix
 from planner.errors import FileFormatError
 from planner.kinematics.collision import SHAPES, CollisionChecker, Obstacle
+from planner.kinematics.rotations import rpy_to_matrix
 
 __all__ = ["ClearanceSpec", "parse_clearance", "parse_obstacles"]
 

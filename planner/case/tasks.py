@@ -17,12 +17,13 @@ import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from planner._io import REPO_ROOT, named_os_error, parse_toml_text, robots_dir
 from planner.case.results import Case
 from planner.errors import FileFormatError, InputError
 
-__all__ = ["BUILTIN_TASKS", "TaskRef", "task_ref", "task_refs"]
+__all__ = ["BUILTIN_TASKS", "TaskRef", "check_same_robot", "task_ref", "task_refs"]
 
 #: Built-in task names -> (``load_paper_case`` preset, folder name).
 BUILTIN_TASKS: dict[str, tuple[str, str]] = {
@@ -90,7 +91,7 @@ class TaskRef:
         if self.preset is not None:
             return load_paper_case(self.preset)
         from planner.case.waypoints import MAX_FILE_BYTES, parse_waypoints
-        from planner.commands._common import load_robot
+        from planner.kinematics.robot import load_robot
 
         raw = self.source_bytes()
         if len(raw) > MAX_FILE_BYTES:
@@ -115,8 +116,6 @@ class TaskRef:
         # the file's own robot: a URDF path is relative to the file
         robot = load_robot(robot_spec, relative_to=None if self.robot else Path(self.spec))
         if self.robot and spec.robot is not None:
-            from planner.commands._common import check_same_robot
-
             check_same_robot(self.robot, robot, spec.robot, Path(self.spec))
         return case_from_spec(robot, spec, robot_name=robot.name)
 
@@ -161,3 +160,25 @@ def task_refs(specs: Sequence[str], robot: str | None = None) -> list[TaskRef]:
             )
         seen[r.name] = r.spec
     return refs
+
+
+def check_same_robot(arg: str, rob: Any, named: str, task: Path) -> None:
+    """Refuse ``--robot arg`` (loaded as ``rob``) when the task file ``task`` was written for
+    another robot (``robot = named``): the same text, the same robot name or the same URDF file
+    (a relative one beside the task file) pass; anything else raises
+    :class:`planner.errors.InputError` naming both (the waypoints and limits of one robot are
+    no plan for another)."""
+
+    if arg == named or getattr(rob, "name", None) == named:
+        return
+    mine = getattr(rob, "urdf_path", None)
+    for cand in (task.parent / named, Path(named)):
+        try:
+            if mine is not None and cand.is_file() and cand.resolve() == Path(mine).resolve():
+                return
+        except OSError:
+            continue
+    raise InputError(
+        f"--robot {arg} is not the robot {task} was written for (robot = \"{named}\"): drop "
+        f"--robot, or change robot = ... in the file to plan its waypoints on {arg}"
+    )

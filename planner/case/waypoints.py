@@ -67,6 +67,7 @@ import numpy as np
 from planner._io import read_toml
 from planner.errors import FileFormatError
 from planner.families import METHOD_CHOICES
+from planner.kinematics.rotations import rpy_to_matrix
 
 __all__ = ["WaypointSpec", "load_waypoints", "parse_waypoints", "rpy_to_matrix"]
 
@@ -99,27 +100,6 @@ _LIMIT_KEYS = {
 _SEARCH_KEYS = {"lower_s", "upper_s", "manual_durations_s"}
 #: ``[limits] torque = ...`` values (besides ``torque_nm``): the robot's own effort limits.
 TORQUE_FROM_ROBOT = "robot"
-
-
-def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
-    """Rotation matrices from roll-pitch-yaw (rad), ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    ``rpy``: ``(..., 3)``; returns ``(..., 3, 3)``.
-    """
-    rpy = np.asarray(rpy, dtype=float)
-    r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    R = np.empty(rpy.shape[:-1] + (3, 3))
-    R[..., 0, 0] = cy * cp
-    R[..., 0, 1] = cy * sp * sr - sy * cr
-    R[..., 0, 2] = cy * sp * cr + sy * sr
-    R[..., 1, 0] = sy * cp
-    R[..., 1, 1] = sy * sp * sr + cy * cr
-    R[..., 1, 2] = sy * sp * cr - cy * sr
-    R[..., 2, 0] = -sp
-    R[..., 2, 1] = cp * sr
-    R[..., 2, 2] = cp * cr
-    return R
 
 
 @dataclass
@@ -506,7 +486,7 @@ def _obstacle_tables(data: dict, src: str) -> dict[str, Any]:
     """The ``[[obstacles]]`` and ``[clearance]`` tables (:mod:`planner.case.obstacles`)."""
     if "obstacles" not in data and "clearance" not in data:
         return {}
-    from planner.case.obstacles import parse_clearance, parse_obstacles  # imports this module
+    from planner.case.obstacles import parse_clearance, parse_obstacles  # coal: on first use
 
     obstacles = parse_obstacles(data["obstacles"], src) if "obstacles" in data else ()
     return {"obstacles": obstacles, "clearance": parse_clearance(data.get("clearance"), src)}

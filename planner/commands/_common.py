@@ -18,27 +18,10 @@ __all__ = [
 
 
 def load_robot(spec: str, tool_frame: str = "tool0", relative_to: Path | None = None) -> Any:
-    """A :class:`planner.Robot` from a robot name (``Robot.load``) or a URDF file path.
+    """:func:`planner.kinematics.robot.load_robot` (a robot name or a URDF file path)."""
+    from planner.kinematics.robot import load_robot as _load
 
-    ``relative_to``: the task file that names the robot; a relative URDF path is looked up beside
-    it first (then in the current folder), so a task file and its URDF can travel together.
-    """
-    from planner.errors import InputError
-    from planner.kinematics.robot import Robot
-
-    p = Path(spec)
-    if relative_to is not None and not p.is_absolute():
-        beside = Path(relative_to).parent / p
-        if beside.is_file():
-            p = beside
-    if p.suffix.lower() == ".urdf" or p.is_file():
-        if not p.is_file():
-            where = f" (nor beside {relative_to})" if relative_to is not None else ""
-            raise InputError(
-                f"robot file {spec} does not exist{where}; expected a robot name or a URDF file"
-            )
-        return Robot.from_urdf(p, tool_frame=tool_frame)
-    return Robot.load(spec)
+    return _load(spec, tool_frame, relative_to)
 
 
 def case_from_args(
@@ -106,26 +89,10 @@ def case_from_args(
 
 
 def check_same_robot(arg: str, rob: Any, named: str, task: Path) -> None:
-    """Refuse ``--robot arg`` (loaded as ``rob``) when the task file ``task`` was written for
-    another robot (``robot = named``): the same text, the same robot name or the same URDF file
-    (a relative one beside the task file) pass; anything else raises
-    :class:`planner.errors.InputError` naming both (the waypoints and limits of one robot are
-    no plan for another)."""
-    from planner.errors import InputError
+    """:func:`planner.case.tasks.check_same_robot` (``--robot`` against the task's robot)."""
+    from planner.case.tasks import check_same_robot as _check
 
-    if arg == named or getattr(rob, "name", None) == named:
-        return
-    mine = getattr(rob, "urdf_path", None)
-    for cand in (task.parent / named, Path(named)):
-        try:
-            if mine is not None and cand.is_file() and cand.resolve() == Path(mine).resolve():
-                return
-        except OSError:
-            continue
-    raise InputError(
-        f"--robot {arg} is not the robot {task} was written for (robot = \"{named}\"): drop "
-        f"--robot, or change robot = ... in the file to plan its waypoints on {arg}"
-    )
+    _check(arg, rob, named, task)
 
 
 def command_line() -> str:

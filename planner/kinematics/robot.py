@@ -1126,4 +1126,32 @@ def _lock(
     return reduced, list(reduced_geoms)
 
 
-__all__ = ["Robot", "IKResult", "robot_names", "BUILTIN_ROBOTS", "EXAMPLE_ROBOT_DATA_ARMS"]
+__all__ = [
+    "Robot",
+    "IKResult",
+    "load_robot",
+    "robot_names",
+    "BUILTIN_ROBOTS",
+    "EXAMPLE_ROBOT_DATA_ARMS",
+]
+
+
+def load_robot(spec: str, tool_frame: str = "tool0", relative_to: Path | None = None) -> Any:
+    """A :class:`planner.Robot` from a robot name (``Robot.load``) or a URDF file path.
+
+    ``relative_to``: the task file that names the robot; a relative URDF path is looked up beside
+    it first (then in the current folder), so a task file and its URDF can travel together.
+    """
+    p = Path(spec)
+    if relative_to is not None and not p.is_absolute():
+        beside = Path(relative_to).parent / p
+        if beside.is_file():
+            p = beside
+    if p.suffix.lower() == ".urdf" or p.is_file():
+        if not p.is_file():
+            where = f" (nor beside {relative_to})" if relative_to is not None else ""
+            raise InputError(
+                f"robot file {spec} does not exist{where}; expected a robot name or a URDF file"
+            )
+        return Robot.from_urdf(p, tool_frame=tool_frame)
+    return Robot.load(spec)

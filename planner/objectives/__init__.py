@@ -14,7 +14,8 @@
 
 from __future__ import annotations
 
-from planner.objectives.base import OBJECTIVES, Objective, make_objective, penalty_base_for
+from planner.errors import InputError
+from planner.objectives.base import OBJECTIVES, Objective, penalty_base_for
 from planner.objectives.jerk import IntegratedSquaredJerk, PeakJerkRatio
 from planner.objectives.time_penalty import PenaltyTime
 from planner.objectives.time_scaled import SCALE_MARGIN, ScaledTime
@@ -32,6 +33,17 @@ __all__ = [
     "MechanicalEnergy",
     "ThermalProxy",
 ]
+
+
+def make_objective(kind: str | Objective) -> Objective:
+    """An :class:`Objective` from a name in :data:`OBJECTIVES` (or the object itself)."""
+    if isinstance(kind, Objective):
+        return kind
+    if kind == "penalty":
+        return PenaltyTime()
+    if kind == "scaled":
+        return ScaledTime()
+    raise InputError(f"objective must be one of {OBJECTIVES}, got {kind!r}")
 
 
 def __getattr__(name: str):

@@ -14,11 +14,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.errors import InputError
+__all__ = ["OBJECTIVES", "Objective", "penalty_base_for"]
 
-__all__ = ["OBJECTIVES", "Objective", "make_objective", "penalty_base_for"]
-
-#: Names accepted by :func:`make_objective`.
+#: Names accepted by :func:`planner.objectives.make_objective`.
 OBJECTIVES = ("scaled", "penalty")
 
 
@@ -41,17 +39,3 @@ class Objective(ABC):
     def decode(self, problem: Any, batch: Any) -> NDArray[np.float64]:
         """``(m, dim)`` the parameters each candidate stands for (default: unchanged)."""
         return batch.durations.copy()
-
-
-def make_objective(kind: str | Objective) -> Objective:
-    """An :class:`Objective` from a name in :data:`OBJECTIVES` (or the object itself)."""
-    if isinstance(kind, Objective):
-        return kind
-    from planner.objectives.time_penalty import PenaltyTime
-    from planner.objectives.time_scaled import ScaledTime
-
-    if kind == "penalty":
-        return PenaltyTime()
-    if kind == "scaled":
-        return ScaledTime()
-    raise InputError(f"objective must be one of {OBJECTIVES}, got {kind!r}")

@@ -12,10 +12,13 @@ import csv
 import io
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from planner._io import write_text_atomic
-from planner.case.batch import BatchResult, BatchRow
 from planner.report.markdown import md_table
+
+if TYPE_CHECKING:  # annotations only: planner.case.batch calls this module (no import circle)
+    from planner.case.batch import BatchResult, BatchRow
 
 __all__ = ["SUMMARY_COLUMNS", "summary_csv", "summary_md", "write_summary"]
 
