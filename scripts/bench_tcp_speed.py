@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -37,8 +38,8 @@ def measure(task: str, limit: float, fes: int) -> list[dict]:
         plain = plan_case(free, **kw)
         tcp = TcpSpeedLimit(robot, limit)
         c0 = tcp.check(plain.trajectory)
-        limited = case_from_spec(robot, spec)
-        limited.constraint_specs = {"tcp_speed": _spec(limit)}
+        # as the task file's [limits] tcp_speed_m_s would give it
+        limited = case_from_spec(robot, replace(spec, constraint_specs={"tcp_speed": _spec(limit)}))
         t0 = time.perf_counter()
         res = plan_case(limited, **kw)
         wall = time.perf_counter() - t0

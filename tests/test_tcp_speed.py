@@ -219,3 +219,23 @@ def test_benchmark_script_prints_its_table():
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert "uniform" in r.stdout and "ur5_4" in r.stdout
+
+
+def test_a_default_box_too_small_for_the_limit_is_widened(ur5):
+    import tomllib
+
+    from planner.timing.problem import poly_trajectory
+
+    base = (REPO_ROOT / "robots/tasks/ur5_6.toml").read_text()
+    text = base + "tcp_speed_m_s = 0.5\n"  # the file ends in its [limits] table
+    plain = case_from_spec(ur5, parse_waypoints(tomllib.loads(base)))
+    c = case_from_spec(ur5, parse_waypoints(tomllib.loads(text)))
+    up0, up = plain.bounds[:, 1], c.bounds[:, 1]
+    assert oracle_peak(ur5, "tool0", poly_trajectory(c.waypoints, up0))[0] > LIMIT  # too small
+    assert np.all(up > up0)
+    assert oracle_peak(ur5, "tool0", poly_trajectory(c.waypoints, up))[0] < LIMIT
+    assert any("was widened" in n for n in c.notes)
+    # a box the file sets is the user's: kept
+    given = text.replace("[limits]", "[search]\nupper_s = 4.0\n\n[limits]")
+    c2 = case_from_spec(ur5, parse_waypoints(tomllib.loads(given)))
+    np.testing.assert_array_equal(c2.bounds[:, 1], 4.0)

@@ -207,7 +207,7 @@ def case_from_spec(robot: Any, spec: WaypointSpec, robot_name: str | None = None
         constraint_specs=dict(spec.constraint_specs),
     )
     for hook in case_hooks(case):
-        hook.check_case()
+        hook.check_case(spec)
     if torque is not None:
         from planner.case.torque import check_torque_waypoints
 

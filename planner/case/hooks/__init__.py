@@ -103,9 +103,11 @@ class PlanConstraint:
         spec = getattr(case, "constraint_specs", {}).get(cls.key)
         return None if spec is None else cls(case, spec)
 
-    def check_case(self) -> None:
-        """Checks when the case is made (e.g. the waypoints against the limit); raise
-        :class:`planner.errors.InputError` / ``InfeasibleError``."""
+    def check_case(self, spec: Any = None) -> None:
+        """Checks when the case is made from the task file ``spec`` (a
+        :class:`planner.case.waypoints.WaypointSpec`; e.g. the waypoints against the limit, or
+        a default duration box too small for it); raise :class:`planner.errors.InputError` /
+        ``InfeasibleError``."""
 
     # ---- planning -----------------------------------------------------------------------
     def constraints(self) -> list[Any]:

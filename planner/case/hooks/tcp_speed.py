@@ -122,11 +122,30 @@ class TcpSpeedHook(PlanConstraint):
             )
         return TcpSpeedSpec(float(v), frame)
 
-    def check_case(self) -> None:
+    def check_case(self, spec: Any = None) -> None:
+        """The frame must exist; a default duration box (no ``[search] upper_s``) whose
+        slowest timing breaks the limit is widened until that timing keeps it (x 1.1), with a
+        note (a box the file sets is kept: its infeasibility is then reported)."""
         try:
-            self.constraints()
+            lim = self.constraints()[0]
         except InputError as exc:
             raise InputError(f"{self.case.source or 'task'}: [limits] {exc}") from None
+        if spec is None or getattr(spec, "upper", None) is not None:
+            return
+        from planner.timing.problem import poly_trajectory
+
+        case = self.case
+        up = case.bounds[:, 1]
+        ratio = lim.check(poly_trajectory(case.waypoints, up)).ratio
+        if ratio > 1.0:
+            b = case.bounds.copy()
+            b[:, 1] = up * ratio * 1.1
+            case.bounds = b
+            case.notes.append(
+                f"The default duration box (up to {up.max():.4g} s per segment) was widened to "
+                f"{b[:, 1].max():.4g} s: its slowest timing moved the tool at {ratio:.3f} x the "
+                "TCP speed limit."
+            )
 
     def constraints(self) -> list[Any]:
         if not hasattr(self, "_limit"):
