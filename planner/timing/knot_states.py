@@ -41,6 +41,7 @@ from ruckig import Trajectory as RuckigTrajectory
 from planner.constraints import Constraint, ConstraintSet
 from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError
+from planner.optimize.nelder_mead import boxed_nelder_mead as _nelder_mead
 from planner.trajectory.jerk_limited import (
     JerkLimitedBatch,
     JerkLimitedTrajectory,
@@ -766,74 +767,6 @@ class _Local:
         self.V[i0 + 1 : i1 + 1] = vb
         self.A[i0 + 1 : i1 + 1] = ab
         self.seg[i0 : i1 + 1] = seg
-
-
-def _nelder_mead(f, x0: _Arr, step: _Arr, max_fev: int, lo: float = -1.0, hi: float = 1.0):
-    """Adaptive Nelder-Mead (Gao and Han 2012 coefficients) in a box, deterministic.
-
-    ``f(x) -> float``; points are clipped into ``[lo, hi]``. Returns ``(x, fx, nfev)``.
-    """
-    d = x0.size
-    alpha, gamma = 1.0, 1.0 + 2.0 / d
-    rho, sigma = 0.75 - 1.0 / (2.0 * d), 1.0 - 1.0 / d
-    sim = np.empty((d + 1, d))
-    sim[0] = x0
-    for i in range(d):
-        p = x0.copy()
-        s = step[i]
-        p[i] = p[i] + s if p[i] + s <= hi else p[i] - s
-        sim[i + 1] = p
-    fs = [f(p) for p in sim]
-    nfev = d + 1
-    order = sorted(range(d + 1), key=fs.__getitem__)
-    sim = sim[order]
-    fs = [fs[i] for i in order]
-    total = sim.sum(axis=0)
-    while nfev < max_fev:
-        if not math.isfinite(fs[0]):
-            break
-        if fs[-1] - fs[0] <= 1e-13 * max(1.0, abs(fs[0])):
-            break
-        worst = sim[-1]
-        c = (total - worst) / d
-        xr = np.clip(c + alpha * (c - worst), lo, hi)
-        fr = f(xr)
-        nfev += 1
-        if fr < fs[0]:
-            xe = np.clip(c + gamma * (xr - c), lo, hi)
-            fe = f(xe)
-            nfev += 1
-            new, fnew = (xe, fe) if fe < fr else (xr, fr)
-        elif fr < fs[-2]:
-            new, fnew = xr, fr
-        else:
-            xc = np.clip(c + rho * ((xr if fr < fs[-1] else worst) - c), lo, hi)
-            fc = f(xc)
-            nfev += 1
-            if fc < min(fr, fs[-1]):
-                new, fnew = xc, fc
-            else:
-                sim[1:] = sim[0] + sigma * (sim[1:] - sim[0])
-                fs = [fs[0]] + [f(p) for p in sim[1:]]
-                nfev += d
-                order = sorted(range(d + 1), key=fs.__getitem__)
-                sim = sim[order]
-                fs = [fs[i] for i in order]
-                total = sim.sum(axis=0)
-                if np.abs(sim[1:] - sim[0]).max() < 1e-13:
-                    break
-                continue
-        # insert the new point in sorted position, drop the worst
-        total += new - worst
-        pos = d
-        while pos > 0 and fs[pos - 1] > fnew:
-            pos -= 1
-        if pos < d:
-            sim[pos + 1 :] = sim[pos:-1].copy()
-            fs[pos + 1 :] = fs[pos:-1]
-        sim[pos] = new
-        fs[pos] = fnew
-    return sim[0].copy(), float(fs[0]), nfev
 
 
 def _polish(
