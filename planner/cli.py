@@ -31,6 +31,19 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+def package_version() -> str:
+    """The installed distribution's version (importlib.metadata), else ``planner.__version__``
+    (a checkout on ``PYTHONPATH``)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("planner")
+    except PackageNotFoundError:
+        from planner import __version__
+
+        return __version__
+
+
 class Terminated(KeyboardInterrupt):
     """Raised in the main thread on SIGTERM, so that it unwinds like Ctrl-C (``finally`` and
     ``except BaseException`` clean-ups run: no temporary output is left behind)."""
@@ -84,6 +97,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Time-optimal, smooth joint trajectories for industrial robots "
         "(also python -m planner).",
     )
+    parser.add_argument(
+        "--version", action="version", version=f"planner {package_version()}",
+        help="print the package version and exit",
+    )  # fmt: skip
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name, (module, help_text) in SUBCOMMANDS.items():

@@ -101,7 +101,7 @@ class Family:
 
     Attributes
     ----------
-    name: the name users type (``--method``, ``--family``, the task file's ``method``).
+    name: the name users type (``--family``, the task file's ``method``).
     key: the key of its entry in the comparison and report.json (``"poly"``, ...).
     plan_name: :attr:`planner.case.results.PlanResult.plan_name` when it planned.
     aliases: other accepted spellings.
@@ -194,7 +194,7 @@ JERK_LIMITED = Family(
 FAMILIES: tuple[Family, ...] = (POLYNOMIAL, JERK_LIMITED)
 #: The names users type.
 FAMILY_NAMES: tuple[str, ...] = tuple(f.name for f in FAMILIES)
-#: ``--method`` values: ``"auto"`` and every family's name.
+#: ``--family`` values: ``"auto"`` and every family's name.
 METHOD_CHOICES: tuple[str, ...] = ("auto", *FAMILY_NAMES)
 
 _BY_SPELLING: dict[str, Family] = {s: f for f in FAMILIES for s in f.spellings}

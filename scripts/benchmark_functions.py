@@ -37,20 +37,23 @@ class _Parser(argparse.ArgumentParser):
 def main(argv: list[str] | None = None) -> int:
     from planner.benchmarks.functions import FUNCTIONS, SHIFTED
 
-    p = _Parser(prog="benchmark_functions.py", description=__doc__.splitlines()[0])
+    p = _Parser(prog="benchmark_functions.py", description=__doc__.splitlines()[0],
+                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--runs", type=int, default=30, help="independent runs per cell (>= 2)")
-    p.add_argument("--budget", choices=("iterations", "fes", "both"), default="both")
+    p.add_argument("--budget", choices=("iterations", "fes", "both"), default="both",
+                   help="the paper's budgets: 500 iterations, 15,000 evaluations, or both")
     p.add_argument("--jobs", type=int, default=-1, help="joblib processes (-1: all cores)")
-    p.add_argument("--out", default=str(Path("out") / "benchmarks"),
-                   help="output folder (default out/benchmarks of the current folder)")
+    p.add_argument("-o", "--out", default=str(Path("out") / "benchmarks"),
+                   help="output folder (below the current folder)")
     p.add_argument("--force", action="store_true",
                    help="replace --out even if it is a non-empty folder the planner did not write")
     p.add_argument("--functions", default=None,
-                   help="comma-separated subset, e.g. F1,F5,F1s (default: F1-F9 and shifted)")
+                   help="comma-separated subset, e.g. F1,F5,F1s (none given: F1-F9 and the "
+                   "shifted ones)")
     p.add_argument("--no-shifted", action="store_true", help="skip the shifted functions")
     p.add_argument("--extras", action="store_true",
                    help="add the columns FHO-paper and TFHO-lit (about a third more CPU)")
-    p.add_argument("--seed", type=int, default=2026)
+    p.add_argument("--seed", type=int, default=2026, help="master seed of the study")
     p.add_argument("--dask-scheduler", default=None, help="Dask scheduler address")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--from-results", default=None, metavar="JSON",

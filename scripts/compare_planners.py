@@ -39,7 +39,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=2, help="local processes (default 2; -1: all)")
     p.add_argument("--dask-scheduler", default=None, metavar="ADDR",
                    help="run the tasks on this Dask scheduler's cluster (tcp://host:8786)")
-    p.add_argument("--out", type=Path, default=Path("out") / "compare", help="output folder")
+    p.add_argument("-o", "--out", type=Path, default=Path("out") / "compare",
+                   help="output folder (default out/compare)")
+    p.add_argument("--force", action="store_true",
+                   help="replace --out even if the planner did not write it (never ., home or a "
+                   "repository)")
     p.add_argument("--fes", type=int, default=15000,
                    help="evaluations of each 3-5-3 timing optimisation (default 15000)")
     p.add_argument("--seed", type=int, default=0, help="seed of every task (default 0)")
@@ -53,6 +57,13 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.jobs == 0 or args.jobs < -1:
         p.error(f"--jobs must be a positive number or -1, got {args.jobs}")
+    from planner._io import prepare_output_dir
+
+    try:
+        prepare_output_dir(args.out, force=args.force)  # before any work
+    except PlannerError as exc:
+        print(f"compare_planners.py: error: {exc}", file=sys.stderr)
+        return 2
     from planner.case.compare import SuiteSettings, default_tasks, run_suite
     from planner.case.tasks import task_refs
     from planner.commands._common import command_line

@@ -235,8 +235,8 @@ def test_cli_resumes_reports_the_failure_and_exits_1(local_run, tmp_path):
     [
         (["missing.toml", "--out", "o"], "task file 'missing.toml' not found"),
         (["@paper", "--out", "o", "--jobs", "0"], "--jobs must be"),
-        (["@paper"], "required: --out"),
-        (["@paper", "--out", "o", "--method", "fast"], "invalid choice: 'fast'"),
+        (["@paper"], "required: -o/--out"),
+        (["@paper", "--out", "o", "--family", "fast"], "invalid choice: 'fast'"),
     ],
 )
 def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, needle):

@@ -1,7 +1,7 @@
 """Any number of waypoints through the command line (issue 10).
 
 A 10-waypoint UR5 task and a 20-waypoint Panda task with velocity, acceleration and jerk limits
-are planned by ``planner plan --method 353``; report, CSV and HTML are written, and the plan is
+are planned by ``planner plan --family 353``; report, CSV and HTML are written, and the plan is
 feasible under an independent dense check: the polynomials are rebuilt from the report's
 durations with the DENSE linear system (numpy.linalg.solve, not the planner's banded solver) and
 sampled at 2,000 points per piece.
@@ -64,7 +64,7 @@ def test_many_waypoints_through_the_cli(tmp_path, task, robot, n_points):
     path = robots_dir() / "tasks" / f"{task}.toml"
     out = tmp_path / task
     res = _plan(
-        "--waypoints", str(path), "--method", "353", "--runs", "0", "--fes", "6000",
+        "--waypoints", str(path), "--family", "353", "--runs", "0", "--fes", "6000",
         "--out", str(out), cwd=tmp_path,
     )  # fmt: skip
     assert res.returncode == 0, res.stderr

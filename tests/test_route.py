@@ -414,7 +414,7 @@ def test_ur5_task_routes_its_blocked_last_segment(tmp_path) -> None:
     assert oracle.line(c.waypoints[-2], c.waypoints[-1]) < oracle.margin  # blocked
     assert oracle.distances(c.waypoints).min() >= oracle.margin
     out = tmp_path / "u"
-    p = _cli("--waypoints", str(task), "--method", "353", "--fes", "200", "--no-animation",
+    p = _cli("--waypoints", str(task), "--family", "353", "--fes", "200", "--no-animation",
              "--out", str(out), "--quiet")  # fmt: skip
     assert p.returncode == 0, p.stderr
     route = json.loads((out / "report.json").read_text())["route"]

@@ -484,7 +484,7 @@ def test_energy_objectives_are_vectorised_and_match_a_dense_integration(ur5, ora
 
 
 def test_cli_closed_loop_with_model_error_and_a_urdf_beside_the_task(arm2_tasks, tmp_path):
-    """``planner plan --torque-limits robot --closed-loop --closed-loop-model-error 0.1`` (as in
+    """``planner plan --torque-limits robot --closed-loop --model-error 0.1`` (as in
     docs/dynamics.md), run from another folder: the task's ``robot = "arm2.urdf"`` is found
     beside the task file, the torque limits are the URDF's efforts, the closed loop runs with
     the controller's model 10 % off."""
@@ -492,7 +492,7 @@ def test_cli_closed_loop_with_model_error_and_a_urdf_beside_the_task(arm2_tasks,
     r = subprocess.run(
         [sys.executable, "-m", "planner", "plan", "--quiet", "--waypoints",
          str(arm2_tasks / "a3.toml"), "--torque-limits", "robot", "--closed-loop",
-         "--closed-loop-model-error", "0.1", "--runs", "0", "--fes", "300", "--no-animation",
+         "--model-error", "0.1", "--runs", "0", "--fes", "300", "--no-animation",
          "--out", str(out)],
         cwd=tmp_path, capture_output=True, text=True, timeout=600,
     )  # fmt: skip

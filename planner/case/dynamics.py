@@ -62,7 +62,7 @@ CLOSED_LOOP_SETTINGS = {
     "method": "rk4",
     "natural_frequency": 40.0,
     "damping": 1.0,
-    "hold": 0.5,
+    "hold": 0.5,  # = planner.simulate.simulate.DEFAULT_HOLD (`planner simulate --hold`)
     "settle_tol": 1e-4,
 }
 #: Motions simulated in the closed loop (keys of the comparison), in this order.

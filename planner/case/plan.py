@@ -437,7 +437,7 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
         raise InputError(
             f"the jerk-limited planner needs acceleration and jerk limits per joint; "
             f"{' and '.join(missing)} not given (add [limits] acceleration_deg_s2 / jerk_deg_s3 "
-            "or _rad_s2 / _rad_s3 to the task file, or use --method 353)"
+            "or _rad_s2 / _rad_s3 to the task file, or use --family 353)"
         )
     timings = dict(case.timings)
     notes: list[str] = []
@@ -825,14 +825,14 @@ def _jerk_limited_phase(
         res.samples = _samples(case, res.trajectory)
         res.plan_name = JERK_LIMITED.plan_name
         res.method_reason = (
-            "--method jerk-limited"
+            "--family jerk-limited"
             if method == JERK_LIMITED.name
             else "auto: the case gives acceleration and jerk limits, so the jerk-limited family "
             "(bounded jerk, continuous acceleration, shorter) plans"
         )
     else:
         res.method_reason = (
-            "--method 353"
+            "--family 353"
             if method == POLYNOMIAL.name
             else "auto: the case gives no acceleration and jerk limits (the jerk-limited family "
             "needs both), so the polynomial family plans"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import shlex
 import sys
 from pathlib import Path
@@ -138,4 +139,156 @@ def route_settings(args: Any) -> Any:
 
     return RouteSettings(
         planner=args.route_planner, time_budget_s=args.route_budget, seed=args.route_seed
+    )
+
+
+# ------------------------------------------------------------------------------------------
+# One vocabulary: the options every subcommand spells and defaults the same way
+# (docs/usage.md, "One vocabulary"); tests/test_cli_vocabulary.py walks the parsers.
+# ------------------------------------------------------------------------------------------
+#: ``--jobs`` of every subcommand that runs work in parallel (processes).
+DEFAULT_JOBS = 2
+#: ``--seed`` of every subcommand (the master seed; each optimisation derives its own).
+DEFAULT_SEED = 0
+
+
+class DeprecatedAlias(argparse.Action):
+    """An old spelling of an option, kept for one release: it stores into the new option's
+    ``dest`` and says on stderr which spelling to use."""
+
+    def __init__(self, option_strings: list[str], dest: str, use: str = "", **kwargs: Any) -> None:
+        self.use = use
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: Any,
+        option_string: str | None = None,
+    ) -> None:
+        print(
+            f"{parser.prog}: warning: {option_string} is deprecated and will be removed in the "
+            f"next release; use {self.use}",
+            file=sys.stderr,
+        )
+        setattr(namespace, self.dest, values)
+
+
+def _alias(
+    parser: argparse.ArgumentParser, old: str, use: str, dest: str, **kwargs: Any
+) -> None:
+    parser.add_argument(
+        old, dest=dest, action=DeprecatedAlias, use=use, default=argparse.SUPPRESS,
+        help=f"deprecated spelling of {use}", **kwargs,
+    )  # fmt: skip
+
+
+def add_family(
+    parser: argparse.ArgumentParser, default: str | None, default_help: str,
+    method_alias: bool = False,
+) -> None:  # fmt: skip
+    """``--family {auto,353,jerk-limited}``: the trajectory family (``args.family``).
+
+    ``method_alias``: also accept the old ``--method`` (plan, batch) with a warning."""
+    from planner.families import METHOD_CHOICES
+
+    parser.add_argument(
+        "--family",
+        choices=METHOD_CHOICES,
+        default=default,
+        help="trajectory family: 353 (the polynomial 3-5-...-5-3 family, the paper's), "
+        "jerk-limited (ruckig segments through searched knot states) or auto (jerk-limited "
+        f"when the limits give acceleration and jerk, else 353); default: {default_help}",
+    )
+    if method_alias:
+        _alias(parser, "--method", "--family", "family", choices=METHOD_CHOICES)
+
+
+def add_out_dir(
+    parser: argparse.ArgumentParser, default_help: str, required: bool = False,
+    whole: bool = True,
+) -> None:  # fmt: skip
+    """``-o/--out DIR``: the output folder of a folder-writing command (``args.out``);
+    ``whole``: the command replaces the folder whole (else it adds to it, as batch does)."""
+    rule = (
+        "; written whole, so it must be new, empty or an earlier planner output (see --force)"
+        if whole
+        else ""
+    )
+    parser.add_argument(
+        "-o", "--out", type=Path, default=None, required=required, metavar="DIR",
+        help=f"output folder ({default_help}){rule}",
+    )  # fmt: skip
+
+
+def add_out_file(parser: argparse.ArgumentParser, what: str, default_help: str) -> None:
+    """``--file FILE`` (``-o FILE`` too): the one file a single-file command writes
+    (``args.output``); the old ``--output`` is kept with a warning."""
+    parser.add_argument(
+        "--file", "-o", dest="output", type=Path, default=None, metavar="FILE",
+        help=f"{what} to write (atomically; {default_help}); an existing file of another kind "
+        "is overwritten only with --force",
+    )  # fmt: skip
+    _alias(parser, "--output", "--file", "output", type=Path, metavar="FILE")
+
+
+def add_force(parser: argparse.ArgumentParser, what: str = "the output folder") -> None:
+    """``--force``: replace what the planner did not write (``args.force``)."""
+    parser.add_argument(
+        "--force", action="store_true",
+        help=f"replace {what} even if the planner did not write it (never ., home or a "
+        "repository)",
+    )  # fmt: skip
+
+
+def add_jobs(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--jobs N`` (default :data:`DEFAULT_JOBS`)."""
+    parser.add_argument(
+        "--jobs", type=int, default=DEFAULT_JOBS,
+        help=f"processes for {what} (default {DEFAULT_JOBS})",
+    )  # fmt: skip
+
+
+def add_seed(parser: argparse.ArgumentParser, what: str = "master seed") -> None:
+    """``--seed S`` (default :data:`DEFAULT_SEED`)."""
+    parser.add_argument(
+        "--seed", type=int, default=DEFAULT_SEED, help=f"{what} (default {DEFAULT_SEED})"
+    )
+
+
+def add_quiet(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress on stderr, no summary."""
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress bars on stderr, no summary"
+    )
+
+
+def add_no_toppra(parser: argparse.ArgumentParser) -> None:
+    """``--no-toppra``: skip the TOPP-RA comparison (``args.no_toppra``)."""
+    parser.add_argument("--no-toppra", action="store_true", help="skip the TOPP-RA comparison")
+
+
+def add_model_error(
+    parser: argparse.ArgumentParser, old_alias: bool = False, type_: Any = float
+) -> None:
+    """``--model-error E``: the closed-loop controller's masses and inertias x (1 + E)
+    (``args.model_error``); ``old_alias``: also the old ``--closed-loop-model-error``."""
+    parser.add_argument(
+        "--model-error", type=type_, default=0.0, metavar="E",
+        help="model error of the closed-loop controller: its link masses and inertias x "
+        "(1 + E), E in (-1, 10] (default 0)",
+    )  # fmt: skip
+    if old_alias:
+        _alias(parser, "--closed-loop-model-error", "--model-error", "model_error", type=type_)
+
+
+def check_jobs(jobs: int, allow_all: bool = False) -> None:
+    """``--jobs`` must be >= 1 (or -1: all cores, where ``allow_all``)."""
+    from planner.errors import InputError
+
+    if jobs >= 1 or (allow_all and jobs == -1):
+        return
+    raise InputError(
+        f"--jobs must be >= 1{' or -1 (all cores)' if allow_all else ''}, got {jobs}"
     )

@@ -16,8 +16,9 @@ import time
 from pathlib import Path
 
 from planner._io import data_path
+from planner.errors import InputError
 
-#: Suffixes of an existing file that ``-o`` may overwrite without ``--force``.
+#: Suffixes of an existing file that ``--file`` may overwrite without ``--force``.
 HTML_SUFFIXES = (".html", ".htm")
 
 
@@ -34,18 +35,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         help="trajectory CSV with header t,q1..qn[,qd1..qdn,...] (s, rad)",
     )
-    parser.add_argument(
-        "-o",
-        "--output",
-        required=True,
-        type=Path,
-        help="HTML file to write (atomically); an existing file is overwritten only if it is "
-        ".html/.htm (see --force)",
-    )
+    from planner.commands._common import add_out_file
+
+    add_out_file(parser, "HTML file", "required")
     parser.add_argument(
         "--force",
         action="store_true",
-        help="overwrite --output even if it is an existing file that is not .html/.htm",
+        help="overwrite --file even if it is an existing file that is not .html/.htm",
     )
     parser.add_argument(
         "--waypoints",
@@ -99,7 +95,9 @@ def run(args: argparse.Namespace) -> int:
         write_animation,
     )
 
-    prepare_output_file(args.output, force=args.force, suffixes=HTML_SUFFIXES, what="--output")
+    if args.output is None:
+        raise InputError("the HTML file to write is required: --file FILE.html (or -o FILE.html)")
+    prepare_output_file(args.output, force=args.force, suffixes=HTML_SUFFIXES, what="--file")
     robot = _load_robot(args.robot, args.tool_frame)
     times, q = read_trajectory_csv(args.trajectory, nq=robot.nq)
     outside = joints_outside_ranges(robot, times, q)

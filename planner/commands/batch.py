@@ -1,7 +1,7 @@
 """``planner batch``: plan many task files (any method) into one folder, on this machine or a
 Dask cluster.
 
-    planner batch TASK.toml... --out DIR [--jobs N] [--dask-scheduler ADDR] [--method M]
+    planner batch TASK.toml... --out DIR [--jobs N] [--dask-scheduler ADDR] [--family F]
 
 Writes ``DIR/<task>/`` per task (the ``planner plan`` outputs and the completion marker
 ``batch.json``) and ``DIR/summary.csv`` / ``DIR/summary.md`` (task, method, total time,
@@ -15,35 +15,37 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from planner.errors import InputError
-from planner.families import METHOD_CHOICES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``planner batch``."""
+    from planner.commands._common import (
+        add_family,
+        add_jobs,
+        add_no_toppra,
+        add_out_dir,
+        add_quiet,
+        add_seed,
+    )
+
     parser.add_argument(
         "tasks", nargs="+", metavar="TASK",
         help="task TOML files (format: planner.case.waypoints), or @paper / @datasheet",
     )  # fmt: skip
-    parser.add_argument("--out", type=Path, required=True, help="output folder (kept, resumed)")
-    parser.add_argument(
-        "--jobs", type=int, default=1,
-        help="tasks planned at once in local processes (default 1; -1: all cores)",
-    )  # fmt: skip
+    add_out_dir(parser, "required; kept and resumed: a folder per task, tasks finished earlier "
+                "are not planned again", required=True, whole=False)  # fmt: skip
+    add_jobs(parser, "the tasks planned at once (-1: all cores)")
     parser.add_argument(
         "--dask-scheduler", default=None, metavar="ADDR",
         help="plan on the Dask cluster of this scheduler (e.g. tcp://host:8786; needs the "
         "'cluster' extra); --jobs is then ignored",
     )  # fmt: skip
-    parser.add_argument(
-        "--method", choices=METHOD_CHOICES, default=None,
-        help="trajectory family of every task (default: each task file's own method, else auto)",
-    )  # fmt: skip
+    add_family(parser, None, "each task file's own method, else auto", method_alias=True)
     parser.add_argument("--robot", default=None,
                         help="robot name or URDF for every task file (default: each file's own)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every task (default 0)")
+    add_seed(parser, "master seed of every task")
     parser.add_argument("--algorithm", default="tfho", help="optimizer (default tfho)")
     parser.add_argument("--fes", type=int, default=15000,
                         help="evaluations per optimisation (default 15000)")
@@ -52,11 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="ablation runs per algorithm (default 0: no ablation)")
     parser.add_argument("--objective", choices=("scaled", "penalty"), default="scaled",
                         help="timing objective (default scaled)")
-    parser.add_argument("--no-toppra", action="store_true", help="skip the TOPP-RA comparison")
+    add_no_toppra(parser)
     parser.add_argument("--no-animation", action="store_true", help="no animation.html")
     parser.add_argument("--no-resume", action="store_true",
                         help="plan every task again, even those finished earlier")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    add_quiet(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--out {args.out} is a file, expected a folder")
     refs = task_refs(args.tasks, robot=args.robot)
     settings = BatchSettings(
-        method=args.method,
+        method=args.family,
         algorithm=args.algorithm,
         max_fes=args.fes,
         pop_size=args.pop,

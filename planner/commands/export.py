@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-#: Suffixes of an existing file that ``-o`` may overwrite without ``--force``.
+#: Suffixes of an existing file that ``--file`` may overwrite without ``--force``.
 EXPORT_SUFFIXES = (".yaml", ".yml", ".json")
 
 
@@ -42,14 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="ros2-yaml",
         help="ros2-yaml (default: what `ros2 topic pub` reads) or json",
     )
-    parser.add_argument(
-        "-o",
-        "--output",
-        type=Path,
-        default=None,
-        help="file to write (atomically); default: print to stdout. An existing file is "
-        "overwritten only if it is .yaml/.yml/.json (see --force)",
-    )
+    from planner.commands._common import add_out_file
+
+    add_out_file(parser, "message file", "default: print to stdout")
     parser.add_argument(
         "--goal",
         action="store_true",
@@ -65,7 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--force",
         action="store_true",
-        help="overwrite --output even if it is an existing file that is not .yaml/.yml/.json",
+        help="overwrite --file even if it is an existing file that is not .yaml/.yml/.json",
     )
 
 
@@ -77,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.output is not None:
         prepare_output_file(
-            args.output, force=args.force, suffixes=EXPORT_SUFFIXES, what="--output"
+            args.output, force=args.force, suffixes=EXPORT_SUFFIXES, what="--file"
         )
     robot = _load_robot(args.robot, args.tool_frame)
     msg = from_trajectory_csv(args.trajectory, robot.joint_names, frame_id=args.frame_id)

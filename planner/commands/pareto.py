@@ -20,6 +20,14 @@ from planner.families import METHOD_CHOICES
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``planner pareto``."""
+    from planner.commands._common import (
+        add_force,
+        add_out_dir,
+        add_quiet,
+        add_route_arguments,
+        add_seed,
+    )
+
     parser.add_argument(
         "--robot", default=None,
         help="robot name or URDF file (default: the waypoint file's `robot`, or irb2600-paper "
@@ -56,7 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="evaluations of each front (default 5000)")  # fmt: skip
     parser.add_argument("--pop", type=int, default=50,
                         help="pymoo population = most front points (default 50)")  # fmt: skip
-    parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    add_seed(parser)
     parser.add_argument(
         "--weighted-sum", default="tfho",
         help="our algorithms whose weighted-sum sweeps are compared at the same budget, comma "
@@ -80,16 +88,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--samples", type=int, default=16,
         help="samples per piece of the energy and torque evaluation (default 16)",
     )  # fmt: skip
-    parser.add_argument(
-        "--out", type=Path, default=None,
-        help="output folder (default out/pareto-<case>); replaced whole",
-    )  # fmt: skip
-    from planner.commands._common import add_route_arguments
+    add_out_dir(parser, "default out/pareto-<case>")
+    add_force(parser)
 
     add_route_arguments(parser, "the front passes through them (every front point is then "
                         "certified against the margin)")
     parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
-    parser.add_argument("--quiet", action="store_true", help="no progress lines, no summary")
+    add_quiet(parser)
 
 
 def _case(args: argparse.Namespace):
@@ -151,6 +156,10 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
 def run(args: argparse.Namespace) -> int:
     """Plan the front and write the folder; bad input raises (one line, exit 2, by the CLI)."""
     t_start = time.perf_counter()
+    if args.out is not None:  # an explicit output folder is checked before any work
+        from planner._io import prepare_output_dir
+
+        prepare_output_dir(args.out, force=args.force)
     from planner.case.pareto import parse_objectives, parse_ref_point, plan_pareto
     from planner.commands._common import route_settings
     from planner.commands.plan import _command_line

@@ -18,11 +18,21 @@ from typing import Any
 
 from planner._io import data_path, prepare_output_dir
 from planner.errors import InputError
-from planner.families import METHOD_CHOICES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``planner plan`` (also used by ``scripts/plan_irb2600.py``)."""
+    from planner.commands._common import (
+        add_family,
+        add_force,
+        add_jobs,
+        add_model_error,
+        add_no_toppra,
+        add_out_dir,
+        add_quiet,
+        add_seed,
+    )
+
     parser.add_argument(
         "--robot",
         default=None,
@@ -36,26 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="waypoint TOML file (required unless the robot is an IRB 2600; robots/... paths "
         "also resolve to the installed data)",
     )
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="output folder (default out/irb2600 or out/<robot>); replaced whole, so it must be "
-        "new, empty or an earlier planner output (see --force)",
-    )
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help="replace --out even if it is a non-empty folder the planner did not write",
-    )
-    parser.add_argument(
-        "--method",
-        choices=METHOD_CHOICES,
-        default=None,
-        help="trajectory family: 353 (the 3-5-...-5-3 polynomials, the paper's), jerk-limited "
-        "(ruckig segments through searched knot states) or auto (default: jerk-limited when "
-        "acceleration and jerk limits are given, else 353; the paper's case: 353)",
-    )
+    add_out_dir(parser, "default out/irb2600 or out/<robot>")
+    add_force(parser)
+    add_family(
+        parser, None, "the task file's method, else auto; the paper's case: 353",
+        method_alias=True,
+    )  # fmt: skip
     parser.add_argument(
         "--per-joint",
         action=argparse.BooleanOptionalAction,
@@ -63,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="also solve every joint's own problem and the paper's max-synchronisation "
         "(default: for the paper's case only)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    add_seed(parser)
     parser.add_argument(
         "--limits",
         choices=("paper", "datasheet"),
@@ -99,9 +95,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="penalty",
         help="objective of the ablation: the paper's penalty form (default) or scaled",
     )
-    parser.add_argument(
-        "--jobs", type=int, default=2, help="processes for the ablation (default 2)"
-    )
+    add_jobs(parser, "the ablation")
     parser.add_argument(
         "--torque-limits",
         choices=("file", "robot", "off"),
@@ -124,18 +118,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--no-closed-loop", dest="closed_loop", action="store_const", const=False,
         help="do not simulate the plans",
     )  # fmt: skip
-    parser.add_argument(
-        "--closed-loop-model-error",
-        type=float,
-        default=0.0,
-        help="model error of the closed-loop controller: its masses and inertias x (1 + E) "
-        "(default 0)",
-    )
+    add_model_error(parser, old_alias=True)
+    add_no_toppra(parser)
     from planner.commands._common import add_route_arguments
 
     add_route_arguments(parser)
     parser.add_argument("--no-animation", action="store_true", help="do not write animation.html")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars, no summary")
+    add_quiet(parser)
 
 
 #: Runs per algorithm of the ablation for the paper's case (its Table 9: 30 runs).
@@ -337,9 +326,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--runs must be >= 0, got {args.runs}")
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
-    e = args.closed_loop_model_error
+    e = args.model_error
     if not (-1.0 < e <= 10.0):
-        raise InputError(f"--closed-loop-model-error must be in (-1, 10], got {e!r}")
+        raise InputError(f"--model-error must be in (-1, 10], got {e!r}")
     from planner.commands._common import case_from_args
     from planner.commands._common import route_settings as _route_settings
 
@@ -366,10 +355,11 @@ def run(args: argparse.Namespace) -> int:
             runs=runs,
             seed=args.seed,
             objective=args.objective,
-            method=args.method,
+            method=args.family,
             per_joint=args.per_joint,
             closed_loop=args.closed_loop,
-            closed_loop_model_error=args.closed_loop_model_error,
+            closed_loop_model_error=args.model_error,
+            toppra=not args.no_toppra,
             ablation_objective=args.ablation_objective,
             n_jobs=args.jobs,
             progress=progress,

@@ -33,7 +33,13 @@ def _float(text: str) -> float:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``planner simulate``."""
-    from planner.simulate.simulate import DEFAULT_DAMPING, DEFAULT_NATURAL_FREQUENCY, METHODS
+    from planner.commands._common import _alias, add_force, add_model_error, add_out_dir, add_seed
+    from planner.simulate.simulate import (
+        DEFAULT_DAMPING,
+        DEFAULT_HOLD,
+        DEFAULT_NATURAL_FREQUENCY,
+        METHODS,
+    )
 
     parser.add_argument(
         "--robot",
@@ -51,14 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=Path,
         help="trajectory CSV with header t,q1..qn,qd1..qdn,qdd1..qddn[,qddd..] (s, rad)",
     )
-    parser.add_argument("-o", "--out", required=True, type=Path, help="output folder")
-    parser.add_argument(
-        "--model-error",
-        type=_float,
-        default=0.0,
-        help="controller model error e > -1: its link masses and inertias are x (1 + e) "
-        "(default 0)",
-    )
+    add_out_dir(parser, "required", required=True)
+    add_force(parser)
+    add_model_error(parser, type_=_float)
     parser.add_argument(
         "--noise", type=_float, default=0.0, help="position measurement noise, std (rad)"
     )
@@ -74,9 +75,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="payload at the tool (kg); the IRB 2600's at its rated centre of mass",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    add_seed(parser, "seed of the noise")
     parser.add_argument("--dt", type=_float, default=1e-3, help="step (s), default 0.001")
-    parser.add_argument("--method", choices=METHODS, default="rk4", help="integrator")
+    parser.add_argument(
+        "--integrator", choices=METHODS, default="rk4", help="integrator (default rk4)"
+    )
+    _alias(parser, "--method", "--integrator", "integrator", choices=METHODS)
     parser.add_argument(
         "--wn",
         type=_float,
@@ -87,8 +91,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--zeta", type=_float, default=DEFAULT_DAMPING, help="damping ratio, default 1"
     )
     parser.add_argument(
-        "--hold", type=_float, default=1.0, help="time simulated after the end (s), default 1"
-    )
+        "--hold", type=_float, default=DEFAULT_HOLD,
+        help=f"time simulated after the end (s), default {DEFAULT_HOLD:g} (as the closed loop "
+        "of `planner plan`'s report)",
+    )  # fmt: skip
     parser.add_argument(
         "--settle-tol",
         type=_float,
@@ -102,11 +108,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Load robot and trajectory, simulate, write the outputs; print one summary line."""
+    from planner._io import prepare_output_dir
     from planner.kinematics.robot import Robot
     from planner.simulate.reference import read_trajectory_samples
     from planner.simulate.report import write_outputs
     from planner.simulate.simulate import simulate
 
+    prepare_output_dir(args.out, force=args.force)  # before any work
     if args.payload_kg is not None and args.payload_kg < 0:
         raise InputError(f"--payload-kg = {args.payload_kg:g}; expected >= 0 kg")
     if args.model_error <= -1:
@@ -128,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
         robot,
         samples,
         dt=args.dt,
-        method=args.method,
+        method=args.integrator,
         natural_frequency=args.wn,
         damping=args.zeta,
         model_error=args.model_error,

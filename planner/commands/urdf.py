@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from planner._io import data_path, prepare_output_file, write_text_atomic
 
-#: Suffixes of an existing file that ``-o`` may overwrite without ``--force``.
+#: Suffixes of an existing file that ``--file`` may overwrite without ``--force``.
 URDF_SUFFIXES = (".urdf", ".xml")
 
 
@@ -20,25 +19,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="DH table file (TOML, see docs/kinematics.md; robots/... paths also resolve to the "
         "installed data)",
     )
-    parser.add_argument(
-        "-o",
-        "--output",
-        type=Path,
-        default=None,
-        help="URDF file to write (atomically); default: print to stdout. An existing file is "
-        "overwritten only if it is .urdf/.xml (see --force)",
-    )
+    from planner.commands._common import add_out_file
+
+    add_out_file(parser, "URDF file", "default: print to stdout")
     parser.add_argument(
         "--force",
         action="store_true",
-        help="overwrite --output even if it is an existing file that is not .urdf/.xml",
+        help="overwrite --file even if it is an existing file that is not .urdf/.xml",
     )
 
 
 def run(args: argparse.Namespace) -> int:
     """Read the DH table, write the URDF; return 0."""
     if args.output is not None:
-        prepare_output_file(args.output, force=args.force, suffixes=URDF_SUFFIXES, what="--output")
+        prepare_output_file(args.output, force=args.force, suffixes=URDF_SUFFIXES, what="--file")
     # imported here: yourdfpy (trimesh) takes ~2 s to import, which every other subcommand skips
     from planner.kinematics.dh import load_dh
     from planner.kinematics.urdfgen import dh_to_urdf

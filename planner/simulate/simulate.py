@@ -61,6 +61,9 @@ METHODS = ("rk4", "euler")
 DEFAULT_NATURAL_FREQUENCY = 40.0
 #: Default damping ratio (critically damped).
 DEFAULT_DAMPING = 1.0
+#: Time simulated after the reference ends (s), holding its end point: the CLI's default and
+#: the closed loop of a plan's report (planner.case.dynamics.CLOSED_LOOP_SETTINGS).
+DEFAULT_HOLD = 0.5
 #: Largest number of steps of one simulation.
 MAX_STEPS = 5_000_000
 
