@@ -150,7 +150,10 @@ def bench_jerk_limited(case) -> list[list[str]]:
     return rows
 
 
-OBSTACLE_TASKS = ("irb2600_obstacle", "irb2600_obstacle_blocked", "ur5_obstacle")
+#: Every obstacle task of robots/tasks (by name).
+OBSTACLE_TASKS = tuple(
+    sorted(p.stem for p in (REPO_ROOT / "robots" / "tasks").glob("*obstacle*.toml"))
+)
 
 
 def _strip(text: str) -> str:

@@ -191,11 +191,16 @@ def _toppra_jl_path(robot, traj, lim, case) -> float:
     import toppra
 
     from planner.baseline.toppra import retime_path_torque
+    from planner.errors import PlannerError
 
     t = np.linspace(0.0, traj.duration, 600)
     path = toppra.SplineInterpolator(t, traj.evaluate(t, 0))
-    return float(retime_path_torque(path, robot, lim, case.limits.velocity,
-                                    case.limits.acceleration).duration)  # fmt: skip
+    try:
+        return float(retime_path_torque(path, robot, lim, case.limits.velocity,
+                                        case.limits.acceleration).duration)  # fmt: skip
+    except PlannerError as exc:  # the sampled spline path is not retimable: say so
+        print(f"TOPP-RA on the jerk-limited path failed: {str(exc)[:120]}")
+        return float("nan")
 
 
 def jerk_limited(robot, rows: list[list[str]]) -> None:

@@ -81,3 +81,31 @@ def test_segment_scale_one_is_the_plain_trajectory_and_bad_factors_are_refused(u
     with pytest.raises(InputError, match="knot state"):
         JerkLimitedTrajectory(case.waypoints, kin.knot_velocities, kin.knot_accelerations,
                               vmax, amax, jmax, segment_scale=[1, 1, 3, 1, 1])  # fmt: skip
+
+
+def test_polynomial_torque_search_resamples_where_the_dense_check_finds_a_missed_peak(
+    ur5_kinematic,
+):
+    """ur5_6 at [60, 60, 60, 10, 10, 10] N m: the 8-sample search's timing passes near a pose
+    where gravity leaves joint 2 about 1 N m of room and needs a 2.3 x slow-down after the dense
+    check; the re-run with denser samples plans about half that time."""
+    import warnings
+
+    from planner.timing import DurationProblem, reference_optimum
+    from planner.timing.problem import poly_trajectory
+
+    robot, case, _ = ur5_kinematic
+    limits = np.array([60.0, 60.0, 60.0, 10.0, 10.0, 10.0])
+    case = case_from_spec(robot, load_waypoints(REPO_ROOT / "robots" / "tasks" / "ur5_6.toml"))
+    case.torque_limits, case.torque_source = limits, "test"
+    kin = DurationProblem(case.waypoints, case.limits, case.bounds, objective="scaled")
+    kref = reference_optimum(kin)
+    from planner.case.torque import torque_setup
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="The balance properties of Sobol")
+        ctx, problem, ref = torque_setup(case, kin, kref, "scaled")
+    d, _ = ctx.finish(problem, ref.durations, "reference")
+    assert ctx.limit.samples_per_piece > 8 and any("samples per piece" in n for n in ctx.notes)
+    assert d.sum() < 8.0  # the 8-sample timing slowed onto the limits takes 15.01 s
+    assert rnea_peak_ratio(robot, poly_trajectory(case.waypoints, d), limits) <= 1.0 + 1e-6
