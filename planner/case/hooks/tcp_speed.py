@@ -311,12 +311,12 @@ class TcpSpeedHook(PlanConstraint):
             f"{p.time_s:.3f} s ({p.ratio:.4f} x limit, dense {p.dt * 1e3:.3g} ms grid with "
             f"Hermite refinement, {p.samples} samples), mean {p.mean_speed:.4f} m/s.",
             "",
-            f"What the limit costs: the kinematically fastest polynomial timing takes "
-            f"{r.unconstrained_total_s:.4f} s with a TCP peak of {r.unconstrained.peak:.4f} m/s; "
-            f"slowed down uniformly onto the limit it would take {r.uniform_total_s:.4f} s "
-            f"({r.uniform_total_s / r.unconstrained_total_s:.3f} x); the plan takes "
-            f"{res.plan_total_s:.4f} s "
-            f"({res.plan_total_s / r.unconstrained_total_s:.3f} x).",
+            f"What the limit costs the polynomial family: its kinematically fastest timing "
+            f"takes {r.unconstrained_total_s:.4f} s with a TCP peak of "
+            f"{r.unconstrained.peak:.4f} m/s; slowed down uniformly onto the limit it would take "
+            f"{r.uniform_total_s:.4f} s ({r.uniform_total_s / r.unconstrained_total_s:.3f} x); "
+            f"with the limit in its search it takes {res.poly_trajectory.duration:.4f} s "
+            f"({res.poly_trajectory.duration / r.unconstrained_total_s:.3f} x).",
         ]  # fmt: skip
         if r.methods:
             L += ["", "| method | peak TCP speed (m/s) | x limit |", "|---|---|---|"]
@@ -325,8 +325,8 @@ class TcpSpeedHook(PlanConstraint):
             a, u, st = r.stretch
             L += ["", f"Jerk-limited family: its searched plan ({a:.4f} s) is too fast for the "
                   f"tool; slowed down uniformly it would take {u:.4f} s ({u / a:.3f} x), with "
-                  f"the segments where the tool is fast stretched and the knot states beside "
-                  f"them lowered it takes {st:.4f} s ({st / a:.3f} x)."]  # fmt: skip
+                  f"the segments where the tool is fast slowed down on their own and the knot "
+                  f"states beside them lowered it takes {st:.4f} s ({st / a:.3f} x)."]  # fmt: skip
         slowed = {f: k for f, k in r.factors.items() if k != 1.0}
         if slowed:
             L += ["", "Slowed down uniformly after the search (dense check): " + ", ".join(
