@@ -1225,10 +1225,10 @@ def _clearance_report(res: PlanResult, clr: Any, unconstrained: Any) -> Clearanc
         )
     methods: list[ClearanceCheck] = []
     motions: list[tuple[str, Any, bool]] = []
-    if plan_key != "poly":
-        motions.append(("poly", res.poly_trajectory, True))
-    if plan_key != "jerk_limited" and res.jerk_limited is not None:
-        motions.append(("jerk_limited", res.jerk_limited.trajectory, True))
+    if plan_key != POLYNOMIAL.key:
+        motions.append((POLYNOMIAL.key, res.poly_trajectory, True))
+    if plan_key != JERK_LIMITED.key and res.jerk_limited is not None:
+        motions.append((JERK_LIMITED.key, res.jerk_limited.trajectory, True))
     if res.ruckig_stop is not None:
         motions.append(("ruckig_stop", res.ruckig_stop.trajectory, True))
     if res.toppra is not None:

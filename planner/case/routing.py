@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from planner.errors import InfeasibleError, InputError
+from planner.families import POLYNOMIAL
 
 __all__ = ["ROUTE_MODES", "plan_routed", "route_case", "routed_case"]
 
@@ -42,11 +43,10 @@ def _labels(n_seg: int) -> list[str]:
 
 
 def _resolved_method(case: Any, method: str | None) -> str:
-    m = case.method if method is None else method
-    if m == "auto":
-        lim = case.limits
-        return "jerk-limited" if lim.acceleration is not None and lim.jerk is not None else "353"
-    return m
+    """The name of the family that plans (:func:`planner.families.resolve_family`)."""
+    from planner.families import resolve_family
+
+    return resolve_family(case.method if method is None else method, case.limits).name
 
 
 def routed_case(case: Any, route: Any) -> Any:
@@ -133,7 +133,7 @@ def plan_routed(
         return plan(case)
     W = case.waypoints
     n_seg = W.shape[0] - 1
-    if _resolved_method(case, method) == "353":
+    if _resolved_method(case, method) == POLYNOMIAL.name:
         ends = sorted({0, n_seg - 1})
         proven = [k for k in blocked_segments(case.checker, W) if k in ends]
         if proven:
