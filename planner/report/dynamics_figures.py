@@ -41,7 +41,7 @@ def plot_closed_loop(path: str | Path, entries: Sequence[Any], title: str) -> Pa
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7, loc="upper right")
     fig.suptitle(title)
-    fig.tight_layout()
+    figures.fixed_layout(fig, left_in=1.0, hspace=0.12)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
     plt.close(fig)

@@ -22,6 +22,25 @@ __all__ = ["plot_ablation", "plot_ee_path", "plot_joints", "plot_profiles", "plo
 _DPI = 110
 
 
+#: Lay the panel figures out with fixed margins (:func:`fixed_layout`) instead of matplotlib's
+#: ``tight_layout``, which measures every tick label by drawing the figure once more: about half
+#: of the drawing time of a plan's outputs (measured on ur5_10: docs/performance.md).
+FIXED_LAYOUT = True
+
+
+def fixed_layout(fig: plt.Figure, left_in: float = 0.95, bottom_in: float = 0.55,
+                 top_in: float = 0.55, right_in: float = 0.2, wspace: float = 0.28,
+                 hspace: float = 0.42) -> None:  # fmt: skip
+    """Margins in inches (room for the y labels, the x label, the title), spacing as fractions
+    of a panel; ``tight_layout`` when :data:`FIXED_LAYOUT` is off."""
+    if not FIXED_LAYOUT:
+        fig.tight_layout()
+        return
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left_in / w, right=1 - right_in / w, bottom=bottom_in / h,
+                        top=1 - top_in / h, wspace=wspace, hspace=hspace)  # fmt: skip
+
+
 def _save(fig: plt.Figure, path: str | Path) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=_DPI)
@@ -76,7 +95,7 @@ def plot_joints(
     axes[0].legend(ncol=min(n, 6), fontsize=8, loc="upper right")
     axes[2].set_xlabel("time (s)")
     fig.suptitle(title or "Joint trajectories (3-5-3)")
-    fig.tight_layout()
+    fixed_layout(fig, left_in=0.95, hspace=0.12)
     return _save(fig, path)
 
 
@@ -240,5 +259,5 @@ def plot_profiles(
             ax.set_xlabel("time (s)")
     axes[0][0].legend(fontsize=7, loc="upper right")
     fig.suptitle(title)
-    fig.tight_layout()
+    fixed_layout(fig)
     return _save(fig, path)
