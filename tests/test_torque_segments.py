@@ -109,3 +109,46 @@ def test_polynomial_torque_search_resamples_where_the_dense_check_finds_a_missed
     assert ctx.limit.samples_per_piece > 8 and any("samples per piece" in n for n in ctx.notes)
     assert d.sum() < 8.0  # the 8-sample timing slowed onto the limits takes 15.01 s
     assert rnea_peak_ratio(robot, poly_trajectory(case.waypoints, d), limits) <= 1.0 + 1e-6
+
+
+def _plan_cli(tmp_path, task, *args):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "planner", "plan", "--waypoints", str(task), "--fes", "1500",
+         "--runs", "0", "--no-animation", "--no-closed-loop", *args],
+        capture_output=True, text=True, cwd=tmp_path, timeout=900,
+    )  # fmt: skip
+
+
+def test_polynomial_torque_failure_is_an_infeasible_row_not_an_abort_of_the_jerk_limited_plan(
+    tmp_path,
+):
+    """ur5_6 at [50, 50, 50, 7, 7, 7] N m: no polynomial timing keeps the limits (gravity along
+    its path), the jerk-limited family can. Asked for the jerk-limited family, the plan is
+    written (exit 0), the polynomial row is marked infeasible, the jerk-limited plan keeps the
+    limits and the torque stages show progress; asked for the polynomial family it is an
+    error (exit 2, one line)."""
+    import json
+
+    src = (REPO_ROOT / "robots" / "tasks" / "ur5_6.toml").read_text()
+    task = tmp_path / "ur5_6_t50.toml"
+    task.write_text(src.replace("[limits]\n", "[limits]\ntorque_nm = [50, 50, 50, 7, 7, 7]\n"))
+    res = _plan_cli(tmp_path, task, "--family", "jerk-limited", "--out", str(tmp_path / "jl"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "torque stages" in res.stderr  # the progress of the torque stages
+    rd = json.loads((tmp_path / "jl" / "report.json").read_text())
+    tq = rd["torque"]
+    assert tq["polynomial_feasible"] is False
+    rows = {c["method"]: c for c in rd["comparison"]}
+    assert rows["poly"]["feasible"] is False and "torque" in rows["poly"]["note"]
+    assert tq["check"]["max_ratio"] > 1.0  # the polynomial row really breaks the limits
+    assert tq["jerk_limited"]["check"]["max_ratio"] <= 1.0
+    assert rows["jerk_limited"]["total_s"] == pytest.approx(tq["jerk_limited"]["total_s"])
+    assert "infeasible" in (tmp_path / "jl" / "report.md").read_text()
+
+    bad = _plan_cli(tmp_path, task, "--family", "353", "--out", str(tmp_path / "p"), "--quiet")
+    assert bad.returncode == 2
+    lines = bad.stderr.strip().splitlines()
+    assert len(lines) == 1 and "torque limits" in lines[0] and "Traceback" not in bad.stderr

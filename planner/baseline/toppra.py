@@ -217,6 +217,8 @@ class ToppraResult:
     velocity_ratio, acceleration_ratio: max over joints and samples of peak / limit (<= 1 +
         :data:`LIMIT_TOLERANCE` is accepted).
     gridpoints: the path positions used as the TOPP-RA grid.
+    path_velocities: the path velocity ``ds/dt`` at the grid points (``(G,)``; constant path
+        acceleration in between), the parametrisation itself.
     """
 
     name: str
@@ -233,6 +235,7 @@ class ToppraResult:
     velocity_ratio: float
     acceleration_ratio: float
     gridpoints: np.ndarray = field(repr=False)
+    path_velocities: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
 
     def summary(self) -> dict:
         """JSON-friendly summary (SI units)."""
@@ -407,6 +410,7 @@ def _sample(
         velocity_ratio=v_ratio,
         acceleration_ratio=a_ratio,
         gridpoints=ss,
+        path_velocities=sd,
     )
 
 

@@ -462,10 +462,11 @@ def _plan(case: Case, s: PlanSettings, progress: Progress | None) -> PlanResult:
         )
     coupled_problem, unconstrained = kinematic_problem, coupled_ref
     hooks = case_hooks(case)
-    ctx = HookContext(settings=s, timings=timings, notes=notes, unconstrained=unconstrained)
+    want_jl = resolve_family(method, lim) is JERK_LIMITED
+    ctx = HookContext(settings=s, timings=timings, notes=notes, unconstrained=unconstrained,
+                      allow_infeasible=want_jl, progress=progress)  # fmt: skip
     extra = [c for h in hooks for c in h.constraints()]
     if extra:
-        want_jl = resolve_family(method, lim) is JERK_LIMITED
         own = next((h for h in hooks if h.has_reference_stage), None)
         if own is not None:  # clearance: its lazy reference, with every hook's constraint
             coupled_problem, coupled_ref = own.reference(

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.case.progress import step
 from planner.constraints.torque import DENSE_DT, TorqueCheck, TorqueLimit
 from planner.errors import InfeasibleError, InputError, PlannerError
 
@@ -223,6 +224,7 @@ class TorquePlan:
     toppra_compute_s: float = 0.0
     compute_s: float = 0.0
     notes: tuple[str, ...] = ()
+    polynomial_feasible: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready values (report.json ``torque``)."""
@@ -245,6 +247,7 @@ class TorquePlan:
             "toppra_same_path": None if tp is None else tp.summary(),
             "compute_s": self.compute_s,
             "notes": list(self.notes),
+            "polynomial_feasible": self.polynomial_feasible,
         }
 
 
@@ -272,6 +275,11 @@ class TorqueContext:
     toppra_compute_s: float = 0.0
     compute_s: float = 0.0
     notes: list[str] = field(default_factory=list)
+    #: why no polynomial timing keeps the limits ("" when one does): the polynomial plan is then
+    #: the kinematic optimum, a comparison row marked infeasible (the jerk-limited family plans)
+    polynomial_infeasible: str = ""
+    #: ``progress(phase, steps)`` callback of the plan (:mod:`planner.case.progress`)
+    progress: Any = None
 
     def _traj(self, durations: _Arr) -> Any:
         from planner.timing.problem import poly_trajectory
@@ -288,6 +296,14 @@ class TorqueContext:
         t0 = time.perf_counter()
         d = np.asarray(durations, dtype=float).copy()
         case = self.case
+        if self.polynomial_infeasible:  # the kinematic optimum, reported as infeasible
+            self.check = self.limit.check(self._traj(d), DENSE_DT)
+            self.total_s = float(d.sum())
+            self.planned_by = (
+                planned_by + " (kinematic: no polynomial timing keeps the torque limits)"
+            )
+            self.compute_s += time.perf_counter() - t0
+            return d, self.planned_by
         if self.binds:
             fine = DurationProblem(
                 case.waypoints, case.limits, case.bounds, objective="scaled",
@@ -300,6 +316,7 @@ class TorqueContext:
                     f" + SLSQP polish with the torque limit at {self.fine.samples_per_piece} "
                     "samples per piece"
                 )
+            step(self.progress, "torque")
         check, k = _certify(self.limit, lambda f: self._traj(d * f), "the polynomial plan")
         if k != 1.0:
             d = d * k
@@ -319,6 +336,7 @@ class TorqueContext:
         t0 = time.perf_counter()
         out = slow_down_onto(self.limit, traj)
         self.compute_s += time.perf_counter() - t0
+        step(self.progress, "torque")
         return out
 
     def slow_segments(self, traj: Any) -> tuple[Any, SlowedPlan]:
@@ -333,7 +351,9 @@ class TorqueContext:
             return out, sp
         t0 = time.perf_counter()
         try:
-            seg = slow_segments(self.limit, traj)
+            seg = slow_segments(
+                self.limit, traj, on_round=lambda: step(self.progress, "torque")
+            )
         except (InfeasibleError, InputError) as exc:  # the uniform one stands
             self.notes.append(f"The per-segment torque slow-down failed ({exc}); uniform kept.")
             seg = None
@@ -431,6 +451,7 @@ class TorqueContext:
             toppra_compute_s=self.toppra_compute_s,
             compute_s=self.compute_s,
             notes=tuple(self.notes),
+            polynomial_feasible=not self.polynomial_infeasible,
         )
 
 
@@ -490,10 +511,14 @@ def _certify(limit: TorqueLimit, build: Any, what: str) -> tuple[TorqueCheck, fl
 
 
 def torque_setup(
-    case: Any, kin_problem: Any, kin_ref: Any, objective: str, extra: Any = ()
+    case: Any, kin_problem: Any, kin_ref: Any, objective: str, extra: Any = (),
+    allow_infeasible: bool = False,
+    progress: Any = None,
 ) -> tuple[TorqueContext, Any, Any]:
     """The torque-limited coupled problem of ``case`` (polynomial family) and its reference.
 
+    ``progress``: the plan's callback (:mod:`planner.case.progress`), one step of the phase
+    ``"torque"`` per stage (dense check, each reference solve).
     ``kin_problem``, ``kin_ref``: the coupled problem without torque limits (kinematic, plus
     the case's ``extra`` constraints such as the clearance) and its reference optimum.
     Returns ``(context, problem, reference)``: when the kinematic optimum keeps the torque
@@ -502,7 +527,10 @@ def torque_setup(
     ``constraints=`` and its reference optimum (:data:`REFERENCE_BUDGET`).
 
     Raises :class:`InfeasibleError` when gravity alone exceeds a limit at a waypoint (the
-    message names the joint and the waypoint) or when no timing in the box keeps the limits.
+    message names the joint and the waypoint) or when no timing in the box keeps the limits;
+    with ``allow_infeasible`` (the jerk-limited family plans) the latter is not an error: the
+    context's ``polynomial_infeasible`` says why and ``(kin_problem, kin_ref)`` are returned
+    (the polynomial entry of the comparison is the kinematic optimum, marked infeasible).
     """
     from planner.timing import DurationProblem, reference_optimum
     from planner.timing.problem import poly_trajectory
@@ -515,8 +543,9 @@ def torque_setup(
     ctx = TorqueContext(
         case=case, limit=limit, fine=limit.with_samples(FINE_SAMPLES),
         binds=not kin_check.certified, kinematic_total_s=float(kin_ref.total_s),
-        kinematic_check=kin_check,
+        kinematic_check=kin_check, progress=progress,
     )  # fmt: skip
+    step(progress, "torque")
     if kin_check.certified:
         ctx.notes.append(
             f"The torque limits do not bind at the kinematic optimum (peak "
@@ -531,6 +560,7 @@ def torque_setup(
     with warnings.catch_warnings():  # a small Sobol fill of the DE population: harmless
         warnings.filterwarnings("ignore", message="The balance properties of Sobol")
         ref = reference_optimum(problem, **REFERENCE_BUDGET)
+    step(progress, "torque")
     # the kinematic optimum slowed onto the torque limits is a feasible timing too
     slowed = _scaled_onto(problem, kin_ref.durations)
     if slowed is not None and (not ref.feasible or slowed.sum() < ref.total_s):
@@ -554,13 +584,22 @@ def torque_setup(
                     f" (along the closest path gravity alone needs {c.gravity_peak[j]:.4g} N m at "
                     f"joint {j + 1}: no slowing down helps there)"
                 )
-        raise InfeasibleError.from_search(
+        err = InfeasibleError.from_search(
             f"no timing in the box [{case.lower:g}, {case.upper:g}] s keeps the torque limits "
             f"({limit.describe()}) and the kinematic limits{why}",
             ref.min_violation,
             ref.least_violating,
             list(ref.binding),
         )
+        if not allow_infeasible:
+            raise err
+        ctx.polynomial_infeasible = (
+            f"No polynomial timing keeps the torque limits ({str(err).split('; binding')[0]}); "
+            "its entry in the comparison is the kinematically fastest timing (infeasible), the "
+            "jerk-limited family plans."
+        )
+        ctx.compute_s = time.perf_counter() - t0
+        return ctx, kin_problem, kin_ref
     ctx.compute_s = time.perf_counter() - t0
     return ctx, problem, ref
 
@@ -598,6 +637,7 @@ def _denser_if_missed(
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="The balance properties of Sobol")
             r2 = reference_optimum(p2, **REFERENCE_BUDGET)
+        step(ctx.progress, "torque")
         if not r2.feasible:
             break
         tot = _certified_total(lim2, W, r2.durations)
@@ -628,10 +668,15 @@ def finish_torque(res: Any, ctx: TorqueContext, toppra: bool = True) -> None:
 
     if toppra:
         ctx.retime_toppra(res.poly_trajectory)
+        step(ctx.progress, "torque")
         res.timings["toppra_torque"] = ctx.toppra_compute_s
     slowed = {"jerk_limited": ctx.jerk_limited, "ruckig_stop": ctx.ruckig_stop}
     out = []
     for entry in res.comparison:
+        if entry.key == "poly" and ctx.polynomial_infeasible:
+            note = "breaks the torque limits: no polynomial timing keeps them"
+            entry = replace(entry, feasible=False,
+                            note=f"{entry.note}; {note}" if entry.note else note)  # fmt: skip
         sp = slowed.get(entry.key)
         if sp is not None and sp.method != "uniform":
             note = (

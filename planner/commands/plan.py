@@ -151,6 +151,7 @@ PHASE_LABELS: dict[str, str] = {
     "write": "writing outputs",
     "ablation": "ablation (alongside)",
     "clearance": "clearance rounds",
+    "torque": "torque stages",
     "route": "routing",
 }
 
@@ -210,7 +211,9 @@ class Progress:
         if not self.enabled:
             return
         with self._lock:
-            bar = self.bars.get(phase) or self._bar(phase, self.totals.get(phase), False)
+            bar = self.bars.get(phase)  # (a tqdm without a total has no truth value)
+            if bar is None:
+                bar = self._bar(phase, self.totals.get(phase), False)
             bar.update(steps)
             if bar.total is not None and bar.n >= bar.total:
                 bar.refresh()  # the last step is shown before the bar goes
@@ -278,11 +281,17 @@ def _summary(rd: dict, out: Path, wall: float) -> str:
         )
     tq = rd.get("torque")
     if tq:
-        lines.append(
-            f" torque: {'binding' if tq['binds'] else 'not binding'}, plan {tq['total_s']:.4f} s "
-            f"(kinematic {tq['kinematic_total_s']:.4f} s), dense check "
-            f"{tq['check']['max_ratio']:.4f} x limit"
-        )
+        jl = tq.get("jerk_limited")
+        if not tq.get("polynomial_feasible", True):
+            poly = (f"polynomial plan infeasible under them (its kinematic timing "
+                    f"{tq['total_s']:.4f} s: {tq['check']['max_ratio']:.4f} x limit)")  # fmt: skip
+        else:
+            poly = (f"plan {tq['total_s']:.4f} s (kinematic {tq['kinematic_total_s']:.4f} s), "
+                    f"dense check {tq['check']['max_ratio']:.4f} x limit")  # fmt: skip
+        if jl:
+            poly += (f"; jerk-limited {jl['total_s']:.4f} s, dense check "
+                     f"{jl['check']['max_ratio']:.4f} x limit")  # fmt: skip
+        lines.append(f" torque: {'binding' if tq['binds'] else 'not binding'}, {poly}")
     ab = rd["ablation"]
     if ab["runs"]:
         stats = ", ".join(

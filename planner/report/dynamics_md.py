@@ -45,7 +45,13 @@ def section_torque(res: PlanResult, rd: dict[str, Any]) -> list[str]:
         f"each sample), the final polish at {tq.fine_samples} samples per piece."
     )
     L.append("")
-    if tq.binds:
+    if not getattr(tq, "polynomial_feasible", True):
+        L.append(
+            f"No polynomial timing keeps the limits: the polynomial entry of the comparison is "
+            f"the kinematic optimum ({tq.total_s:.4f} s), **infeasible** (joint {tq.check.joint} "
+            f"at {tq.check.max_ratio:.4f} x its limit); the jerk-limited family plans."
+        )
+    elif tq.binds:
         L.append(
             f"The limits bind: the polynomial plan takes **{tq.total_s:.4f} s** against "
             f"{tq.kinematic_total_s:.4f} s for the kinematic optimum "

@@ -93,10 +93,12 @@ def _segment_needs(limit: Any, traj: JerkLimitedTrajectory, dt: float) -> _Arr:
 
 
 def slow_segments(
-    limit: Any, traj: JerkLimitedTrajectory, dt: float = DENSE_DT, max_rounds: int = MAX_ROUNDS
+    limit: Any, traj: JerkLimitedTrajectory, dt: float = DENSE_DT, max_rounds: int = MAX_ROUNDS,
+    on_round: Any = None,
 ) -> SegmentSlowDown:
     """``traj`` (a kinematic jerk-limited plan) slowed down per segment onto the torque
     ``limit`` (a :class:`planner.constraints.torque.TorqueLimit`); module docstring.
+    ``on_round``: called without arguments after every round (progress).
 
     Raises :class:`InfeasibleError` where gravity alone exceeds a limit on the path or the
     rounds do not certify the plan.
@@ -109,6 +111,8 @@ def slow_segments(
     cur = traj
     for r in range(max_rounds + 1):
         check = limit.check(cur, dt)
+        if on_round is not None:
+            on_round()
         if check.certified:
             return SegmentSlowDown(cur, k.copy(), float(cur.duration), float(traj.duration),
                                    r, check)  # fmt: skip

@@ -56,12 +56,16 @@ class HookContext:
     """What the hooks of one :func:`plan_case` call share: ``settings`` (a
     :class:`planner.case.settings.PlanSettings`), ``timings`` and ``notes`` of the plan (they
     become ``PlanResult.timings`` / ``notes``), ``unconstrained`` (the kinematic reference
-    optimum of the coupled problem, a :class:`planner.timing.ReferenceResult`)."""
+    optimum of the coupled problem, a :class:`planner.timing.ReferenceResult`),
+    ``allow_infeasible`` (the jerk-limited family plans: a polynomial timing that no search
+    makes keep a hook's limit is a comparison row marked infeasible, not an error)."""
 
     settings: Any
     timings: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     unconstrained: Any = None
+    allow_infeasible: bool = False
+    progress: Any = None
 
 
 class PlanConstraint:

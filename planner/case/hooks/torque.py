@@ -36,8 +36,11 @@ class TorqueHook(PlanConstraint):
 
         t1 = time.perf_counter()
         self.ctx, problem, reference = torque_setup(
-            self.case, problem, reference, ctx.settings.objective, extra=extra
-        )
+            self.case, problem, reference, ctx.settings.objective, extra=extra,
+            allow_infeasible=ctx.allow_infeasible, progress=ctx.progress,
+        )  # fmt: skip
+        if self.ctx.polynomial_infeasible:
+            ctx.notes.append(self.ctx.polynomial_infeasible)
         ctx.timings["torque_reference"] = time.perf_counter() - t1
         return problem, reference
 
@@ -46,12 +49,14 @@ class TorqueHook(PlanConstraint):
 
     def after_jerk_limited(self, res: Any, ctx: HookContext) -> None:
         t0 = time.perf_counter()
+        self.ctx.progress = ctx.progress
         self.ctx.slow_jerk_limited(res)
         res.timings["torque_slow_down"] = time.perf_counter() - t0
 
     def finish(self, res: Any, ctx: HookContext) -> Any:
         from planner.case.torque import finish_torque
 
+        self.ctx.progress = ctx.progress
         finish_torque(res, self.ctx, ctx.settings.toppra)
         return res.torque
 
