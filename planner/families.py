@@ -5,12 +5,22 @@ case's limits in one place (:func:`resolve_family`). The CLI's ``choices=`` come
 :data:`METHOD_CHOICES` / :data:`FAMILY_NAMES`, the report's labels from :attr:`Family.label`,
 the comparison's and report.json's keys from :attr:`Family.key`.
 
-=================  ==============  ==========================  =============================
-name               key             plan_name                   aliases
-=================  ==============  ==========================  =============================
-``353``            ``poly``        ``synchronized_coupled``    ``poly``, ``polynomial``
-``jerk-limited``   ``jerk_limited`` ``jerk_limited``            ``jerk_limited``, ``ruckig``
-=================  ==============  ==========================  =============================
+================  ===============  ========================  ========================  =========
+name              key              plan_name                 aliases                   task
+================  ===============  ========================  ========================  =========
+``353``           ``poly``         ``synchronized_coupled``  ``poly``, ``polynomial``  waypoints
+``jerk-limited``  ``jerk_limited`` ``jerk_limited``          ``ruckig``                waypoints
+``cartesian``     ``cartesian``    ``cartesian``             ``moves``                 moves
+================  ===============  ========================  ========================  =========
+
+A family plans one kind of task (:attr:`Family.task`): ``"waypoints"`` (a joint-space waypoint
+task, :mod:`planner.case.waypoints`) or ``"moves"`` (a ``[[moves]]`` program of Cartesian
+moves, :mod:`planner.cartesian`). :data:`FAMILIES` / :data:`METHOD_CHOICES` are the waypoint
+families (a task file's ``method``, ``planner pareto --family``); :data:`REGISTRY` /
+:data:`PLAN_CHOICES` are all of them (``planner plan --family``, ``planner batch --family``).
+:func:`family_for_task` resolves ``--family`` for a task kind, with one clear line when the
+family does not plan that kind; :attr:`Family.has_pareto` says whether ``planner pareto`` can
+search its front (the Cartesian family has no Pareto adapter: it has no decision vector).
 
 Each family builds its timing problem (:meth:`Family.problem`: a
 :class:`planner.timing.protocols.TimingProblem`, the extra constraints of
@@ -18,7 +28,7 @@ Each family builds its timing problem (:meth:`Family.problem`: a
 trajectories and batches (:meth:`Family.trajectory`, :meth:`Family.batch`: what the Pareto
 search evaluates), and names its planner (:attr:`Family.planner`, imported on use).
 
-A new family is one more :class:`Family` in :data:`FAMILIES` (its problem and trajectory live
+A new family is one more :class:`Family` in :data:`REGISTRY` (its problem and trajectory live
 in :mod:`planner.timing` / :mod:`planner.trajectory`).
 """
 
@@ -35,16 +45,29 @@ if TYPE_CHECKING:  # numpy is imported where a family builds something (the CLI 
     from numpy.typing import ArrayLike
 
 __all__ = [
+    "CARTESIAN",
     "FAMILIES",
     "FAMILY_NAMES",
     "Family",
     "JERK_LIMITED",
     "METHOD_CHOICES",
+    "PARETO_CHOICES",
+    "PLAN_CHOICES",
     "POLYNOMIAL",
+    "REGISTRY",
+    "TASK_KINDS",
+    "families_for",
     "family",
+    "family_for_task",
     "family_of_plan",
     "resolve_family",
 ]
+
+#: What each task kind is, for messages.
+TASK_KINDS: dict[str, str] = {
+    "waypoints": "a joint-space waypoint task",
+    "moves": "a [[moves]] program of Cartesian moves",
+}
 
 
 def _load(path: str) -> Callable[..., Any]:
@@ -109,9 +132,11 @@ class Family:
     requires: the :class:`JointLimits` fields it needs (besides velocity).
     decision: what its decision vector is (for reports).
     planner: ``"module:function"`` of its planner (:meth:`plan` imports it on use).
-    build_problem: ``(waypoints, limits, box, objective, constraints) -> TimingProblem``.
-    build_trajectory: ``(problem, x (dim,)) -> Trajectory``.
-    build_batch: ``(problem, X (m, dim)) -> CandidateBatch``.
+    build_problem: ``(waypoints, limits, box, objective, constraints) -> TimingProblem``;
+        ``None``: no timing problem to search, so no Pareto front (:attr:`has_pareto`).
+    build_trajectory: ``(problem, x (dim,)) -> Trajectory`` (``None`` with no problem).
+    build_batch: ``(problem, X (m, dim)) -> CandidateBatch`` (``None`` with no problem).
+    task: the kind of task it plans (a key of :data:`TASK_KINDS`).
     """
 
     name: str
@@ -122,9 +147,15 @@ class Family:
     requires: tuple[str, ...]
     decision: str
     planner: str
-    build_problem: Callable[..., Any]
-    build_trajectory: Callable[[Any, ArrayLike], Any]
-    build_batch: Callable[[Any, ArrayLike], Any]
+    build_problem: Callable[..., Any] | None
+    build_trajectory: Callable[[Any, ArrayLike], Any] | None
+    build_batch: Callable[[Any, ArrayLike], Any] | None
+    task: str = "waypoints"
+
+    @property
+    def has_pareto(self) -> bool:
+        """True when ``planner pareto`` can search its front (it has a timing problem)."""
+        return self.build_problem is not None
 
     @property
     def spellings(self) -> tuple[str, ...]:
@@ -144,14 +175,20 @@ class Family:
         constraints: Any = (),
     ) -> Any:  # fmt: skip
         """The family's timing problem (a :class:`planner.timing.protocols.TimingProblem`)."""
+        if self.build_problem is None:
+            raise InputError(f"the {self.name} family has no timing problem to search")
         return self.build_problem(waypoints, limits, box, objective, tuple(constraints))
 
     def trajectory(self, problem: Any, x: ArrayLike) -> Any:
         """The trajectory of one decision vector of :meth:`problem`."""
+        if self.build_trajectory is None:
+            raise InputError(f"the {self.name} family has no decision vector")
         return self.build_trajectory(problem, x)
 
     def batch(self, problem: Any, X: ArrayLike) -> Any:
         """The :class:`planner.trajectory.protocols.CandidateBatch` of ``(m, dim)`` decisions."""
+        if self.build_batch is None:
+            raise InputError(f"the {self.name} family has no decision vector")
         return self.build_batch(problem, X)
 
     def plan(self, *args: Any, **kwargs: Any) -> Any:
@@ -190,14 +227,35 @@ JERK_LIMITED = Family(
     build_batch=_jl_batch,
 )
 
-#: Every family, in the order the CLI lists them.
-FAMILIES: tuple[Family, ...] = (POLYNOMIAL, JERK_LIMITED)
-#: The names users type.
-FAMILY_NAMES: tuple[str, ...] = tuple(f.name for f in FAMILIES)
-#: ``--family`` values: ``"auto"`` and every family's name.
-METHOD_CHOICES: tuple[str, ...] = ("auto", *FAMILY_NAMES)
+CARTESIAN = Family(
+    name="cartesian",
+    key="cartesian",
+    plan_name="cartesian",
+    aliases=("moves",),
+    label="Cartesian moves (TOPP-RA bound, jerk-limited path timing)",
+    requires=(),
+    decision="none (the path parameter's profile is computed, not searched)",
+    planner="planner.cartesian.plan:plan_moves",
+    build_problem=None,
+    build_trajectory=None,
+    build_batch=None,
+    task="moves",
+)
 
-_BY_SPELLING: dict[str, Family] = {s: f for f in FAMILIES for s in f.spellings}
+#: Every family, in the order the CLI lists them.
+REGISTRY: tuple[Family, ...] = (POLYNOMIAL, JERK_LIMITED, CARTESIAN)
+#: The families of a joint-space waypoint task (a task file's ``method``).
+FAMILIES: tuple[Family, ...] = tuple(f for f in REGISTRY if f.task == "waypoints")
+#: The names users type for a waypoint task.
+FAMILY_NAMES: tuple[str, ...] = tuple(f.name for f in FAMILIES)
+#: A waypoint task's ``method`` values: ``"auto"`` and every waypoint family's name.
+METHOD_CHOICES: tuple[str, ...] = ("auto", *FAMILY_NAMES)
+#: ``planner plan --family`` / ``planner batch --family``: ``"auto"`` and every family.
+PLAN_CHOICES: tuple[str, ...] = ("auto", *(f.name for f in REGISTRY))
+#: ``planner pareto --family``: ``"auto"`` and every family with a Pareto adapter.
+PARETO_CHOICES: tuple[str, ...] = ("auto", *(f.name for f in REGISTRY if f.has_pareto))
+
+_BY_SPELLING: dict[str, Family] = {s: f for f in REGISTRY for s in f.spellings}
 
 
 def family(name: str | Family) -> Family:
@@ -206,7 +264,36 @@ def family(name: str | Family) -> Family:
         return name
     f = _BY_SPELLING.get(name) if isinstance(name, str) else None
     if f is None:
-        raise InputError(f"unknown trajectory family {name!r}; valid: {', '.join(FAMILY_NAMES)}")
+        valid = ", ".join(f.name for f in REGISTRY)
+        raise InputError(f"unknown trajectory family {name!r}; valid: {valid}")
+    return f
+
+
+def families_for(task: str) -> tuple[Family, ...]:
+    """The families that plan a task of kind ``task`` (a key of :data:`TASK_KINDS`)."""
+    return tuple(f for f in REGISTRY if f.task == task)
+
+
+def family_for_task(method: str | Family | None, task: str, limits: Any = None,
+                    what: str = "--family") -> Family:  # fmt: skip
+    """The family that plans a task of kind ``task`` (``"waypoints"`` or ``"moves"``).
+
+    ``method`` ``None`` / ``"auto"``: a moves task is the Cartesian family, a waypoint task is
+    resolved from ``limits`` (:func:`resolve_family`). A named family that plans another kind
+    of task raises :class:`InputError` in one line naming the value (``what``), the task kind
+    and the families that do plan it."""
+    if method is None or method == "auto":
+        if task == "waypoints":
+            return resolve_family(None, limits)
+        (only,) = families_for(task)
+        return only
+    f = family(method)
+    if f.task != task:
+        names = ", ".join(["auto", *(g.name for g in families_for(task))])
+        raise InputError(
+            f"{what} {method} plans {TASK_KINDS[f.task]}, but this is {TASK_KINDS[task]}; "
+            f"expected {what} {names}"
+        )
     return f
 
 
@@ -218,7 +305,9 @@ def family_of_plan(plan_name: str) -> Family:
 def resolve_family(method: str | Family | None, limits: Any) -> Family:
     """The family that plans: ``"auto"`` (or ``None``) is the jerk-limited family when
     ``limits`` has acceleration and jerk limits, else the polynomial one; any other value is
-    looked up by :func:`family` (no check that ``limits`` suffices: :meth:`Family.missing`)."""
+    looked up by :func:`family` (no check that ``limits`` suffices: :meth:`Family.missing`).
+    This is for a joint-space waypoint task: a family of another task kind (``cartesian``)
+    raises :class:`InputError` (:func:`family_for_task`)."""
     if method is None or method == "auto":
         return JERK_LIMITED if JERK_LIMITED.available(limits) else POLYNOMIAL
-    return family(method)
+    return family_for_task(method, "waypoints", limits, what="family")

@@ -14,7 +14,7 @@ import planner
 from planner._io import REPO_ROOT
 from planner.cli import build_parser, main
 from planner.commands._common import DEFAULT_JOBS, DEFAULT_SEED, DeprecatedAlias
-from planner.families import METHOD_CHOICES
+from planner.families import PARETO_CHOICES, PLAN_CHOICES
 
 #: subcommands that write a folder / one file
 FOLDER_COMMANDS = ("plan", "simulate", "pareto", "batch")
@@ -36,9 +36,11 @@ def test_every_subcommand_speaks_the_shared_vocabulary():
     assert set(FOLDER_COMMANDS + FILE_COMMANDS) <= set(subs)
     for name, p in subs.items():
         opts = _options(p)
-        # --family is the trajectory family wherever it exists, with auto
+        # --family is the trajectory family wherever it exists, with auto; its choices come from
+        # the registry (pareto: the families with a Pareto adapter)
         if "--family" in opts:
-            assert tuple(opts["--family"].choices) == METHOD_CHOICES, name
+            want = PARETO_CHOICES if name == "pareto" else PLAN_CHOICES
+            assert tuple(opts["--family"].choices) == want, name
         # --method is never a current option: only the deprecated alias (of --family, or of
         # simulate's --integrator)
         if "--method" in opts:

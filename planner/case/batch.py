@@ -37,7 +37,7 @@ from pathlib import Path
 from planner._io import atomic_dir
 from planner.case.settings import DEFAULTS, PlanSettings
 from planner.case.tasks import TaskRef
-from planner.errors import InputError
+from planner.errors import FileFormatError, InputError
 from planner.families import family_of_plan
 
 __all__ = [
@@ -60,8 +60,10 @@ MARKER_VERSION = 1
 class BatchSettings:
     """How every task of a batch is planned (the arguments of :func:`planner.case.plan_case`).
 
-    ``method`` ``None`` (each task's own ``method``, default ``auto``), ``"auto"``, ``"353"`` or
-    ``"jerk-limited"``; ``runs`` ablation runs per algorithm (default 0: no ablation; it runs
+    ``method`` ``None`` (each task's own ``method``, default ``auto``), ``"auto"``, ``"353"``,
+    ``"jerk-limited"`` or ``"cartesian"`` (a ``[[moves]]`` task is planned by the Cartesian
+    family, :data:`planner.families.CARTESIAN`; a family of the other task kind fails that
+    task with one line); ``runs`` ablation runs per algorithm (default 0: no ablation; it runs
     in the task's worker, ``ablation_jobs`` processes); ``toppra`` the TOPP-RA comparison;
     ``animation`` write ``animation.html``; ``command`` the command line, for the reports.
     """
@@ -108,11 +110,11 @@ class BatchRow:
     """One task of the summary.
 
     ``task`` (name and folder), ``source`` (file or built-in, as given), ``method`` (the
-    family that planned: ``"353"`` or ``"jerk-limited"``; ``None`` on error), ``total_s`` (the
-    plan's duration), ``feasible`` (every limit of the plan holds), ``compute_s`` (wall time of
-    planning and making the outputs in the worker), ``cpu_s`` (its CPU time), ``status``
-    (``"planned"``, ``"resumed"``, ``"failed"``, ``"not run"``), ``error`` (one line) and
-    ``n_points``, ``n_joints``.
+    family that planned: ``"353"``, ``"jerk-limited"`` or ``"cartesian"``; ``None`` on error),
+    ``total_s`` (the plan's duration), ``feasible`` (every limit of the plan holds),
+    ``compute_s`` (wall time of planning and making the outputs in the worker), ``cpu_s`` (its
+    CPU time), ``status`` (``"planned"``, ``"resumed"``, ``"failed"``, ``"not run"``),
+    ``error`` (one line) and ``n_points``, ``n_joints``.
     """
 
     task: str
@@ -187,6 +189,9 @@ def plan_task(job: _Job) -> PlannedTask:
     from planner.report.write import write_outputs
 
     ref, s = job.ref, job.settings
+    moves = _moves_document(ref)
+    if moves is not None:  # a [[moves]] program: the Cartesian family
+        return _plan_moves_task(ref, s, moves)
     case = ref.load_case()
     res = plan_case(case, s.plan_settings())
     entry_key = family_of_plan(res.plan_name).key
@@ -214,6 +219,67 @@ def plan_task(job: _Job) -> PlannedTask:
         feasible=bool(feasible),
         n_points=case.n_points,
         n_joints=case.n,
+        files=files,
+    )
+
+
+def _moves_document(ref: TaskRef) -> dict | None:
+    """The parsed TOML of a ``[[moves]]`` task file (``None``: a built-in case, a waypoint
+    task, or a file the waypoint reader reports)."""
+    if ref.preset is not None:
+        return None
+    from planner._io import parse_toml_text
+    from planner.cartesian.moves import is_moves_document
+    from planner.errors import PlannerError
+
+    try:
+        doc = parse_toml_text(ref.source_bytes().decode("utf-8"), ref.spec, "task file")
+    except (PlannerError, UnicodeDecodeError, OSError):
+        return None
+    return doc if is_moves_document(doc) else None
+
+
+def _plan_moves_task(ref: TaskRef, s: BatchSettings, doc: dict) -> PlannedTask:
+    """Plan a ``[[moves]]`` program (:data:`planner.families.CARTESIAN`) and make its folder as
+    ``planner plan`` does; ``s.method`` must be ``None``, ``"auto"`` or ``"cartesian"``."""
+    from planner.cartesian.moves import MAX_FILE_BYTES, parse_moves
+    from planner.cartesian.report import write_moves_outputs
+    from planner.families import family_for_task
+    from planner.kinematics.robot import load_robot
+
+    fam = family_for_task(s.method, "moves")
+    if len(ref.source_bytes()) > MAX_FILE_BYTES:
+        raise FileFormatError(f"{ref.spec}: task file is over {MAX_FILE_BYTES} bytes")
+    task = parse_moves(doc, source=ref.spec)
+    robot_spec = ref.robot or task.robot
+    if robot_spec is None:
+        raise InputError(f'{ref.spec}: no robot: give robot = "..." in the task file or --robot')
+    robot = load_robot(robot_spec, relative_to=None if ref.robot else Path(ref.spec))
+    plan = fam.plan(task, robot)
+    tmp = Path(tempfile.mkdtemp(prefix="planner-batch-"))
+    try:
+        folder = tmp / "out"
+        command = s.command or "planner batch"
+        rd = write_moves_outputs(plan, folder, command=f"{command}  (task {ref.spec})",
+                                 animation=s.animation)  # fmt: skip
+        files = {
+            p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in sorted(folder.rglob("*"))
+            if p.is_file()
+        }
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    # the dense check of every joint limit (per kind) and of the TCP speed, as planned
+    worst = max((v for sg in plan.segments for v in sg.worst.values()), default=0.0)
+    feasible = worst <= 1.0 + 1e-9 and (rd["max_tcp_speed_ratio"] or 0.0) <= 1.0 + 1e-9
+    return PlannedTask(
+        task=ref.name,
+        source=ref.spec,
+        method=fam.name,
+        total_s=float(plan.duration),
+        feasible=bool(feasible),
+        n_points=len(task.moves) + 1,
+        n_joints=len(plan.limits.velocity),
         files=files,
     )
 

@@ -186,23 +186,32 @@ def _alias(
 
 def add_family(
     parser: argparse.ArgumentParser, default: str | None, default_help: str,
-    method_alias: bool = False,
+    method_alias: bool = False, pareto: bool = False,
 ) -> None:  # fmt: skip
-    """``--family {auto,353,jerk-limited}``: the trajectory family (``args.family``).
+    """``--family``: the trajectory family (``args.family``), its choices from the registry
+    (:mod:`planner.families`): :data:`~planner.families.PLAN_CHOICES` (every family: plan,
+    batch) or, with ``pareto``, :data:`~planner.families.PARETO_CHOICES` (the families with a
+    Pareto adapter).
 
     ``method_alias``: also accept the old ``--method`` (plan, batch) with a warning."""
-    from planner.families import METHOD_CHOICES
+    from planner.families import PARETO_CHOICES, PLAN_CHOICES
 
+    choices = PARETO_CHOICES if pareto else PLAN_CHOICES
+    cart = (
+        "" if pareto else ", cartesian (a [[moves]] task's family: the tool's lines and arcs, "
+        "TOPP-RA bound and jerk-limited path timing)"
+    )
     parser.add_argument(
         "--family",
-        choices=METHOD_CHOICES,
+        choices=choices,
         default=default,
         help="trajectory family: 353 (the polynomial 3-5-...-5-3 family, the paper's), "
-        "jerk-limited (ruckig segments through searched knot states) or auto (jerk-limited "
-        f"when the limits give acceleration and jerk, else 353); default: {default_help}",
+        f"jerk-limited (ruckig segments through searched knot states){cart} or auto "
+        "(a [[moves]] task: cartesian; a waypoint task: jerk-limited when the limits give "
+        f"acceleration and jerk, else 353); default: {default_help}",
     )
     if method_alias:
-        _alias(parser, "--method", "--family", "family", choices=METHOD_CHOICES)
+        _alias(parser, "--method", "--family", "family", choices=choices)
 
 
 def add_out_dir(

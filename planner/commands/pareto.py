@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from planner.errors import InputError
-from planner.families import METHOD_CHOICES
+from planner.families import PARETO_CHOICES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,12 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "time,energy",
     )  # fmt: skip
     parser.add_argument(
-        "--family", choices=METHOD_CHOICES, default=None,
+        "--family", choices=PARETO_CHOICES, default=None,
         help="trajectory family: 353 (the 3-5-...-5-3 polynomials; decision = segment "
         "durations), jerk-limited (ruckig segments; decision = knot states) or auto (default, "
         "as `planner plan`: the task file's method, else jerk-limited when the case gives "
         "acceleration and jerk limits; 353 for 2 waypoints (no free knot state) or the "
-        "peak-jerk objective)",
+        "peak-jerk objective); a [[moves]] task (the cartesian family) has no front",
     )  # fmt: skip
     parser.add_argument(
         "--algorithm", default=None,
@@ -102,6 +102,28 @@ def _case(args: argparse.Namespace):
     from planner.commands._common import case_from_args
 
     return case_from_args(args.robot, args.waypoints, args.limits, prog="planner pareto")
+
+
+def _refuse_family_without_front(waypoints: Path | None) -> None:
+    """A task whose family has no Pareto adapter (:attr:`planner.families.Family.has_pareto`:
+    a ``[[moves]]`` program) is refused in one line saying what ``planner pareto`` takes."""
+    if waypoints is None:
+        return
+    from planner.cartesian.cli import is_moves_file
+    from planner.families import TASK_KINDS, families_for, family_for_task
+
+    if not is_moves_file(waypoints):
+        return
+    fam = family_for_task(None, "moves")
+    if fam.has_pareto:
+        return
+    fronts = ", ".join(f.name for f in families_for("waypoints") if f.has_pareto)
+    raise InputError(
+        f"{waypoints} is {TASK_KINDS[fam.task]} (family {fam.name}), which has no Pareto front; "
+        f"planner pareto searches the front of joint-space waypoint tasks (families {fronts}); "
+        "plan the "
+        f"program with: planner plan --waypoints {waypoints}"
+    )
 
 
 def resolve_pareto_family(method: str | None, case, objectives) -> tuple[str, str]:
@@ -172,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--fes must be >= 1 evaluation, got {args.fes}")
     if args.pop < 4:
         raise InputError(f"--pop must be >= 4, got {args.pop}")
+    _refuse_family_without_front(args.waypoints)
     case = _case(args)
     out = args.out or Path("out") / f"pareto-{Path(case.name).stem}"
     say = None if args.quiet else (lambda msg: print(f"planner pareto: {msg}", file=sys.stderr))

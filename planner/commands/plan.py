@@ -324,7 +324,14 @@ def run(args: argparse.Namespace) -> int:
         from planner.cartesian.cli import is_moves_file, run_moves
 
         if is_moves_file(args.waypoints):
+            from planner.families import family_for_task
+
+            family_for_task(args.family, "moves")  # 353 / jerk-limited: one line, exit 2
             return run_moves(args, command=_command_line())
+    if args.family is not None:  # cartesian on a waypoint task: one line, exit 2
+        from planner.families import family_for_task
+
+        family_for_task(args.family, "waypoints", what="--family")
     from planner.case import plan_case
 
     if args.fes < 1:
