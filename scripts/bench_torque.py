@@ -19,8 +19,9 @@ Prints (UR5 from example-robot-data, torque limits at half its URDF effort):
    ``--quick`` also ``plan_case`` (polynomial family, default budget) with and without the
    torque limits;
 4. the jerk-limited family: the kinematic plan slowed down onto the torque limits uniformly
-   (``slow_down_onto``) and per segment (``planner.timing.torque_segments.slow_segments``),
-   against TOPP-RA on that plan's own path (the 4-waypoint motion and ur5_6 at three limits);
+   (``slow_down_onto``), per segment (``planner.timing.torque_segments.slow_segments``) and
+   per segment from TOPP-RA's knot states (``toppra_knot_states``), against TOPP-RA on that
+   plan's own path (the 4-waypoint motion and ur5_6 at three limits);
 5. the closed loop of the paper's case (3 motions, RK4 at 1 kHz): CPU per simulated second.
 
 Timings depend on the machine's load (printed): on the shared 2-core machine they are
@@ -206,8 +207,10 @@ def _toppra_jl_path(robot, traj, lim, case) -> float:
 def jerk_limited(robot, rows: list[list[str]]) -> None:
     """The kinematic jerk-limited plan slowed down uniformly and per segment
     (:func:`planner.timing.torque_segments.slow_segments`) against TOPP-RA on its path."""
+    from planner.errors import PlannerError
     from planner.timing.knot_states import plan_jerk_limited
-    from planner.timing.torque_segments import slow_segments
+    from planner.timing.torque_segments import slow_segments, toppra_knot_states
+    from planner.trajectory.jerk_limited import JerkLimitedTrajectory
 
     tasks = [("4-waypoint motion", np.array([75.0, 55.0, 75.0, 14.0, 14.0, 14.0]), None)]
     ur5_6 = case_from_spec(robot, load_waypoints(REPO / "robots/tasks/ur5_6.toml"))
@@ -222,12 +225,22 @@ def jerk_limited(robot, rows: list[list[str]]) -> None:
         (slowed, sp), ws, cs = _timed(lambda tl=tl, jl=jl: slow_down_onto(tl, jl.trajectory))
         seg, wg, cg = _timed(lambda tl=tl, jl=jl: slow_segments(tl, jl.trajectory))
         top = _toppra_jl_path(robot, jl.trajectory, lim, case)
+        alt = None
+        try:  # the knot states of TOPP-RA's parametrisation of the path, then per segment
+            V, A, _ = toppra_knot_states(robot, lim, jl.trajectory)
+            alt, wa, ca = _timed(lambda tl=tl, V=V, A=A, jl=jl: slow_segments(
+                tl, JerkLimitedTrajectory(jl.trajectory.waypoints, V, A, *jl.trajectory.limits)))
+        except PlannerError as exc:
+            print(f"TOPP-RA knot states failed: {str(exc)[:120]}")
+        alt_txt = "failed" if alt is None else (
+            f"{alt.total_s:.4f} s ({alt.total_s / top:.3f} x TOPP-RA, {ca:.2f} s CPU)")
         line = (
             f"jerk-limited, {name}, torque {lim.tolist()} N m: kinematic plan {jl.total_s:.4f} s "
             f"({cj:.1f} s CPU); TOPP-RA on its path {top:.4f} s",
             f"uniform x{sp.factor:.4f} -> {sp.total_s:.4f} s ({sp.total_s / top:.3f} x TOPP-RA); "
             f"per segment (factors {', '.join(f'{f:.3f}' for f in seg.factors)}) -> "
-            f"{seg.total_s:.4f} s ({seg.total_s / top:.3f} x TOPP-RA, {cg:.2f} s CPU)",
+            f"{seg.total_s:.4f} s ({seg.total_s / top:.3f} x TOPP-RA, {cg:.2f} s CPU); "
+            f"TOPP-RA knot states + per segment -> {alt_txt}; the plan takes the shortest",
         )
         print(" | ".join(line))
         rows.append(list(line))

@@ -152,3 +152,31 @@ def test_polynomial_torque_failure_is_an_infeasible_row_not_an_abort_of_the_jerk
     assert bad.returncode == 2
     lines = bad.stderr.strip().splitlines()
     assert len(lines) == 1 and "torque limits" in lines[0] and "Traceback" not in bad.stderr
+
+
+def test_toppra_knot_states_beat_the_per_segment_and_uniform_slow_downs(ur5_kinematic):
+    """ur5_6 at [60, 60, 60, 10, 10, 10] N m: the torque stage the CLI uses
+    (TorqueContext.slow_segments) takes the knot states of TOPP-RA's torque-limited
+    parametrisation of the same path; its plan is shorter than both the per-segment slow-down
+    of the kinematic knot states and the uniform one, keeps the limits under pinocchio.rnea
+    (0.2 ms), and stays within the kinematic limits through the same waypoints."""
+    from planner.case.torque import TorqueContext
+
+    robot, case, plan = ur5_kinematic
+    kin = plan.trajectory
+    lim = np.array([60.0, 60.0, 60.0, 10.0, 10.0, 10.0])
+    limit = TorqueLimit(robot, lim)
+    ctx = TorqueContext(case=case, limit=limit, fine=limit, binds=True,
+                        kinematic_total_s=kin.duration, kinematic_check=None)  # fmt: skip
+    traj, sp = ctx.slow_segments(kin)
+    assert sp.method == "per segment, TOPP-RA knot states"
+    uniform, _ = slow_down_onto(limit, kin)
+    per_segment = slow_segments(limit, kin)
+    assert traj.duration < per_segment.total_s - 0.03
+    assert per_segment.total_s < uniform.duration - 0.5  # the three differ
+    assert rnea_peak_ratio(robot, traj, lim) <= 1.0 + 1e-6
+    pk = traj.peaks()
+    assert np.all(pk.qd <= case.limits.velocity * (1 + 1e-9))
+    assert np.all(pk.qdd <= case.limits.acceleration * (1 + 1e-9))
+    assert np.all(pk.qddd <= case.limits.jerk * (1 + 1e-9))
+    np.testing.assert_allclose(traj.evaluate(traj.knots, 0), case.waypoints, atol=1e-9)

@@ -339,11 +339,15 @@ class TorqueContext:
         step(self.progress, "torque")
         return out
 
-    def slow_segments(self, traj: Any) -> tuple[Any, SlowedPlan]:
+    def slow_segments(self, traj: Any, toppra_states: bool = True) -> tuple[Any, SlowedPlan]:
         """``traj`` slowed down onto the torque limits per segment
         (:func:`planner.timing.torque_segments.slow_segments`) when that is shorter than the
-        uniform slow-down (:meth:`slow_down`, kept otherwise and for other families)."""
-        from planner.timing.torque_segments import slow_segments
+        uniform slow-down (:meth:`slow_down`, kept otherwise and for other families). With
+        ``toppra_states`` it also starts from the knot states of TOPP-RA's torque-limited
+        parametrisation of the same path (:func:`planner.timing.torque_segments.
+        toppra_knot_states`) and keeps the shorter (not for ruckig stopping at every waypoint,
+        whose knot states are rest by definition)."""
+        from planner.timing.torque_segments import slow_segments, toppra_knot_states
         from planner.trajectory.jerk_limited import JerkLimitedTrajectory
 
         out, sp = self.slow_down(traj)
@@ -357,12 +361,30 @@ class TorqueContext:
         except (InfeasibleError, InputError) as exc:  # the uniform one stands
             self.notes.append(f"The per-segment torque slow-down failed ({exc}); uniform kept.")
             seg = None
+        method = "per segment"
+        # the knot states of TOPP-RA's torque-limited parametrisation of the same path, then the
+        # same per-segment slow-down (docs/dynamics.md: shorter on two of three ur5_6 cases)
+        try:
+            if not toppra_states:
+                raise InputError("not asked")
+            V, A, _ = toppra_knot_states(self.case.robot, self.limit.limit, traj)
+            step(self.progress, "torque")
+            alt = slow_segments(
+                self.limit, JerkLimitedTrajectory(traj.waypoints, V, A, *traj.limits),
+                on_round=lambda: step(self.progress, "torque"),
+            )  # fmt: skip
+        except (PlannerError, InputError) as exc:
+            if toppra_states:
+                self.notes.append(f"The slow-down from TOPP-RA's knot states failed ({exc}).")
+            alt = None
+        if alt is not None and (seg is None or alt.total_s < seg.total_s):
+            seg, method = alt, "per segment, TOPP-RA knot states"
         self.compute_s += time.perf_counter() - t0
         if seg is None or seg.total_s >= sp.total_s:
             return out, sp
         return seg.trajectory, SlowedPlan(
             float(traj.duration), seg.total_s, seg.total_s / float(traj.duration), seg.check,
-            method="per segment", segment_factors=tuple(float(f) for f in seg.factors),
+            method=method, segment_factors=tuple(float(f) for f in seg.factors),
             uniform_total_s=sp.total_s,
         )  # fmt: skip
 
@@ -383,7 +405,7 @@ class TorqueContext:
                     knot_velocities=np.asarray(traj.knot_velocities),
                     knot_accelerations=np.asarray(traj.knot_accelerations),
                     notes=tuple(plan.notes) + (
-                        "slowed down per segment onto the torque limits (factors "
+                        f"slowed down onto the torque limits ({sp.method}; factors "
                         + ", ".join(f"{f:.4f}" for f in sp.segment_factors)
                         + f"; uniformly it would take {sp.uniform_total_s:.4f} s)",
                     ),
@@ -403,7 +425,7 @@ class TorqueContext:
             self.jerk_limited = sp
         if res.ruckig_stop is not None:
             stop = res.ruckig_stop
-            traj, sp = self.slow_segments(stop.trajectory)
+            traj, sp = self.slow_segments(stop.trajectory, toppra_states=False)
             if sp.factor != 1.0:
                 res.ruckig_stop = replace(
                     stop, trajectory=traj, total_s=float(traj.duration),

@@ -19,7 +19,10 @@ instant, while TOPP-RA slows down only around that instant (docs/dynamics.md has
 Tried and dropped: a Nelder-Mead over per-knot scales of the knot states with this slow-down
 inside (no shorter plan on ur5_6), and extra via points splitting the segments (their slowed
 states force the unslowed sub-segments to brake and re-accelerate: 2, 4, 8 splits per segment
-gave 9.1, 26.0, 52.6 s against 5.3 s without).
+gave 9.1, 26.0, 52.6 s against 5.3 s without), and extra knots ON the path with TOPP-RA's
+states (worse still: the jerk limit cannot follow TOPP-RA's acceleration switches between close
+knots). :func:`toppra_knot_states` gives the original knots TOPP-RA's states instead of the
+kinematic plan's; :meth:`planner.case.torque.TorqueContext.slow_segments` keeps the shorter.
 """
 
 from __future__ import annotations
@@ -33,9 +36,9 @@ from numpy.typing import NDArray
 from planner.constraints.torque import DENSE_DT, _local_miss
 from planner.errors import InfeasibleError, InputError
 from planner.kinematics.dynamics import min_time_scale_for_torque
-from planner.trajectory.jerk_limited import JerkLimitedTrajectory
+from planner.trajectory.jerk_limited import JerkLimitedTrajectory, knot_violation
 
-__all__ = ["SegmentSlowDown", "slow_segments"]
+__all__ = ["SegmentSlowDown", "slow_segments", "toppra_knot_states"]
 
 _Arr = NDArray[np.float64]
 
@@ -135,3 +138,46 @@ def slow_segments(
         binding=[f"joint {check.joint} torque"],
     )
 
+
+
+#: Samples of the plan's path fed to TOPP-RA (a cubic spline through them and the knots).
+PATH_SAMPLES = 600
+
+
+def toppra_knot_states(
+    robot: Any, torque: _Arr, traj: JerkLimitedTrajectory
+) -> tuple[_Arr, _Arr, float]:
+    """Inner knot states ``(V, A)`` (``(N-2, n)``, rad/s, rad/s^2) of ``traj``'s path under
+    TOPP-RA's torque-limited parametrisation of that path, and TOPP-RA's total (s).
+
+    The path is ``traj``'s own (a cubic spline through :data:`PATH_SAMPLES` samples and the
+    knots, parametrised by ``traj``'s time ``s``); TOPP-RA runs under ``traj``'s velocity and
+    acceleration limits and the ``torque`` limits (``(n,)`` N m). At knot ``s_i``:
+    ``V = q'(s) sd``, ``A = q''(s) sd^2 + q'(s) sdd`` (``q'``, ``q''`` exact, ``sd^2`` linear in
+    ``s`` inside TOPP-RA's grid interval). A state the jerk limit cannot pass through
+    (:func:`knot_violation`) is shrunk by 3 % steps (``V x c``, ``A x c^2``) until it can.
+    Raises :class:`planner.errors.PlannerError` when TOPP-RA fails."""
+    import toppra
+
+    from planner.baseline.toppra import retime_path_torque
+
+    kn = traj.knots
+    t = np.union1d(np.linspace(0.0, traj.duration, PATH_SAMPLES), kn)
+    path = toppra.SplineInterpolator(t, traj.evaluate(t, 0))
+    vmax, amax, jmax = traj.limits
+    tp = retime_path_torque(path, robot, torque, vmax, amax)
+    ss, sd = np.asarray(tp.gridpoints, dtype=float), np.asarray(tp.path_velocities, dtype=float)
+    u = 0.5 * (sd[1:] ** 2 - sd[:-1] ** 2) / np.diff(ss)
+    inner = kn[1:-1]
+    i = np.clip(np.searchsorted(ss, inner, side="right") - 1, 0, u.size - 1)
+    sdi = np.sqrt(np.maximum(sd[i] ** 2 + 2.0 * u[i] * (inner - ss[i]), 0.0))[:, None]
+    q1, q2 = traj.evaluate(inner, 1), traj.evaluate(inner, 2)
+    V = q1 * sdi
+    A = q2 * sdi**2 + q1 * u[i][:, None]
+    for _ in range(200):
+        bad = knot_violation(V, A, vmax, amax, jmax).max(axis=1) > 0.0
+        if not bad.any():
+            break
+        V[bad] *= 0.97
+        A[bad] *= 0.97**2
+    return V, A, float(tp.duration)
