@@ -25,9 +25,12 @@ from planner.case.waypoints import rpy_to_matrix
 from planner.errors import CollisionError, FileFormatError, InputError
 from planner.kinematics.collision import (
     CollisionChecker,
+    JointTree,
     Obstacle,
     check_waypoints_clear,
+    parse_allowed_pairs,
     segment_distance,
+    select_pairs,
 )
 from planner.trajectory.poly353 import Trajectory353
 from planner.viz.animation import SCENE_ROOT, OfflineWindow, animation_html, build_scene
@@ -329,6 +332,64 @@ def test_adjacent_home_contacts_and_srdf_pairs_are_skipped(irb) -> None:
     without = CollisionChecker(panda, srdf=None)
     assert ("panda_link5_0", "panda_link7_0") in [s.geometries for s in without.skipped]
     assert without.n_pairs > with_srdf.n_pairs
+
+
+def test_pair_selection_on_plain_data() -> None:
+    """The pair rules on a hand-made tree (no robot, no coal object), expected pairs by hand.
+
+    Joints 1-5 in a chain; joint 3 sits 0.2 m from joint 2, joints 4 and 5 at the origin of the
+    joint before them (a spherical wrist). Geometries 0-4 on links l1-l5, geometry 5 a second
+    one on l5, geometry 6 the obstacle "box".
+    """
+    tree = JointTree(
+        parents=(0, 0, 1, 2, 3, 4),
+        offsets=(0.0, 0.1, 0.3, 0.2, 0.0, 0.0),
+        names=("universe", "j1", "j2", "j3", "j4", "j5"),
+    )
+    body = ["l1", "l2", "l3", "l4", "l5", "l5", "box"]
+    geoms = ["l1_0", "l2_0", "l3_0", "l4_0", "l5_0", "l5_1", "box"]
+    joint_of = [1, 2, 3, 4, 5, 5, 0]
+    allowed = parse_allowed_pairs([("l1", "box"), ["l1", "l4"]], body, set(body[:6]), 6)
+    assert allowed == {frozenset(("l1", "box")), frozenset(("l1", "l4"))}
+    srdf = {frozenset(("l1", "l5")): "Never"}
+    sel = select_pairs(body, geoms, joint_of, 6, tree, allowed, srdf, True)
+    assert sel.obstacle_pairs == [(1, 6), (2, 6), (3, 6), (4, 6), (5, 6)]
+    assert sel.self_pairs == [(0, 2)]  # l1 - l3: joint 3 is 0.2 m away, not at one point
+    assert [(*s.bodies, s.reason) for s in sel.skipped.values()] == [
+        ("l1", "box", "allowed by the user"),
+        ("l1", "l2", "adjacent links (joint j2)"),
+        ("l1", "l4", "allowed by the user"),
+        ("l1", "l5", "disabled in the SRDF (Never)"),
+        ("l2", "l3", "adjacent links (joint j3)"),
+        ("l2", "l4", "adjacent links (joints j3, j4 at one point)"),
+        ("l2", "l5", "adjacent links (joints j3, j4, j5 at one point)"),
+        ("l3", "l4", "adjacent links (joint j4)"),
+        ("l3", "l5", "adjacent links (joints j4, j5 at one point)"),
+        ("l4", "l5", "adjacent links (joint j5)"),
+    ]
+    assert all(s.geometries is None for s in sel.skipped.values())
+    # per geometry pair (contact by design): one entry per geometry pair
+    sel.skip(4, 2, "in contact at home", per_geometry=True)
+    sel.skip(5, 2, "in contact at home", per_geometry=True)
+    assert [s.geometries for s in sel.skipped.values()][-2:] == [("l5_0", "l3_0"), ("l5_1", "l3_0")]
+    # without self collision: the obstacle pairs only
+    alone = select_pairs(body, geoms, joint_of, 6, tree, allowed, srdf, False)
+    assert alone.self_pairs == [] and alone.obstacle_pairs == sel.obstacle_pairs
+    assert len(alone.skipped) == 1
+    with pytest.raises(InputError, match="'l9' is not a link or obstacle name"):
+        parse_allowed_pairs([("l1", "l9")], body, set(body[:6]), 6)
+    with pytest.raises(InputError, match="expected two link or obstacle names"):
+        parse_allowed_pairs(["l1"], body, set(body[:6]), 6)
+
+
+def test_joint_tree_of_a_model_matches_the_urdf(irb) -> None:
+    """JointTree.of_model on the IRB 2600: a chain, the wrist's joint 5 at joint 4's origin
+    (one point), the flange 85 mm past joint 5 (the datasheet's wrist length)."""
+    tree = JointTree.of_model(irb.model)
+    assert tree.parents == (0, 0, 1, 2, 3, 4, 5)
+    assert tree.names[1:] == tuple(f"joint_{i}" for i in range(1, 7))
+    assert tree.offsets[5] < 1e-9 and tree.offsets[4] > 0.1
+    assert tree.offsets[6] == pytest.approx(0.085)
 
 
 def test_paper_waypoints_and_plan_are_free_of_self_collision(paper_robot, paper_case) -> None:
