@@ -11,12 +11,9 @@ the samples' positions and velocities).
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-import coal
 import numpy as np
-import pinocchio as pin
-import tomllib
+from coal_oracle import SphereOracle
 
 from planner import Robot
 from planner._io import REPO_ROOT
@@ -27,46 +24,6 @@ from planner.timing.knot_states import plan_jerk_limited
 from planner.trajectory.batch import PolyBatch
 
 UR5_TASK = REPO_ROOT / "robots" / "tasks" / "ur5_obstacle.toml"
-
-
-class HermiteOracle:
-    """Smallest robot-obstacle distance along a trajectory: coal spheres from the raw TOML."""
-
-    def __init__(self, robot: Robot, task: Path) -> None:
-        doc = tomllib.loads(task.read_text(encoding="utf-8"))
-        self.margin = float(doc["clearance"]["margin_m"])
-        self.model, self.data = robot.model, robot.model.createData()
-        gm = robot.collision_model.copy()
-        gm.removeAllCollisionPairs()
-        n_robot = len(gm.geometryObjects)
-        for ob in doc["obstacles"]:
-            assert ob["shape"] == "sphere"
-            place = pin.SE3(np.eye(3), np.array(ob["xyz_m"], dtype=float))
-            gm.addGeometryObject(
-                pin.GeometryObject(ob["name"], 0, 0, place, coal.Sphere(float(ob["radius_m"])))
-            )
-        for a in range(n_robot):
-            for o in range(n_robot, len(gm.geometryObjects)):
-                gm.addCollisionPair(pin.CollisionPair(a, o))
-        self.gm, self.gd = gm, pin.GeometryData(gm)
-
-    def distances(self, Q: np.ndarray) -> np.ndarray:
-        out = np.empty(len(Q))
-        for i, q in enumerate(Q):
-            pin.computeDistances(self.model, self.data, self.gm, self.gd, q)
-            out[i] = min(r.min_distance for r in self.gd.distanceResults)
-        return out
-
-    def along(self, traj, dt: float = 1e-3) -> float:
-        t = np.linspace(0.0, traj.duration, int(math.ceil(traj.duration / dt)) + 1)
-        q, qd = traj.evaluate(t, 0), traj.evaluate(t, 1)
-        h = np.diff(t)[:, None]
-        pts = [q]
-        for s in (1.0 / 3.0, 2.0 / 3.0):  # cubic Hermite between the samples
-            h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-            h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-            pts.append(h00 * q[:-1] + h10 * h * qd[:-1] + h01 * q[1:] + h11 * h * qd[1:])
-        return float(self.distances(np.concatenate(pts)).min())
 
 
 def test_hull_tier_is_a_lower_bound_and_exact_where_asked():
@@ -109,15 +66,16 @@ def test_path_cache_and_restricted_pieces():
 def test_ur5_obstacle_fast_plan_collides_constrained_plan_is_clear():
     robot = Robot.load("ur5")
     case = case_from_spec(robot, load_waypoints(UR5_TASK))
-    oracle = HermiteOracle(robot, UR5_TASK)
+    oracle = SphereOracle(robot, UR5_TASK)
     free = plan_jerk_limited(case.waypoints, case.limits)
-    assert oracle.along(free.trajectory) < oracle.margin - 5e-3  # breaks the 30 mm margin
+    # the fast plan breaks the 30 mm margin
+    assert oracle.along(free.trajectory, 1e-3, hermite=True) < oracle.margin - 5e-3
     steps = []
     plan = plan_jerk_limited(
         case.waypoints, case.limits, constraints=[ClearanceLimit(case.checker)],
         progress=lambda phase, k: steps.append(phase),
     )  # fmt: skip
-    assert oracle.along(plan.trajectory) >= oracle.margin
+    assert oracle.along(plan.trajectory, 1e-3, hermite=True) >= oracle.margin
     assert plan.total_s <= 1.10 * free.total_s  # knot states bend it away: within 10 %
     assert steps and set(steps) == {"clearance"}  # one progress step per lazy round
     assert any("lazily" in n for n in plan.notes)

@@ -17,12 +17,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-import coal
 import numpy as np
-import pinocchio as pin
 import pytest
 import tomllib
 import umsgpack
+from coal_oracle import SphereOracle
 
 from planner import Robot
 from planner._io import REPO_ROOT
@@ -46,40 +45,6 @@ BLOCKED = TASKS / "irb2600_obstacle_blocked.toml"
 # ------------------------------------------------------------------ the independent oracle
 
 
-class DenseOracle:
-    """Smallest robot-obstacle distance per configuration: coal spheres from the raw TOML."""
-
-    def __init__(self, robot: Robot, task: Path) -> None:
-        doc = tomllib.loads(task.read_text(encoding="utf-8"))
-        self.margin = float(doc["clearance"]["margin_m"])
-        self.model = robot.model
-        self.data = robot.model.createData()
-        gm = robot.collision_model.copy()
-        gm.removeAllCollisionPairs()
-        n_robot = len(gm.geometryObjects)
-        for ob in doc["obstacles"]:
-            assert ob["shape"] == "sphere"
-            place = pin.SE3(np.eye(3), np.array(ob["xyz_m"], dtype=float))
-            gm.addGeometryObject(
-                pin.GeometryObject(ob["name"], 0, 0, place, coal.Sphere(float(ob["radius_m"])))
-            )
-        for a in range(n_robot):
-            for o in range(n_robot, len(gm.geometryObjects)):
-                gm.addCollisionPair(pin.CollisionPair(a, o))
-        self.gm, self.gd = gm, pin.GeometryData(gm)
-
-    def distances(self, Q: np.ndarray) -> np.ndarray:
-        out = np.empty(len(Q))
-        for i, q in enumerate(Q):
-            pin.computeDistances(self.model, self.data, self.gm, self.gd, q)
-            out[i] = min(r.min_distance for r in self.gd.distanceResults)
-        return out
-
-    def along(self, traj, dt: float = 5e-4) -> float:
-        t = np.linspace(0.0, traj.duration, int(math.ceil(traj.duration / dt)) + 1)
-        return float(self.distances(traj.evaluate(t, 0)).min())
-
-
 @pytest.fixture(scope="module")
 def irb() -> Robot:
     return Robot.load("irb2600")
@@ -91,8 +56,8 @@ def avoidable_case(irb):
 
 
 @pytest.fixture(scope="module")
-def oracle(irb) -> DenseOracle:
-    return DenseOracle(irb, AVOIDABLE)
+def oracle(irb) -> SphereOracle:
+    return SphereOracle(irb, AVOIDABLE)
 
 
 @pytest.fixture(scope="module")
@@ -251,7 +216,7 @@ def test_blocked_task_is_infeasible_and_names_the_closest_approach(irb, tmp_path
     spec = load_waypoints(BLOCKED)
     s = np.linspace(0.0, 1.0, 2001)[:, None]
     line = spec.joints[0] + s * (spec.joints[1] - spec.joints[0])
-    oracle = DenseOracle(irb, BLOCKED)
+    oracle = SphereOracle(irb, BLOCKED)
     closest = float(oracle.distances(line).min())
     assert 0.0 < closest < oracle.margin
     out = tmp_path / "out"

@@ -4,14 +4,11 @@ Pinocchio's computeDistances on every robot-obstacle pair; not the checker's bou
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-import coal
 import numpy as np
-import pinocchio as pin
 import pytest
-import tomllib
+from coal_oracle import SphereOracle
 
 from planner import Robot
 from planner._io import REPO_ROOT
@@ -30,43 +27,6 @@ from planner.timing.problem import default_box, poly_trajectory
 
 TASKS = REPO_ROOT / "robots" / "tasks"
 BLOCKED = TASKS / "irb2600_obstacle_blocked.toml"
-
-
-class SphereOracle:
-    """Smallest robot-obstacle distance per configuration, from the raw TOML's spheres."""
-
-    def __init__(self, robot: Robot, task: Path) -> None:
-        doc = tomllib.loads(task.read_text(encoding="utf-8"))
-        self.margin = float(doc["clearance"]["margin_m"])
-        self.model, self.data = robot.model, robot.model.createData()
-        gm = robot.collision_model.copy()
-        gm.removeAllCollisionPairs()
-        n_robot = len(gm.geometryObjects)
-        for ob in doc["obstacles"]:
-            assert ob["shape"] == "sphere"
-            place = pin.SE3(np.eye(3), np.array(ob["xyz_m"], dtype=float))
-            gm.addGeometryObject(
-                pin.GeometryObject(ob["name"], 0, 0, place, coal.Sphere(float(ob["radius_m"])))
-            )
-        for a in range(n_robot):
-            for o in range(n_robot, len(gm.geometryObjects)):
-                gm.addCollisionPair(pin.CollisionPair(a, o))
-        self.gm, self.gd = gm, pin.GeometryData(gm)
-
-    def distances(self, Q: np.ndarray) -> np.ndarray:
-        out = np.empty(len(Q))
-        for i, q in enumerate(Q):
-            pin.computeDistances(self.model, self.data, self.gm, self.gd, q)
-            out[i] = min(r.min_distance for r in self.gd.distanceResults)
-        return out
-
-    def line(self, qa: np.ndarray, qb: np.ndarray, n: int = 1001) -> float:
-        s = np.linspace(0.0, 1.0, n)[:, None]
-        return float(self.distances(qa + s * (qb - qa)).min())
-
-    def along(self, traj, dt: float = 5e-4) -> float:
-        t = np.linspace(0.0, traj.duration, int(math.ceil(traj.duration / dt)) + 1)
-        return float(self.distances(traj.evaluate(t, 0)).min())
 
 
 @pytest.fixture(scope="module")

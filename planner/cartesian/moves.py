@@ -54,7 +54,9 @@ from planner.case.waypoints import (
     _array,
     _limit,
     _torque,
+    limit_arrays,
     rpy_to_matrix,
+    torque_array,
 )
 from planner.errors import FileFormatError
 
@@ -153,36 +155,11 @@ class MoveTask:
 
     def limit_arrays(self, nq: int) -> dict[str, np.ndarray | None]:
         """``velocity``, ``acceleration``, ``jerk`` as ``(nq,)`` arrays (``None``: not given)."""
-        out: dict[str, np.ndarray | None] = {}
-        for key in ("velocity", "acceleration", "jerk"):
-            val = getattr(self, key)
-            if val is None:
-                out[key] = None
-                continue
-            arr = np.asarray(val, dtype=float)
-            if arr.ndim == 0:
-                arr = np.full(nq, float(arr))
-            elif arr.shape != (nq,):
-                raise FileFormatError(
-                    f"{self.source}: [limits] {key} has {arr.shape[0]} values; the robot has "
-                    f"{nq} joints (give {nq} values or one uniform number)"
-                )
-            out[key] = arr
-        return out
+        return limit_arrays(self, nq)
 
     def torque_array(self, nq: int) -> np.ndarray | None:
         """Numeric torque limits ``(nq,)`` N m (``None`` when absent or ``"robot"``)."""
-        if self.torque is None or isinstance(self.torque, str):
-            return None
-        arr = np.asarray(self.torque, dtype=float)
-        if arr.ndim == 0:
-            return np.full(nq, float(arr))
-        if arr.shape != (nq,):
-            raise FileFormatError(
-                f"{self.source}: [limits] torque_nm has {arr.shape[0]} values; the robot has "
-                f"{nq} joints"
-            )
-        return arr
+        return torque_array(self, nq)
 
 
 def is_moves_document(data: object) -> bool:

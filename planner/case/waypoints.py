@@ -102,6 +102,46 @@ _SEARCH_KEYS = {"lower_s", "upper_s", "manual_durations_s"}
 TORQUE_FROM_ROBOT = "robot"
 
 
+def limit_arrays(spec: Any, nq: int) -> dict[str, np.ndarray | None]:
+    """``spec.velocity / acceleration / jerk`` as ``(nq,)`` arrays (``None``: not given).
+
+    ``spec`` is a task read from a file (:class:`WaypointSpec` or a ``[[moves]]`` program): one
+    number is uniform over the joints, a list must have one value per joint; a wrong length is a
+    :class:`FileFormatError` naming ``spec.source``.
+    """
+    out: dict[str, np.ndarray | None] = {}
+    for key in ("velocity", "acceleration", "jerk"):
+        val = getattr(spec, key)
+        if val is None:
+            out[key] = None
+            continue
+        arr = np.asarray(val, dtype=float)
+        if arr.ndim == 0:
+            arr = np.full(nq, float(arr))
+        elif arr.shape != (nq,):
+            raise FileFormatError(
+                f"{spec.source}: [limits] {key} has {arr.shape[0]} values; the robot has "
+                f"{nq} joints (give {nq} values or one uniform number)"
+            )
+        out[key] = arr
+    return out
+
+
+def torque_array(spec: Any, nq: int) -> np.ndarray | None:
+    """``spec.torque`` as ``(nq,)`` N m (``None`` when absent or ``"robot"``)."""
+    if spec.torque is None or isinstance(spec.torque, str):
+        return None
+    arr = np.asarray(spec.torque, dtype=float)
+    if arr.ndim == 0:
+        return np.full(nq, float(arr))
+    if arr.shape != (nq,):
+        raise FileFormatError(
+            f"{spec.source}: [limits] torque_nm has {arr.shape[0]} values; the robot has "
+            f"{nq} joints (give {nq} values or one uniform number)"
+        )
+    return arr
+
+
 @dataclass
 class WaypointSpec:
     """A parsed waypoint file (SI units).
@@ -158,36 +198,11 @@ class WaypointSpec:
 
     def limit_arrays(self, nq: int) -> dict[str, np.ndarray | None]:
         """The limits as ``(nq,)`` arrays (``None`` when not given); checks per-joint lengths."""
-        out: dict[str, np.ndarray | None] = {}
-        for key in ("velocity", "acceleration", "jerk"):
-            val = getattr(self, key)
-            if val is None:
-                out[key] = None
-                continue
-            arr = np.asarray(val, dtype=float)
-            if arr.ndim == 0:
-                arr = np.full(nq, float(arr))
-            elif arr.shape != (nq,):
-                raise FileFormatError(
-                    f"{self.source}: [limits] {key} has {arr.shape[0]} values; the robot has "
-                    f"{nq} joints (give {nq} values or one uniform number)"
-                )
-            out[key] = arr
-        return out
+        return limit_arrays(self, nq)
 
     def torque_array(self, nq: int) -> np.ndarray | None:
         """The numeric torque limits as ``(nq,)`` N m (``None`` when absent or ``"robot"``)."""
-        if self.torque is None or isinstance(self.torque, str):
-            return None
-        arr = np.asarray(self.torque, dtype=float)
-        if arr.ndim == 0:
-            return np.full(nq, float(arr))
-        if arr.shape != (nq,):
-            raise FileFormatError(
-                f"{self.source}: [limits] torque_nm has {arr.shape[0]} values; the robot has "
-                f"{nq} joints (give {nq} values or one uniform number)"
-            )
-        return arr
+        return torque_array(self, nq)
 
 
 #: Largest waypoint file read (bytes): a 1000 x 64 table is about 1 MB.
