@@ -70,6 +70,9 @@ GRID_MIN, GRID_MAX = 200, 1500
 #: Hysteresis of the knot search: a dip counts when the profile rises again by this fraction
 #: of its maximum.
 KNOT_HYSTERESIS = 0.02
+#: A significant maximum of the TOPP-RA profile gets a knot when the path-derived limits
+#: (``A_k`` or ``J_k``) of its two sides differ by more than this factor.
+MAXIMUM_KNOT_GAIN = 1.05
 #: Iterations of the repair loop before the uniform slow-down.
 MAX_REPAIRS = 80
 #: Relative tolerance of the dense check.
@@ -268,6 +271,28 @@ def _knot_indices(sd: np.ndarray) -> list[int]:
     return knots
 
 
+def _with_maxima(sd: np.ndarray, knots: list[int], differs) -> list[int]:
+    """``knots`` plus the middle of the highest part of every significant hump between two of
+    them (its top :data:`KNOT_HYSTERESIS` of the maximum above both ends) where
+    ``differs(a, m, b)``: the path-derived limits of ``[a, m]`` and ``[m, b]`` differ. There
+    the profile's acceleration is naturally zero, as at every knot; the speed-up and the
+    slow-down then get limits ``A_k``, ``J_k`` of their own part of the path instead of the
+    most restrictive point of both (a joint move, whose ``q'`` is constant, is left alone)."""
+    tol = KNOT_HYSTERESIS * float(sd.max())
+    flat = 2e-3 * float(sd.max())
+    out = [knots[0]]
+    for a, b in zip(knots[:-1], knots[1:], strict=True):
+        seg = sd[a : b + 1]
+        top = float(seg.max())
+        if top - max(float(sd[a]), float(sd[b])) > tol:
+            high = np.flatnonzero(seg >= top - flat)
+            m = a + int(high[high.size // 2])
+            if m - a >= 4 and b - m >= 4 and differs(a, m, b):
+                out.append(m)
+        out.append(b)
+    return out
+
+
 @dataclass
 class _Interval:
     s0: float
@@ -353,7 +378,13 @@ class _Planner:
         self.inp = InputParameter(1)
         self.out = RuckigTrajectory(1)
         sd = bound.sd
-        idx = _knot_indices(sd)
+
+        def differs(a: int, m: int, b: int) -> bool:
+            x, y = self._interval(a, m), self._interval(m, b)
+            return max(x.J, y.J) > MAXIMUM_KNOT_GAIN * min(x.J, y.J) or max(
+                x.A, y.A) > MAXIMUM_KNOT_GAIN * min(x.A, y.A)  # fmt: skip
+
+        idx = _with_maxima(sd, _knot_indices(sd), differs)
         self.knot_i = idx
         self.intervals = [self._interval(a, b) for a, b in zip(idx[:-1], idx[1:], strict=True)]
         self.v = np.array([0.0, *(sd[i] * 0.999 for i in idx[1:-1]), 0.0])
