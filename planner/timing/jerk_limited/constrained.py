@@ -8,7 +8,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import RuckigError
 
 from planner.constraints import Constraint
 from planner.constraints.limits import JointLimits
@@ -270,16 +269,7 @@ def _respect_constraints(
             feasible = [p[2] for p in pool if math.isfinite(p[0])]
     # 2. the feasible point nearest the fast plan, on the way to each feasible start
     for xs in feasible[:4]:
-        lo, hi = 0.0, 1.0  # x(lam) = x_best + lam (xs - x_best); feasible at lam = 1
-        for _ in range(10):
-            mid = 0.5 * (lo + hi)
-            xm = x_best + mid * (xs - x_best)
-            t, v, _ = cp.evaluate(xm[None])
-            if v[0] <= 0.0:
-                hi = mid
-                pool.append((float(t[0]), 0.0, xm, "constrained:line"))
-            else:
-                lo = mid
+        _line_search(cp, x_best, xs, pool)
     if dim and max_fes > 0:
         feas_pts = [p[2] for p in pool if math.isfinite(p[0])] or [x_best]
         sc = np.ones(dim) if scale is None else np.asarray(scale, dtype=float)
@@ -313,6 +303,30 @@ def _respect_constraints(
             f"The fastest jerk-limited plan broke the {kinds} constraint; the search went on "
             f"with it in the problem ({nfev} constrained chains, found by {best[3]}).",
         )  # fmt: skip
+    return _least_violating(cp, pool, nfev, kinds)
+
+
+def _line_search(
+    cp: KnotStateProblem, x_best: _Arr, xs: _Arr, pool: list[tuple[float, float, _Arr, str]]
+) -> None:
+    """Bisection on ``x(lam) = x_best + lam (xs - x_best)`` (feasible at ``lam = 1``) for the
+    feasible point nearest ``x_best``; every feasible point met joins ``pool``."""
+    lo, hi = 0.0, 1.0
+    for _ in range(10):
+        mid = 0.5 * (lo + hi)
+        xm = x_best + mid * (xs - x_best)
+        t, v, _ = cp.evaluate(xm[None])
+        if v[0] <= 0.0:
+            hi = mid
+            pool.append((float(t[0]), 0.0, xm, "constrained:line"))
+        else:
+            lo = mid
+
+
+def _least_violating(
+    cp: KnotStateProblem, pool: list[tuple[float, float, _Arr, str]], nfev: int, kinds: str
+) -> ConstrainedResult:
+    """The infeasible result: the least violating point of ``pool`` and what it breaks."""
     least = min(pool, key=lambda p: p[1])
     xl = least[2]
     V, A = cp.decode(xl)
@@ -321,7 +335,7 @@ def _respect_constraints(
             [JerkLimitedTrajectory(cp.waypoints, V, A, cp.vmax, cp.amax, cp.jmax)]
         )
         binding = cp.constraints.binding(batch, 0)
-    except (RuckigError, SegmentRefused, ValueError):  # pragma: no cover - refused chain
+    except (SegmentRefused, ValueError):  # pragma: no cover - refused chain (InputError)
         binding = []
     return ConstrainedResult(
         xl.copy(), math.inf, float(least[1]), "infeasible", nfev, tuple(binding),

@@ -15,11 +15,12 @@ from planner.constraints.limits import JointLimits
 from planner.errors import InfeasibleError, InputError
 from planner.timing.jerk_limited.constrained import (
     DEFAULT_CONSTRAINED_FES,
+    ConstrainedResult,
     respect_constraints,
 )
 from planner.timing.jerk_limited.polish import _polish, _race
-from planner.timing.jerk_limited.problem import KnotStateProblem
-from planner.timing.jerk_limited.results import JerkLimitedPlan, SeedRun
+from planner.timing.jerk_limited.problem import KnotStateProblem, _Arr
+from planner.timing.jerk_limited.results import JerkLimitedPlan, SeedRun, StartPoint
 from planner.timing.jerk_limited.starts import (
     _optimizer_box,
     _scales,
@@ -92,19 +93,10 @@ def plan_jerk_limited(
     :class:`InputError` for bad input (limits missing, ...) and :class:`InfeasibleError` when
     no feasible plan was found (e.g. a position range that every candidate leaves).
     """
-    from planner.optimize import minimize
-
     t0 = time.perf_counter()
     c0 = time.process_time()
     problem = KnotStateProblem(waypoints, limits)
-    for name, value in (("max_fes", max_fes), ("polish_fes", polish_fes),
-                        ("polish_each", polish_each)):
-        if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
-            raise InputError(f"{name} must be an integer >= 0, got {value!r}")
-    if not isinstance(polish_starts, (int, np.integer)) or polish_starts < 1:
-        raise InputError(f"polish_starts must be an integer >= 1, got {polish_starts!r}")
-    if not (isinstance(box_radius, (int, float)) and 0 < box_radius <= 2):
-        raise InputError(f"box_radius must be in (0, 2], got {box_radius!r}")
+    _check_budgets(max_fes, polish_fes, polish_each, polish_starts, box_radius)
     if spline_fes is None:
         spline_fes = 40 * problem.n_waypoints
     if starts is None:
@@ -114,112 +106,37 @@ def plan_jerk_limited(
         raise InputError("seeds must hold at least one integer seed")
     if isinstance(starts, str):
         starts = (starts,)
-    pts, d_stop = _starts(problem, list(starts), spline_fes)
-    stop_total = float(d_stop.sum())
+    pts, d_stop, X, X0, in_order, best, notes = _start_stage(problem, list(starts), spline_fes)
     dim = problem.dim
-    X = np.array([p.x for p in pts]).reshape(len(pts), dim)
-    feas = np.array([math.isfinite(p.total_s) for p in pts])
-    notes: list[str] = []
-    if not feas.any():
-        notes.append("no start state was feasible (position range?); the search starts from "
-                     "the least violating one")
-    ranked = sorted(
-        (i for i in range(len(pts)) if feas[i]), key=lambda i: (pts[i].total_s, i)
-    )
-    # polished in the order given: a start's value predicts its polished value poorly
-    # (docs/jerk-limited.md), so the priority of the named starts decides
-    in_order = [i for i in range(len(pts)) if feas[i]]
-    scale = _scales(problem, X[feas] if feas.any() else X, d_stop)
-    best_f, best_x, best_stage, best_seed = math.inf, X[0], "none", run_seeds[0]
-    if ranked:
-        i = ranked[0]
-        best_f, best_x, best_stage = pts[i].total_s, pts[i].x, f"start:{pts[i].name}"
+    scale = _scales(problem, X0, d_stop)
+    best_f, best_x, best_stage = best
+    best_seed = run_seeds[0]
     do_polish = polish and dim > 0 and polish_fes > 0
     runs: list[SeedRun] = []
     joint_calls = 0
-    box = _optimizer_box(problem, X[feas] if feas.any() else X, scale, box_radius) if dim else None
+    box = _optimizer_box(problem, X0, scale, box_radius) if dim else None
     for s in run_seeds:
-        r0 = time.perf_counter()
-        calls0 = problem.chain.calls
-        nfev0 = problem.nfev
         cands = [(pts[i].total_s, pts[i].x, f"start:{pts[i].name}") for i in in_order]
-        opt_f = math.nan
-        if dim > 0 and max_fes > 0:
-            sub = KnotStateProblem(problem.waypoints, limits, box=box)
-            sub.chain = problem.chain
-            res = minimize(sub, sub.bounds, algorithm=algorithm, pop_size=pop_size,
-                           max_fes=max_fes, seed=s, **options)
-            problem.nfev += sub.nfev
-            opt_f = float(problem.totals(res.x[None])[0])
-            if math.isfinite(opt_f):
-                cands.insert(0, (opt_f, res.x.copy(), "optimizer"))
-        if not cands:
-            cands.append((math.inf, X[0], "none"))
-        if do_polish:
-            racers = cands[:polish_starts]
-            tail = polish_fes // 3 if sweeps > 0 else 0
-            cur_f, cur_x, stage = _race(problem, racers, scale, polish_fes - tail, polish_each)
-            if sweeps > 0 and math.isfinite(cur_f):
-                rng = np.random.default_rng(s)
-                js = _JointSweep(problem, scale)
-                y = problem.from_admissible(cur_x)
-                for _rep in range(sweeps):
-                    y, _ = js.sweep(y, rng)
-                    px, _ = _polish(problem, problem.to_admissible(y), scale, tail // sweeps)
-                    y = problem.from_admissible(px)
-                px = problem.to_admissible(y)
-                pf = float(problem.totals(px[None])[0])
-                if math.isfinite(pf) and pf < cur_f:
-                    origin = stage.split("polish:", 1)[-1]
-                    cur_f, cur_x, stage = pf, px, f"polish:{origin}"
-                joint_calls += js.calls
-            for c in cands:
-                if c[0] < cur_f:
-                    cur_f, cur_x, stage = c
-        else:
-            cur_f, cur_x, stage = min(cands, key=lambda c: c[0])
-        runs.append(
-            SeedRun(
-                seed=s,
-                total_s=float(cur_f),
-                optimizer_total_s=opt_f,
-                stage=stage,
-                nfev=problem.nfev - nfev0,
-                segments=problem.chain.calls - calls0,
-                compute_s=time.perf_counter() - r0,
-            )
-        )
-        if cur_f < best_f:
-            best_f, best_x, best_stage, best_seed = cur_f, cur_x, stage, s
-    if constraints and math.isfinite(best_f):
-        kept = respect_constraints(
-            problem, limits, constraints, best_x, X[feas] if feas.any() else X,
-            algorithm=algorithm, max_fes=constrained_fes, pop_size=pop_size, seed=run_seeds[0],
-            scale=scale, progress=progress, **options,
+        run, cur_x, calls = _run_seed(
+            problem, limits, s, cands, X[0], box, scale, algorithm=algorithm,
+            pop_size=pop_size, max_fes=max_fes, do_polish=do_polish,
+            polish_starts=polish_starts, polish_fes=polish_fes, polish_each=polish_each,
+            sweeps=sweeps, options=options,
         )  # fmt: skip
-        if not math.isfinite(kept.total_s):
-            err = InfeasibleError(
-                "no jerk-limited plan satisfies the constraints"
-                + (f"; binding: {', '.join(kept.binding)}" if kept.binding else "")
-                + f"; smallest relative violation {kept.violation:.4g}"
-            )
-            err.min_violation = kept.violation
-            err.least_violating = kept.x.copy()
-            err.binding = list(kept.binding)
-            raise err
+        runs.append(run)
+        joint_calls += calls
+        if run.total_s < best_f:
+            best_f, best_x, best_stage, best_seed = run.total_s, cur_x, run.stage, s
+    if constraints and math.isfinite(best_f):
+        kept = _constrained_stage(
+            problem, limits, constraints, best_x, X0, scale, algorithm, constrained_fes,
+            pop_size, run_seeds[0], progress, options,
+        )  # fmt: skip
         best_f, best_x = kept.total_s, kept.x
         best_stage = best_stage if kept.stage == "verified" else kept.stage
         notes.append(kept.note)
     if not math.isfinite(best_f):
-        v = float(problem.violation(best_x[None])[0])
-        err = InfeasibleError(
-            f"no feasible jerk-limited plan found: smallest relative violation {v:.6g} "
-            f"(position range or knot states)"
-        )
-        err.min_violation = v
-        err.least_violating = best_x.copy()
-        err.binding = []
-        raise err
+        raise _infeasible(problem, best_x)
     traj = problem.trajectory(best_x)
     V, A = problem.decode(best_x)
     return JerkLimitedPlan(
@@ -229,7 +146,7 @@ def plan_jerk_limited(
         knot_velocities=V,
         knot_accelerations=A,
         segment_durations=traj.segment_durations,
-        stop_total_s=stop_total,
+        stop_total_s=float(d_stop.sum()),
         starts=tuple(pts),
         runs=tuple(runs),
         stage=best_stage,
@@ -242,3 +159,207 @@ def plan_jerk_limited(
         cpu_s=time.process_time() - c0,
         notes=tuple(notes),
     )
+
+
+def _start_stage(
+    problem: KnotStateProblem, starts: list, spline_fes: int
+) -> tuple[list[StartPoint], _Arr, _Arr, _Arr, list[int], tuple[float, _Arr, str], list[str]]:
+    """Stage 1: the start states. Returns the starts, the stop plan's segment durations
+    ``d_stop (N-1,)``, their vectors ``X (s, dim)``, the feasible ones ``X0`` (all when none
+    is), the feasible starts' indices in the order given, the best start ``(total_s, x,
+    stage)`` (inf, ``X[0]``, "none" when none is feasible) and the notes."""
+    pts, d_stop = _starts(problem, starts, spline_fes)
+    X = np.array([p.x for p in pts]).reshape(len(pts), problem.dim)
+    feas = np.array([math.isfinite(p.total_s) for p in pts])
+    X0 = X[feas] if feas.any() else X
+    notes: list[str] = []
+    if not feas.any():
+        notes.append("no start state was feasible (position range?); the search starts from "
+                     "the least violating one")
+    ranked = sorted(
+        (i for i in range(len(pts)) if feas[i]), key=lambda i: (pts[i].total_s, i)
+    )
+    # polished in the order given: a start's value predicts its polished value poorly
+    # (docs/jerk-limited.md), so the priority of the named starts decides
+    in_order = [i for i in range(len(pts)) if feas[i]]
+    best: tuple[float, _Arr, str] = (math.inf, X[0], "none")
+    if ranked:
+        i = ranked[0]
+        best = (pts[i].total_s, pts[i].x, f"start:{pts[i].name}")
+    return pts, d_stop, X, X0, in_order, best, notes
+
+
+def _run_seed(
+    problem: KnotStateProblem,
+    limits: JointLimits,
+    seed: int,
+    cands: list[tuple[float, _Arr, str]],
+    fallback_x: _Arr,
+    box: _Arr | None,
+    scale: _Arr,
+    *,
+    algorithm: str,
+    pop_size: int,
+    max_fes: int,
+    do_polish: bool,
+    polish_starts: int,
+    polish_fes: int,
+    polish_each: int,
+    sweeps: int,
+    options: dict,
+) -> tuple[SeedRun, _Arr, int]:
+    """Stages 2-3 for one RNG ``seed`` from the candidates ``cands`` (the feasible starts):
+    the optimizer, then the polish. Returns the run, its best ``x`` and the sweeps'
+    single-joint ruckig calls."""
+    r0 = time.perf_counter()
+    calls0 = problem.chain.calls
+    nfev0 = problem.nfev
+    opt_f = math.nan
+    joint_calls = 0
+    if problem.dim > 0 and max_fes > 0:
+        opt_f, opt_x = _optimizer_stage(
+            problem, limits, box, seed, algorithm, pop_size, max_fes, options
+        )
+        if math.isfinite(opt_f):
+            cands.insert(0, (opt_f, opt_x, "optimizer"))
+    if not cands:
+        cands.append((math.inf, fallback_x, "none"))
+    if do_polish:
+        cur_f, cur_x, stage, joint_calls = _polish_stage(
+            problem, cands, scale, seed, polish_starts, polish_fes, polish_each, sweeps
+        )
+    else:
+        cur_f, cur_x, stage = min(cands, key=lambda c: c[0])
+    run = SeedRun(
+        seed=seed,
+        total_s=float(cur_f),
+        optimizer_total_s=opt_f,
+        stage=stage,
+        nfev=problem.nfev - nfev0,
+        segments=problem.chain.calls - calls0,
+        compute_s=time.perf_counter() - r0,
+    )
+    return run, cur_x, joint_calls
+
+
+def _check_budgets(
+    max_fes: int, polish_fes: int, polish_each: int, polish_starts: int, box_radius: float
+) -> None:
+    """InputError for a negative or non-integer budget, ``polish_starts < 1`` or a
+    ``box_radius`` outside (0, 2]."""
+    for name, value in (("max_fes", max_fes), ("polish_fes", polish_fes),
+                        ("polish_each", polish_each)):
+        if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
+            raise InputError(f"{name} must be an integer >= 0, got {value!r}")
+    if not isinstance(polish_starts, (int, np.integer)) or polish_starts < 1:
+        raise InputError(f"polish_starts must be an integer >= 1, got {polish_starts!r}")
+    if not (isinstance(box_radius, (int, float)) and 0 < box_radius <= 2):
+        raise InputError(f"box_radius must be in (0, 2], got {box_radius!r}")
+
+
+def _optimizer_stage(
+    problem: KnotStateProblem,
+    limits: JointLimits,
+    box: _Arr | None,
+    seed: int,
+    algorithm: str,
+    pop_size: int,
+    max_fes: int,
+    options: dict,
+) -> tuple[float, _Arr]:
+    """Stage 2: the optimizer on the problem restricted to ``box`` (sharing ``problem``'s
+    ruckig chain and counting its evaluations there). Returns ``(total_s, x)`` of its result
+    (``total_s`` inf when infeasible)."""
+    from planner.optimize import minimize
+
+    sub = KnotStateProblem(problem.waypoints, limits, box=box)
+    sub.chain = problem.chain
+    res = minimize(sub, sub.bounds, algorithm=algorithm, pop_size=pop_size,
+                   max_fes=max_fes, seed=seed, **options)  # fmt: skip
+    problem.nfev += sub.nfev
+    return float(problem.totals(res.x[None])[0]), res.x.copy()
+
+
+def _polish_stage(
+    problem: KnotStateProblem,
+    cands: list[tuple[float, _Arr, str]],
+    scale: _Arr,
+    seed: int,
+    polish_starts: int,
+    polish_fes: int,
+    polish_each: int,
+    sweeps: int,
+) -> tuple[float, _Arr, str, int]:
+    """Stage 3: the race of polishes over the first ``polish_starts`` candidates, then
+    ``sweeps`` per-joint sweeps (each followed by a short polish) on a third of the budget.
+    Returns the best ``(total_s, x, stage)`` over the result and ``cands``, and the sweeps'
+    single-joint ruckig calls."""
+    racers = cands[:polish_starts]
+    tail = polish_fes // 3 if sweeps > 0 else 0
+    cur_f, cur_x, stage = _race(problem, racers, scale, polish_fes - tail, polish_each)
+    joint_calls = 0
+    if sweeps > 0 and math.isfinite(cur_f):
+        rng = np.random.default_rng(seed)
+        js = _JointSweep(problem, scale)
+        y = problem.from_admissible(cur_x)
+        for _rep in range(sweeps):
+            y, _ = js.sweep(y, rng)
+            px, _ = _polish(problem, problem.to_admissible(y), scale, tail // sweeps)
+            y = problem.from_admissible(px)
+        px = problem.to_admissible(y)
+        pf = float(problem.totals(px[None])[0])
+        if math.isfinite(pf) and pf < cur_f:
+            origin = stage.split("polish:", 1)[-1]
+            cur_f, cur_x, stage = pf, px, f"polish:{origin}"
+        joint_calls += js.calls
+    for c in cands:
+        if c[0] < cur_f:
+            cur_f, cur_x, stage = c
+    return cur_f, cur_x, stage, joint_calls
+
+
+def _constrained_stage(
+    problem: KnotStateProblem,
+    limits: JointLimits,
+    constraints: Sequence[Constraint],
+    best_x: _Arr,
+    starts: _Arr,
+    scale: _Arr,
+    algorithm: str,
+    max_fes: int,
+    pop_size: int,
+    seed: int,
+    progress,
+    options: dict,
+) -> ConstrainedResult:
+    """Stage 4: :func:`respect_constraints` on the best plan; raises :class:`InfeasibleError`
+    naming what the least violating candidate breaks when nothing satisfies them."""
+    kept = respect_constraints(
+        problem, limits, constraints, best_x, starts,
+        algorithm=algorithm, max_fes=max_fes, pop_size=pop_size, seed=seed,
+        scale=scale, progress=progress, **options,
+    )  # fmt: skip
+    if not math.isfinite(kept.total_s):
+        err = InfeasibleError(
+            "no jerk-limited plan satisfies the constraints"
+            + (f"; binding: {', '.join(kept.binding)}" if kept.binding else "")
+            + f"; smallest relative violation {kept.violation:.4g}"
+        )
+        err.min_violation = kept.violation
+        err.least_violating = kept.x.copy()
+        err.binding = list(kept.binding)
+        raise err
+    return kept
+
+
+def _infeasible(problem: KnotStateProblem, best_x: _Arr) -> InfeasibleError:
+    """The error for a search that found no feasible plan (position range or knot states)."""
+    v = float(problem.violation(best_x[None])[0])
+    err = InfeasibleError(
+        f"no feasible jerk-limited plan found: smallest relative violation {v:.6g} "
+        f"(position range or knot states)"
+    )
+    err.min_violation = v
+    err.least_violating = best_x.copy()
+    err.binding = []
+    return err

@@ -6,8 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ruckig import InputParameter, Ruckig, RuckigError
-from ruckig import Trajectory as RuckigTrajectory
 
 from planner.optimize.nelder_mead import boxed_nelder_mead as _nelder_mead
 from planner.timing.jerk_limited.problem import (
@@ -15,7 +13,7 @@ from planner.timing.jerk_limited.problem import (
     KnotStateProblem,
     _Arr,
 )
-from planner.trajectory.jerk_limited import SegmentRefused
+from planner.trajectory.jerk_limited import SegmentChain, SegmentRefused
 
 __all__: list[str] = []
 
@@ -39,14 +37,16 @@ class _JointSweep:
         self.r, self.wcap = problem._reparam()
         self.scale = scale
         self.calls = 0
-        self._solvers = []
-        for j in range(self.n):
-            otg, inp, out = Ruckig(1), InputParameter(1), RuckigTrajectory(1)
-            inp.max_velocity = [float(problem.vmax[j])]
-            inp.max_acceleration = [float(problem.amax[j])]
-            inp.max_jerk = [float(problem.jmax[j])]
-            self._solvers.append((otg, inp, out))
-        self._w = [[[float(q)] for q in problem.waypoints[:, j]] for j in range(self.n)]
+        # one single-joint chain per joint (planner.trajectory.jerk_limited owns the ruckig calls)
+        self._chains = [
+            SegmentChain(
+                problem.waypoints[:, j : j + 1],
+                problem.vmax[j : j + 1],
+                problem.amax[j : j + 1],
+                problem.jmax[j : j + 1],
+            )
+            for j in range(self.n)
+        ]
 
     def _index(self, j: int) -> _Arr:
         h = self.k * self.n
@@ -65,22 +65,14 @@ class _JointSweep:
             A.append(w * am)
         V.append(0.0)
         A.append(0.0)
-        otg, inp, out = self._solvers[j]
-        pos = self._w[j]
+        chain = self._chains[j]
         res = []
         for q in range(k + 1):
-            inp.current_position = pos[q]
-            inp.target_position = pos[q + 1]
-            inp.current_velocity = [V[q]]
-            inp.current_acceleration = [A[q]]
-            inp.target_velocity = [V[q + 1]]
-            inp.target_acceleration = [A[q + 1]]
             self.calls += 1
             try:
-                otg.calculate(inp, out)
-            except (RuckigError, ValueError):
+                res.append(chain.segment(q, [V[q]], [A[q]], [V[q + 1]], [A[q + 1]]))
+            except SegmentRefused:
                 return None
-            res.append(out.duration)
         return res
 
     def _chain(self, y: _Arr) -> tuple[float, _Arr]:
