@@ -10,6 +10,7 @@ bound stays below the target.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -86,47 +87,8 @@ class CertifiedClearanceMixin:
         Returns:
             :class:`ClearanceResult`.
         """
-        t = np.asarray(times, dtype=float)
-        Qa = self._check_Q(q, "q")
-        if t.ndim != 1 or t.shape[0] != Qa.shape[0] or t.shape[0] < 2:
-            raise InputError(
-                f"times must be (T,) with T >= 2 matching q {Qa.shape}, got shape {t.shape}"
-            )
-        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-            raise InputError("times must be finite and strictly increasing (s)")
-        if not (isinstance(tol, (int, float, np.floating)) and math.isfinite(tol) and tol > 0):
-            raise InputError(f"tol = {tol!r}; expected a finite distance > 0 m")
-        traj = None
-        Qd: NDArray | None = None
-        v_peak = a_peak = fixed_V = None
-        if hasattr(qd_max, "evaluate") and hasattr(qd_max, "peaks"):
-            traj = qd_max
-            pk = traj.peaks()
-            v_peak = np.asarray(pk.qd, dtype=float)
-            a_peak = None if pk.qdd is None else np.asarray(pk.qdd, dtype=float)
-            Qd = np.asarray(traj.evaluate(t, 1), dtype=float)
-        else:
-            V = np.abs(np.asarray(qd_max, dtype=float))
-            if V.shape not in ((self.nq,), (t.shape[0] - 1, self.nq)) or not np.all(np.isfinite(V)):
-                raise InputError(
-                    f"qd_max must be ({self.nq},) or ({t.shape[0] - 1}, {self.nq}) finite speed "
-                    f"bounds (rad/s) or a trajectory, got shape {V.shape}"
-                )
-            fixed_V = np.broadcast_to(V, (t.shape[0] - 1, self.nq))
-            refine = False
-
-        def speeds(tt: NDArray, qd: NDArray | None) -> NDArray:
-            """(I, P) pair speed bounds (m/s) per interval."""
-            if fixed_V is not None:
-                return self.point_speed_bounds(fixed_V)
-            assert qd is not None and v_peak is not None
-            h = np.diff(tt)
-            Vi = np.broadcast_to(v_peak, (h.size, self.nq))
-            if a_peak is not None:
-                aq = np.abs(qd)
-                Vi = np.minimum(Vi, (aq[:-1] + aq[1:] + a_peak * h[:, None]) / 2.0)
-            return self.point_speed_bounds(Vi)
-
+        t, Qa, traj, Qd, speeds = self._motion_inputs(times, q, qd_max, tol)
+        refine = refine and traj is not None
         req = self.required
         D = self._pair_lower_bounds(Qa)
         E = np.zeros(D.shape, dtype=bool)
@@ -171,6 +133,64 @@ class CertifiedClearanceMixin:
             E = np.concatenate([E, Em])[order]
             rounds += 1
 
+        return self._motion_result(t, Qa, D, E, B, S, h)
+
+    def _motion_inputs(
+        self, times: ArrayLike, q: ArrayLike, qd_max: Any, tol: float
+    ) -> tuple[NDArray, NDArray, Any, NDArray | None, Callable[[NDArray, NDArray | None], NDArray]]:
+        """Checked inputs of :meth:`clearance_along`: ``t (T,)``, ``Q (T, nq)``, the trajectory
+        (or None when ``qd_max`` holds speed bounds), its ``qd`` at ``t`` (or None) and
+        ``speeds(t, qd)``, the ``(I, P)`` pair speed bounds (m/s) per interval."""
+        t = np.asarray(times, dtype=float)
+        Qa = self._check_Q(q, "q")
+        if t.ndim != 1 or t.shape[0] != Qa.shape[0] or t.shape[0] < 2:
+            raise InputError(
+                f"times must be (T,) with T >= 2 matching q {Qa.shape}, got shape {t.shape}"
+            )
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise InputError("times must be finite and strictly increasing (s)")
+        if not (isinstance(tol, (int, float, np.floating)) and math.isfinite(tol) and tol > 0):
+            raise InputError(f"tol = {tol!r}; expected a finite distance > 0 m")
+        traj = None
+        Qd: NDArray | None = None
+        v_peak = a_peak = fixed_V = None
+        if hasattr(qd_max, "evaluate") and hasattr(qd_max, "peaks"):
+            traj = qd_max
+            pk = traj.peaks()
+            v_peak = np.asarray(pk.qd, dtype=float)
+            a_peak = None if pk.qdd is None else np.asarray(pk.qdd, dtype=float)
+            Qd = np.asarray(traj.evaluate(t, 1), dtype=float)
+        else:
+            V = np.abs(np.asarray(qd_max, dtype=float))
+            if V.shape not in ((self.nq,), (t.shape[0] - 1, self.nq)) or not np.all(np.isfinite(V)):
+                raise InputError(
+                    f"qd_max must be ({self.nq},) or ({t.shape[0] - 1}, {self.nq}) finite speed "
+                    f"bounds (rad/s) or a trajectory, got shape {V.shape}"
+                )
+            fixed_V = np.broadcast_to(V, (t.shape[0] - 1, self.nq))
+
+        def speeds(tt: NDArray, qd: NDArray | None) -> NDArray:
+            """(I, P) pair speed bounds (m/s) per interval."""
+            if fixed_V is not None:
+                return self.point_speed_bounds(fixed_V)
+            assert qd is not None and v_peak is not None
+            h = np.diff(tt)
+            Vi = np.broadcast_to(v_peak, (h.size, self.nq))
+            if a_peak is not None:
+                aq = np.abs(qd)
+                Vi = np.minimum(Vi, (aq[:-1] + aq[1:] + a_peak * h[:, None]) / 2.0)
+            return self.point_speed_bounds(Vi)
+
+        return t, Qa, traj, Qd, speeds
+
+    def _motion_result(
+        self, t: NDArray, Qa: NDArray, D: NDArray, E: NDArray, B: NDArray, S: NDArray,
+        h: NDArray,
+    ) -> ClearanceResult:
+        """The :class:`ClearanceResult` of :meth:`clearance_along` from its final samples ``t``,
+        ``Qa``, pair bounds ``D`` (exact where ``E``), interval bounds ``B``, speeds ``S`` and
+        steps ``h``."""
+        req = self.required
         # the bound never exceeds the exact sample values at the interval ends
         ends = np.minimum(np.where(E[:-1], D[:-1], np.inf), np.where(E[1:], D[1:], np.inf))
         B = np.minimum(B, ends)
