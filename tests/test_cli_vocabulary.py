@@ -60,7 +60,7 @@ def test_every_subcommand_speaks_the_shared_vocabulary():
         if name in FILE_COMMANDS:  # one file: --file (-o too), --output deprecated
             assert opts["--file"] is opts["-o"] and opts["--file"].metavar == "FILE", name
             assert isinstance(opts["--output"], DeprecatedAlias), name
-        if name in FOLDER_COMMANDS + FILE_COMMANDS and name != "batch":  # batch adds to --out
+        if name in FOLDER_COMMANDS + FILE_COMMANDS:
             assert "--force" in opts, name
     for name in ("plan", "batch", "pareto"):
         assert "--family" in _options(subs[name]), name
@@ -110,3 +110,30 @@ def test_benchmark_script_help_shows_defaults():
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert "(default: 30)" in r.stdout and "(default: 2026)" in r.stdout
+
+
+def test_batch_force_replaces_a_task_folder_the_planner_did_not_write(tmp_path):
+    """batch's --out is kept and resumed; --force means what it means elsewhere: a task folder
+    the planner did not write is refused before any planning, and replaced with --force."""
+    task = REPO_ROOT / "robots" / "tasks" / "irb2600_moves.toml"  # a fast task (~1 s)
+    out = tmp_path / "b"
+    mine = out / "irb2600_moves"
+    mine.mkdir(parents=True)
+    (mine / "notes.txt").write_text("mine\n")
+    (out / "other.txt").write_text("kept\n")
+    argv = [sys.executable, "-m", "planner", "batch", str(task), "--out", str(out),
+            "--no-animation", "--quiet"]
+    r = subprocess.run(argv, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert "irb2600_moves" in line and "--force" in line
+    assert (mine / "notes.txt").read_text() == "mine\n" and not (out / "summary.csv").exists()
+    r = subprocess.run([*argv, "--force"], capture_output=True, text=True, cwd=tmp_path,
+                       timeout=600)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert not (mine / "notes.txt").exists() and (mine / "report.json").is_file()
+    assert (out / "other.txt").read_text() == "kept\n"  # the batch folder itself is kept
+    # now a planner output: the same command resumes it without --force
+    r = subprocess.run(argv, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert ",resumed," in (out / "summary.csv").read_text()

@@ -83,3 +83,70 @@ def test_terminating_idle_ablation_workers_never_hangs():
             assert time.monotonic() - t0 < 10
             runner._pool = None
             runner.close()
+
+
+def test_final_stderr_is_clean_in_a_file(tmp_path):
+    """Into a file (not a terminal) every phase is one line with its final count: no cursor
+    movement, carriage return or line of spaces left when the plan (ablation included) ends."""
+    res = _plan("--out", str(tmp_path / "o"), cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "\x1b" not in res.stderr and "\r" not in res.stderr
+    lines = res.stderr.splitlines()
+    assert lines and all(line.strip() for line in lines), repr(res.stderr[-300:])
+    assert _final_counts(res.stderr)["ablation (alongside)"] == (12, 12)
+
+
+def test_pareto_progress_is_bars_with_totals_and_quiet_silences_it(tmp_path):
+    task = str(robots_dir() / "tasks" / "ur5_3.toml")
+    argv = [sys.executable, "-m", "planner", "pareto", "--waypoints", task, "--fes", "400",
+            "--pop", "20", "--ws-weights", "2", "--ws-pop", "10", "--no-animation"]
+    res = subprocess.run([*argv, "--out", str(tmp_path / "p")], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=600)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    bars = _final_counts(res.stderr)
+    # the budgets of the command line: 400 evaluations per front, 2 fronts checked, 1 knee
+    assert bars == {
+        "Pareto front (evaluations)": (400, 400),
+        "weighted sums tfho (evaluations)": (400, 400),
+        "dense torque check (fronts)": (2, 2),
+        "knee point, planned in full": (1, 1),
+    }, bars
+    # besides the bars, one note says which family (no text lines of progress)
+    notes = [ln for ln in res.stderr.splitlines() if not re.search(r"\d+/\d+ \[", ln)]
+    assert notes == ["planner pareto: family jerk-limited (auto: the case gives acceleration "
+                     "and jerk limits, as `plan`)"], notes  # fmt: skip
+    quiet = subprocess.run([*argv, "--out", str(tmp_path / "q"), "--quiet"],
+                           capture_output=True, text=True, cwd=tmp_path, timeout=600)  # fmt: skip
+    assert quiet.returncode == 0, quiet.stderr
+    assert quiet.stderr == "" and quiet.stdout == ""
+
+
+def test_nested_phases_keep_the_outer_bar_and_state_their_totals(capsys):
+    """Routing (announced with its segments) and the clearance rounds (counted, their maximum
+    stated) run inside another phase: the outer bar goes on, not restarted."""
+    from planner.commands.plan import Progress
+    from planner.timing.knot_states import LAZY_ROUNDS
+    from planner.timing.lazy import MAX_ROUNDS
+
+    p = Progress(enabled=True)
+    p.start("reference", 2)
+    p("reference", 1)
+    p.start("route", 3)
+    p("route", 3)
+    p("clearance", 1)
+    p("clearance", 1)
+    p("reference", 1)
+    p.close()
+    err = capsys.readouterr().err
+    assert _final_counts(err) == {"reference optima": (2, 2),
+                                  "routing blocked segments (OMPL)": (3, 3)}  # fmt: skip
+    assert err.count("reference optima") == 1
+    assert re.search(
+        rf"clearance rounds \(at most {MAX_ROUNDS} per polynomial timing, {LAZY_ROUNDS} per "
+        r"jerk-limited one\): 2 \[", err), err  # fmt: skip
+    assert not re.search(r": 0it ", err)
+    quiet = Progress(enabled=False)
+    quiet.start("route", 1)
+    quiet("clearance", 1)
+    quiet.close()
+    assert capsys.readouterr().err == ""

@@ -335,12 +335,17 @@ def run_batch(
     dask_scheduler: str | None = None,
     progress: bool = False,
     resume: bool = True,
+    force: bool = False,
 ) -> BatchResult:
     """Plan every task into ``out_dir/<task>/`` and write ``summary.csv`` / ``summary.md``.
 
     ``n_jobs`` local processes (-1: all cores) or ``dask_scheduler`` (an address); ``resume``
     skips the tasks whose folder carries a matching completion marker (``resume=False`` plans
-    all). Returns the :class:`BatchResult`; task errors are rows, never raised.
+    all). Every task folder ``out_dir/<task>/`` is checked before any planning
+    (:func:`planner._io.prepare_output_dir`): one the planner did not write is an
+    :class:`InputError` unless ``force`` (then it is replaced when its task is planned);
+    ``out_dir`` itself is kept. Returns the :class:`BatchResult`; task errors are rows, never
+    raised.
     ``KeyboardInterrupt`` propagates after the summary of what finished is written.
     """
     from planner.parallel import available_cpus, run_items
@@ -356,6 +361,10 @@ def run_batch(
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} is a file, expected a folder")
+    from planner._io import prepare_output_dir
+
+    for ref in refs:  # before any work: a folder the planner did not write needs --force
+        prepare_output_dir(out / ref.name, force=force)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     keys = [_job_key(r, settings) for r in refs]

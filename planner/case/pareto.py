@@ -678,6 +678,47 @@ def _verify(pp: PlanningProblem, result: Any) -> tuple[Any, _Arr | None, int, fl
 FRONT_CLEARANCE_TOL = 0.005
 
 
+def _stage(progress: Any, phase: str, total: int, message: str) -> None:
+    """A stage begins: ``progress.start(phase, total)`` for the phase protocol
+    (:func:`planner.case.progress.has_phases`), else ``progress(message)`` (a text line)."""
+    from planner.case.progress import has_phases
+
+    if has_phases(progress):
+        progress.start(phase, int(total))
+    elif progress:
+        progress(message)
+
+
+def _steps(progress: Any, phase: str, n: int = 1) -> None:
+    """``n`` more steps of ``phase`` (the phase protocol only)."""
+    from planner.case.progress import has_phases
+
+    if n > 0 and has_phases(progress):
+        progress(phase, int(n))
+
+
+def _counted(fn: Callable[[_Arr], _Arr], progress: Any, phase: str, budget: int):
+    """``fn`` (``(m, dim) -> (m, k)``) reporting its evaluations as steps of ``phase``, never
+    more than ``budget`` in all; ``finish()`` reports what the search left of the budget (the
+    stage is over)."""
+    done = [0]
+
+    def counted(X: _Arr) -> _Arr:
+        out = fn(X)
+        m = int(np.shape(X)[0]) if np.ndim(X) == 2 else 1
+        k = min(m, budget - done[0])
+        done[0] += max(k, 0)
+        _steps(progress, phase, k)
+        return out
+
+    def finish() -> None:
+        _steps(progress, phase, budget - done[0])
+        done[0] = budget
+
+    counted.finish = finish  # type: ignore[attr-defined]
+    return counted
+
+
 def _route_for_front(
     case: Case, route: str, settings: Any, progress: Progress | None,
     timings: dict[str, float],
@@ -694,9 +735,12 @@ def _route_for_front(
     blocked = blocked_segments(case.checker, case.waypoints)
     if not blocked:
         return case
-    if progress:
+    from planner.case.progress import has_phases
+
+    if progress and not has_phases(progress):
         progress(f"routing {len(blocked)} blocked segment(s) with OMPL")
-    out = route_case(case, blocked, settings)  # its note names the routed segments
+    # its note names the routed segments; with the phase protocol it reports its own bar
+    out = route_case(case, blocked, settings, progress if has_phases(progress) else None)
     timings["route"] = out.timings.get("route", 0.0)
     return out
 
@@ -808,7 +852,11 @@ def plan_pareto(
     samples_per_piece: of the energy and torque evaluation during the search.
     reference: 353 family: also solve the minimum time under the kinematic limits (the
         reference solver, a few seconds) for the report and the reference-point check.
-    progress: ``callback(message)`` called at the start of each stage.
+    progress: a :class:`planner.case.progress.Progress` with ``start(phase, total)`` (the
+        phase protocol: ``route`` (blocked segments), ``front`` and ``weighted_sum/NAME``
+        (evaluations of the budget), ``front_torque`` and ``front_clearance`` (fronts
+        checked), ``knee`` (1)), or a plain ``callback(message)`` called at the start of each
+        stage.
 
     Raises
     ------
@@ -872,13 +920,15 @@ def plan_pareto(
                 )
     timings["setup"] = time.perf_counter() - t0
 
-    if progress:
-        progress(f"front: {algorithm or 'default method'}, {max_fes} evaluations")
+    _stage(progress, "front", max_fes,
+           f"front: {algorithm or 'default method'}, {max_fes} evaluations")  # fmt: skip
     t0 = time.perf_counter()
+    fn = _counted(pp.objectives_fn, progress, "front", max_fes)
     front = minimize_pareto(
-        pp.objectives_fn, pp.bounds, algorithm=algorithm, pop_size=pop_size, max_fes=max_fes,
+        fn, pp.bounds, algorithm=algorithm, pop_size=pop_size, max_fes=max_fes,
         seed=seed, constraint=pp.constraint_fn, ref_point=ref, strict=ref is not None,
     )  # fmt: skip
+    fn.finish()
     wall_front = time.perf_counter() - t0
     timings["front"] = wall_front
     if front.n_points == 0:
@@ -888,21 +938,24 @@ def plan_pareto(
         )
     others: list[tuple[str, Any, float]] = []
     for i, name in enumerate(ws):
-        if progress:
-            progress(f"weighted sums of {name}: {ws_weights} weights, {max_fes} evaluations")
+        phase = f"weighted_sum/{name}"
+        _stage(progress, phase, max_fes,
+               f"weighted sums of {name}: {ws_weights} weights, {max_fes} evaluations")  # fmt: skip
         t1 = time.perf_counter()
+        fn = _counted(pp.objectives_fn, progress, phase, max_fes)
         res = weighted_sum_front(
-            pp.objectives_fn, pp.bounds, name, n_weights=ws_weights, max_fes=max_fes,
+            fn, pp.bounds, name, n_weights=ws_weights, max_fes=max_fes,
             seed=_child_seed(seed, 7, i), constraint=pp.constraint_fn, ref_point=ref,
             pop_size=ws_pop, strict=False,
         )  # fmt: skip
+        fn.finish()
         others.append((res.algorithm, res, time.perf_counter() - t1))
         timings[f"weighted_sum/{name}"] = others[-1][2]
 
-    if progress:
-        progress("dense torque check of the front points")
+    _stage(progress, "front_torque", 1 + len(others), "dense torque check of the front points")
     t0 = time.perf_counter()
     front, tratio, removed, worst = _verify(pp, front)
+    _steps(progress, "front_torque")
     if removed:
         notes.append(
             f"{removed} point(s) of the {front.algorithm} front exceeded a torque limit between "
@@ -918,10 +971,12 @@ def plan_pareto(
     for label, res, wall in others:
         r2, _, rem, _ = _verify(pp, res)
         checked.append((label, r2, wall, rem))
+        _steps(progress, "front_torque")
     if getattr(case, "checker", None) is not None:
-        if progress:
-            progress("certified clearance of the front points")
+        _stage(progress, "front_clearance", 1 + len(checked),
+               "certified clearance of the front points")  # fmt: skip
         front, tratio, c_removed = _verify_clearance(pp, front, tratio)
+        _steps(progress, "front_clearance")
         removed += c_removed
         notes.append(
             f"Every front point was certified against the clearance margin "
@@ -938,6 +993,7 @@ def plan_pareto(
         for lb, r2, wall, rem in checked:
             r3, _, rc = _verify_clearance(pp, r2)
             checked2.append((lb, r3, wall, rem + rc))
+            _steps(progress, "front_clearance")
         checked = checked2
     timings["verify"] = time.perf_counter() - t0
 
@@ -950,10 +1006,10 @@ def plan_pareto(
         hv = hypervolume(res.F, common, strict=False) if res.n_points else 0.0
         comps.append(FrontComparison(label, res, float(hv), wall, rem))
 
-    if progress:
-        progress("the knee point, planned in full")
+    _stage(progress, "knee", 1, "the knee point, planned in full")
     t0 = time.perf_counter()
     knee = _knee_plan(pp, front)
+    _steps(progress, "knee")
     durs = pp.segment_durations(front.X)
     timings["knee"] = time.perf_counter() - t0
     notes.append(f"Torque check: {pp.torque_source}.")

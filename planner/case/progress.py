@@ -13,13 +13,23 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["PARALLEL_PHASES", "Progress", "start_phase", "step"]
+__all__ = ["NESTED_PHASES", "PARALLEL_PHASES", "Progress", "has_phases", "start_phase", "step"]
 
 #: ``callback(phase, steps_done)``, optionally with ``callback.start(phase, total)``
 Progress = Callable[[str, int], Any]
 
 #: Phases that run alongside the others (in worker processes), not one after the other.
 PARALLEL_PHASES = ("ablation",)
+#: Phases that run inside another one (a line of their own, the outer phase's bar stays):
+#: routing (its total: the blocked segments) and the clearance rounds (counted: each timing
+#: stops after at most a few rounds, a number the bar states).
+NESTED_PHASES = ("clearance", "route")
+
+
+def has_phases(progress: object) -> bool:
+    """True when ``progress`` takes the phase protocol (it has ``start(phase, total)``), False
+    for a plain ``callback(message)`` of the older text-line protocol (or ``None``)."""
+    return progress is not None and callable(getattr(progress, "start", None))
 
 
 def start_phase(progress: Progress | None, phase: str, total: int) -> None:

@@ -92,9 +92,11 @@ def route_case(
     """Route ``segments`` (0-based, of the user's waypoints) of ``case``; return the routed
     case. With an earlier route (``case.route``), the segments are those of the user's
     waypoints again and the route is made afresh."""
+    from planner.case.progress import start_phase
     from planner.route import RouteSettings, family_curves, route_waypoints
 
     base = case if case.route is None else _unrouted(case)
+    start_phase(progress, "route", len(segments))  # its total: the blocked segments
     t0 = time.perf_counter()
     lim = base.limits
     r = route_waypoints(

@@ -7,6 +7,10 @@ Writes ``DIR/<task>/`` per task (the ``planner plan`` outputs and the completion
 ``batch.json``) and ``DIR/summary.csv`` / ``DIR/summary.md`` (task, method, total time,
 feasible, compute time, error). A failing task is a row of the summary and never stops the
 others (exit code 1 when any failed); rerunning the same command skips the finished tasks.
+``--out DIR`` is kept and added to (never replaced whole); each task's folder ``DIR/<task>/``
+is replaced whole when that task is planned, and one the planner did not write (no marker) is
+refused before any planning unless ``--force``, which replaces it; ``--force`` does not plan
+finished tasks again (that is ``--no-resume``).
 ``@paper`` and ``@datasheet`` name the built-in IRB 2600 cases. See
 :mod:`planner.case.batch`.
 """
@@ -23,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``planner batch``."""
     from planner.commands._common import (
         add_family,
+        add_force,
         add_jobs,
         add_no_toppra,
         add_out_dir,
@@ -36,6 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     add_out_dir(parser, "required; kept and resumed: a folder per task, tasks finished earlier "
                 "are not planned again", required=True, whole=False)  # fmt: skip
+    add_force(parser, "a task's folder DIR/<task>/ (it is replaced whole when the task is "
+              "planned; the batch folder itself is kept, and finished tasks are still resumed: "
+              "--no-resume plans them again)")  # fmt: skip
     add_jobs(parser, "the tasks planned at once (-1: all cores)")
     parser.add_argument(
         "--dask-scheduler", default=None, metavar="ADDR",
@@ -92,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
         dask_scheduler=args.dask_scheduler,
         progress=not args.quiet,
         resume=not args.no_resume,
+        force=args.force,
     )
     if not args.quiet:
         for r in res.rows:

@@ -197,20 +197,27 @@ def run(args: argparse.Namespace) -> int:
     _refuse_family_without_front(args.waypoints)
     case = _case(args)
     out = args.out or Path("out") / f"pareto-{Path(case.name).stem}"
-    say = None if args.quiet else (lambda msg: print(f"planner pareto: {msg}", file=sys.stderr))
     fam, why = resolve_pareto_family(args.family, case, names)
-    if say is not None:
-        say(f"family {fam} ({why})")
-    plan = plan_pareto(
-        case, names, family=fam, algorithm=args.algorithm, max_fes=args.fes,
-        pop_size=args.pop, seed=args.seed, weighted_sum=ws, ws_weights=args.ws_weights,
-        ws_pop=args.ws_pop, ref_point=ref,
-        torque_limits=False if args.no_torque_check else None, samples_per_piece=args.samples,
-        progress=say, route=args.route, route_settings=route_settings(args),
-    )  # fmt: skip
-    from planner.report.pareto_report import write_pareto_outputs
+    if not args.quiet:  # which family, and why: a note before the bars
+        print(f"planner pareto: family {fam} ({why})", file=sys.stderr)
+    from planner.commands.plan import Progress
 
-    rd = write_pareto_outputs(plan, out, command=_command_line(), animation=not args.no_animation)
+    progress = Progress(enabled=not args.quiet)  # tqdm bars with totals; --quiet: nothing
+    try:
+        plan = plan_pareto(
+            case, names, family=fam, algorithm=args.algorithm, max_fes=args.fes,
+            pop_size=args.pop, seed=args.seed, weighted_sum=ws, ws_weights=args.ws_weights,
+            ws_pop=args.ws_pop, ref_point=ref,
+            torque_limits=False if args.no_torque_check else None,
+            samples_per_piece=args.samples, progress=progress, route=args.route,
+            route_settings=route_settings(args),
+        )  # fmt: skip
+        from planner.report.pareto_report import write_pareto_outputs
+
+        rd = write_pareto_outputs(plan, out, command=_command_line(),
+                                  animation=not args.no_animation)  # fmt: skip
+    finally:
+        progress.close()
     if not args.quiet:
         print(_summary(rd, out, time.perf_counter() - t_start))
     return 0

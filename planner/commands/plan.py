@@ -152,8 +152,65 @@ PHASE_LABELS: dict[str, str] = {
     "ablation": "ablation (alongside)",
     "clearance": "clearance rounds",
     "torque": "torque stages",
-    "route": "routing",
+    "route": "routing blocked segments (OMPL)",
+    # planner pareto
+    "front": "Pareto front (evaluations)",
+    "front_torque": "dense torque check (fronts)",
+    "front_clearance": "certified clearance (fronts)",
+    "knee": "knee point, planned in full",
 }
+
+
+def phase_label(phase: str) -> str:
+    """What the user reads beside ``phase``'s bar (:data:`PHASE_LABELS`; a weighted-sum
+    sweep ``weighted_sum/NAME`` of planner pareto as ``weighted sums NAME (evaluations)``)."""
+    if phase.startswith("weighted_sum/"):
+        return f"weighted sums {phase.split('/', 1)[1]} (evaluations)"
+    return PHASE_LABELS.get(phase, phase)
+
+
+def counted_label(phase: str) -> str:
+    """The label of a phase counted without a total, with its stated maximum (the clearance
+    rounds: at most :data:`planner.timing.lazy.MAX_ROUNDS` more per polynomial timing,
+    :data:`planner.timing.knot_states.LAZY_ROUNDS` per jerk-limited one)."""
+    if phase == "clearance":
+        from planner.timing.knot_states import LAZY_ROUNDS
+        from planner.timing.lazy import MAX_ROUNDS
+
+        return (f"clearance rounds (at most {MAX_ROUNDS} per polynomial timing, "
+                f"{LAZY_ROUNDS} per jerk-limited one)")  # fmt: skip
+    return phase_label(phase)
+
+
+class _LineBar:
+    """A phase's progress where stderr is not a terminal (a file, a pipe): counted like a tqdm
+    bar, written once, as one line in tqdm's format (:meth:`tqdm.tqdm.format_meter`), when the
+    phase reaches its total or ends, so the log holds each phase's final count and no cursor
+    movement, carriage return or line of spaces."""
+
+    def __init__(self, desc: str, total: int | None, bar_format: str | None) -> None:
+        self.desc, self.total, self.bar_format = desc, total, bar_format
+        self.n = 0
+        self._t0 = time.monotonic()
+        self._closed = False
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+        if self.total is not None and self.n >= self.total:
+            self.close()  # the phase is done: its line now, with its own elapsed time
+
+    def refresh(self) -> None:
+        """Nothing: the line is written when the phase ends."""
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        from tqdm import tqdm
+
+        line = tqdm.format_meter(self.n, self.total, time.monotonic() - self._t0, ncols=100,
+                                 prefix=self.desc, bar_format=self.bar_format)  # fmt: skip
+        print(line, file=sys.stderr, flush=True)
 
 
 class Progress:
@@ -175,25 +232,33 @@ class Progress:
     def _bar(self, phase: str, total: int | None, announced: bool) -> Any:
         from tqdm import tqdm
 
-        from planner.case.progress import PARALLEL_PHASES
+        from planner.case.progress import NESTED_PHASES, PARALLEL_PHASES
 
         if phase in PARALLEL_PHASES:
             position = 1
-        elif announced:  # a phase in sequence: the one before it is done
+        elif announced and phase not in NESTED_PHASES:  # in sequence: the one before is done
             position = 0
             if self._current is not None and self._current in self.bars:
                 self.bars.pop(self._current).close()
             self._current = phase
-        else:  # steps of a phase never announced (clearance rounds, routing): inside another
+        else:  # a phase inside another (routing, clearance rounds): a line of its own
             position = 2
+        desc = phase_label(phase) if total is not None else counted_label(phase)
+        fmt = None if total is not None else "{desc}: {n_fmt} [{elapsed}]"
+        if not bool(getattr(sys.stderr, "isatty", lambda: False)()):
+            # into a file or a pipe: one line per phase when it ends, no cursor movement
+            bar = _LineBar(desc, total, fmt)
+            self.bars[phase] = bar
+            return bar
         bar = tqdm(
             total=total,
-            desc=PHASE_LABELS.get(phase, phase),
+            desc=desc,
             file=sys.stderr,
             leave=False,
             dynamic_ncols=True,
             position=position,
             mininterval=0.2 if position == 1 else 0.0,  # a phase in sequence: a few long steps
+            bar_format=fmt,
         )
         self.bars[phase] = bar
         return bar
