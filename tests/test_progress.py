@@ -150,3 +150,63 @@ def test_nested_phases_keep_the_outer_bar_and_state_their_totals(capsys):
     quiet("clearance", 1)
     quiet.close()
     assert capsys.readouterr().err == ""
+
+
+def _screen(text: str) -> list[str]:
+    """The rows a terminal shows after ``text`` (carriage return, line feed, cursor up and
+    printable characters: what tqdm writes), rows without trailing spaces."""
+    rows: list[list[str]] = [[]]
+    r = c = 0
+    i = 0
+    while i < len(text):
+        if text.startswith("\x1b[A", i):
+            r, i = max(r - 1, 0), i + 3
+            continue
+        ch = text[i]
+        i += 1
+        if ch == "\r":
+            c = 0
+        elif ch == "\n":
+            r += 1
+            while len(rows) <= r:
+                rows.append([])
+        elif ch >= " ":
+            row = rows[r]
+            row.extend(" " * (c + 1 - len(row)))
+            row[c] = ch
+            c += 1
+    return ["".join(x).rstrip() for x in rows]
+
+
+def test_terminal_is_clean_when_the_plan_ends(tmp_path):
+    """On a terminal (a pty of 100 columns) the bars, the ablation's line below included, are
+    gone when the plan ends: every row of the screen is blank."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    task = str(robots_dir() / "tasks" / "ur5_3.toml")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planner", "plan", "--waypoints", task, "--fes", "600",
+         "--no-animation", "--runs", "2", "--jobs", "2", "--out", str(tmp_path / "o")],
+        stdout=subprocess.DEVNULL, stderr=slave, cwd=tmp_path,
+    )  # fmt: skip
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            data = os.read(master, 65536)
+        except OSError:  # the child closed the terminal
+            break
+        if not data:
+            break
+        out += data
+    os.close(master)
+    assert proc.wait(timeout=900) == 0
+    text = out.decode("utf-8", errors="replace")
+    assert "ablation (alongside)" in text and "writing outputs" in text  # bars were shown
+    assert all(row == "" for row in _screen(text)), _screen(text)
