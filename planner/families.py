@@ -26,10 +26,13 @@ Each family builds its timing problem (:meth:`Family.problem`: a
 :class:`planner.timing.protocols.TimingProblem`, the extra constraints of
 :func:`planner.case.plan.case_constraints` accepted by both), turns decision vectors into
 trajectories and batches (:meth:`Family.trajectory`, :meth:`Family.batch`: what the Pareto
-search evaluates), and names its planner (:attr:`Family.planner`, imported on use).
+search evaluates), and names its planner (:attr:`Family.planner`, imported on use): for the
+waypoint families the stage of :mod:`planner.case.stages` that :func:`planner.case.plan_case`
+calls for it (:meth:`Family.plan`, ``(StageContext) -> Plan | None``).
 
 A new family is one more :class:`Family` in :data:`REGISTRY` (its problem and trajectory live
-in :mod:`planner.timing` / :mod:`planner.trajectory`).
+in :mod:`planner.timing` / :mod:`planner.trajectory`; a waypoint family's planner stage in
+:mod:`planner.case.stages`).
 """
 
 from __future__ import annotations
@@ -131,7 +134,10 @@ class Family:
     label: what reports call it.
     requires: the :class:`JointLimits` fields it needs (besides velocity).
     decision: what its decision vector is (for reports).
-    planner: ``"module:function"`` of its planner (:meth:`plan` imports it on use).
+    planner: ``"module:function"`` of its planner (:meth:`plan` imports it on use): for a
+        waypoint family the stage of :mod:`planner.case.stages` that :func:`plan_case` calls,
+        ``(sc: planner.case.stages.StageContext) -> Plan | None`` (filling ``sc.result``); the
+        Cartesian family's :func:`planner.cartesian.plan.plan_moves`.
     build_problem: ``(waypoints, limits, box, objective, constraints) -> TimingProblem``;
         ``None``: no timing problem to search, so no Pareto front (:attr:`has_pareto`).
     build_trajectory: ``(problem, x (dim,)) -> Trajectory`` (``None`` with no problem).
@@ -192,7 +198,10 @@ class Family:
         return self.build_batch(problem, X)
 
     def plan(self, *args: Any, **kwargs: Any) -> Any:
-        """Call the family's planner (:attr:`planner`)."""
+        """Call the family's planner (:attr:`planner`): a waypoint family's stage takes the
+        :class:`planner.case.stages.StageContext` of a :func:`planner.case.plan_case` call and
+        returns the family's :class:`planner.case.results.Plan` (``None``: it was skipped, the
+        notes say why); the Cartesian family's takes ``(task, robot, settings)``."""
         return _load(self.planner)(*args, **kwargs)
 
     def __repr__(self) -> str:
@@ -207,7 +216,7 @@ POLYNOMIAL = Family(
     label="polynomial 3-5-...-5-3",
     requires=(),
     decision="the segment durations",
-    planner="planner.timing.reference:reference_optimum",
+    planner="planner.case.stages.polynomial:plan",
     build_problem=_poly_problem,
     build_trajectory=_poly_trajectory,
     build_batch=_poly_batch,
@@ -221,7 +230,7 @@ JERK_LIMITED = Family(
     label="jerk-limited ruckig segments",
     requires=("acceleration", "jerk"),
     decision="the normalised knot states",
-    planner="planner.timing.knot_states:plan_jerk_limited",
+    planner="planner.case.stages.jerk_limited:plan",
     build_problem=_jl_problem,
     build_trajectory=_jl_trajectory,
     build_batch=_jl_batch,

@@ -5,7 +5,7 @@ with no ablation and TOPP-RA on, which plans the 3-5-...-5-3 family, the jerk-li
 (ruckig segments through searched knot states), ruckig stopping at every waypoint, and TOPP-RA
 on the plan's own path and on a cubic spline, all under the same limits (a case without
 acceleration or jerk limits, like the paper's, gets the 3-5-3 plan's own per-joint peaks for the
-jerk-limited methods: :func:`planner.case.plan._jerk_limits`). The worker returns a
+jerk-limited methods: :func:`planner.case.stages.jerk_limited.jerk_limits`). The worker returns a
 :class:`TaskComparison` (the :class:`planner.case.results.ComparisonEntry` list and the
 timings); :func:`run_suite` gathers them into a :class:`SuiteResult`, which
 :mod:`planner.report.compare` writes as results.md, results.json and a figure.

@@ -14,7 +14,8 @@ A new kind is one module in this package defining one subclass (found by
 its :class:`planner.constraints.Constraint` in ``planner/constraints/``. Implementations:
 
 * ``clearance`` (:mod:`planner.case.hooks.clearance`): the certified distance to obstacles,
-  wrapping :func:`planner.case.plan._constrained_reference` / ``_clearance_report``;
+  wrapping :func:`planner.case.stages.clearance.constrained_reference` /
+  ``clearance_report``;
 * ``torque`` (:mod:`planner.case.hooks.torque`): joint torques, wrapping
   :func:`planner.case.torque.torque_setup` / ``finish_torque``;
 * ``tcp_speed`` (:mod:`planner.case.hooks.tcp_speed`): the speed of the tool frame.

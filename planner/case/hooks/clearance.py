@@ -1,10 +1,11 @@
 """The clearance hook: the certified distance between the arm and the task's obstacles (and
 itself), for both families (:class:`planner.constraints.clearance.ClearanceLimit`).
 
-It wraps what :mod:`planner.case.plan` does for a case with ``[[obstacles]]`` or
-``[clearance]`` (the lazy reference :func:`planner.case.plan._constrained_reference`, the closest
-approach in the jerk-limited family's infeasibility, :func:`planner.case.plan._clearance_report`,
-all unchanged); its report
+It wraps the clearance stages of :mod:`planner.case.stages.clearance` for a case with
+``[[obstacles]]`` or ``[clearance]`` (the lazy reference
+:func:`~planner.case.stages.clearance.constrained_reference`, the closest approach in the
+jerk-limited family's infeasibility, :func:`~planner.case.stages.clearance.clearance_report`);
+its report
 section stays ``section_clearance`` of :mod:`planner.report.markdown` and report.json's
 ``clearance`` entry (unchanged).
 """
@@ -44,28 +45,28 @@ class ClearanceHook(PlanConstraint):
         self, unconstrained: Any, ctx: HookContext, extra: list, allow_infeasible: bool,
         progress: Any = None,
     ) -> tuple:  # fmt: skip
-        """:func:`planner.case.plan._constrained_reference` (lazy clearance, with the other
-        hooks' constraints in ``extra`` after the clearance)."""
-        from planner.case.plan import _constrained_reference
+        """:func:`planner.case.stages.clearance.constrained_reference` (lazy clearance, with
+        the other hooks' constraints in ``extra`` after the clearance)."""
+        from planner.case.stages.clearance import constrained_reference
 
         assert extra and extra[0] is self.constraints()[0], "the clearance comes first"
-        return _constrained_reference(
+        return constrained_reference(
             self.case, extra, ctx.settings.objective, unconstrained, ctx.timings, ctx.notes,
             allow_infeasible=allow_infeasible, progress=progress,
         )  # fmt: skip
 
     def explain_jerk_limited(self, exc: Any, limits: Any) -> Any:
         """The jerk-limited family's infeasibility with its closest approach."""
-        from planner.case.plan import _with_closest
+        from planner.case.stages.clearance import with_closest
 
         if getattr(exc, "least_violating", None) is None:
             return exc
-        return _with_closest(exc, self.case, limits)
+        return with_closest(exc, self.case, limits)
 
     def finish(self, res: Any, ctx: HookContext) -> Any:
-        from planner.case.plan import _clearance_report
+        from planner.case.stages.clearance import clearance_report
 
-        res.clearance = _clearance_report(res, self.constraints()[0], ctx.unconstrained)
+        res.clearance = clearance_report(res, self.constraints()[0], ctx.unconstrained)
         return res.clearance
 
     def legend(self, res: Any, report: Any) -> list[str]:
