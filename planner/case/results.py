@@ -17,7 +17,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -434,6 +434,11 @@ class PlanResult:
     chosen. ``torque``: the torque-limited planning (:class:`planner.case.torque.TorquePlan`,
     ``None`` without torque limits); ``dynamics``: torques, energy and closed-loop tracking of
     every plan (:class:`planner.case.dynamics.DynamicsReport`, ``None`` when not computed).
+
+    :attr:`plans` (family name -> :class:`Plan`) is what is stored; ``coupled`` and
+    ``poly_trajectory`` (the polynomial family's :class:`Plan`: its ``detail`` and
+    ``trajectory``) and ``jerk_limited`` (the jerk-limited family's ``detail``) are
+    constructor arguments and read/write views of it.
     """
 
     case: Case
@@ -444,7 +449,7 @@ class PlanResult:
     pop_size: int
     per_joint: PerJointResult | None
     sync_max: TimingCheck | None
-    coupled: TimingCheck
+    coupled: InitVar[TimingCheck]
     manual: TimingCheck | None
     ablation: AblationResult
     toppra: ToppraComparison | None
@@ -455,8 +460,8 @@ class PlanResult:
     method_reason: str = ""
     comparison: list[ComparisonEntry] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
-    poly_trajectory: Any = None
-    jerk_limited: Any = None
+    poly_trajectory: InitVar[Any] = None
+    jerk_limited: InitVar[Any] = None
     ruckig_stop: Any = None
     jerk_limits: JointLimits | None = None
     jerk_limits_source: str = ""
@@ -472,25 +477,35 @@ class PlanResult:
     #: the ablation still running (``plan_case(..., defer_ablation=True)``), else ``None``
     pending_ablation: Any = field(default=None, repr=False)
 
-    @property
-    def plans(self) -> dict[str, Plan]:
-        """Every family's plan, by family name (``"353"``, ``"jerk-limited"``; a family that
-        did not run is absent). Built from :attr:`poly_trajectory` / :attr:`coupled` and
-        :attr:`jerk_limited`, which stay the stored attributes."""
-        from planner.families import JERK_LIMITED, POLYNOMIAL
+    #: every family's plan, by family name (``"353"``, ``"jerk-limited"``; a family that did
+    #: not run is absent): the stored source of truth of :attr:`coupled`,
+    #: :attr:`poly_trajectory` and :attr:`jerk_limited`, which read and write it
+    plans: dict[str, Plan] = field(default_factory=dict)
 
-        out: dict[str, Plan] = {}
-        if self.poly_trajectory is not None:
-            out[POLYNOMIAL.name] = Plan(
-                POLYNOMIAL.name, self.poly_trajectory, float(self.poly_trajectory.duration),
-                bool(self.coupled.feasible), self.coupled,
-            )  # fmt: skip
-        if self.jerk_limited is not None:
-            jl = self.jerk_limited
-            out[JERK_LIMITED.name] = Plan(
+    def __post_init__(self, coupled: TimingCheck, poly_trajectory: Any, jerk_limited: Any) -> None:
+        if not self.plans:
+            self._set_poly(poly_trajectory, coupled)
+            self._set_jerk_limited(jerk_limited)
+
+    def _set_poly(self, trajectory: Any, check: TimingCheck | None) -> None:
+        from planner.families import POLYNOMIAL
+
+        if trajectory is None and check is None:
+            self.plans.pop(POLYNOMIAL.name, None)
+            return
+        total = float(trajectory.duration) if trajectory is not None else float(check.total_s)
+        feasible = bool(check.feasible) if check is not None else True
+        self.plans[POLYNOMIAL.name] = Plan(POLYNOMIAL.name, trajectory, total, feasible, check)
+
+    def _set_jerk_limited(self, jl: Any) -> None:
+        from planner.families import JERK_LIMITED
+
+        if jl is None:
+            self.plans.pop(JERK_LIMITED.name, None)
+        else:
+            self.plans[JERK_LIMITED.name] = Plan(
                 JERK_LIMITED.name, jl.trajectory, float(jl.total_s), True, jl
             )
-        return out
 
     @property
     def family(self) -> str:
@@ -532,6 +547,54 @@ class PlanResult:
         runner, self.pending_ablation = self.pending_ablation, None
         if runner is not None:
             runner.close()
+
+
+
+def _poly_plan(res: PlanResult) -> Plan | None:
+    from planner.families import POLYNOMIAL
+
+    return res.plans.get(POLYNOMIAL.name)
+
+
+def _get_coupled(res: PlanResult) -> TimingCheck:
+    p = _poly_plan(res)
+    return None if p is None else p.detail  # type: ignore[return-value]
+
+
+def _set_coupled(res: PlanResult, check: TimingCheck) -> None:
+    p = _poly_plan(res)
+    res._set_poly(None if p is None else p.trajectory, check)
+
+
+def _get_poly_trajectory(res: PlanResult) -> Any:
+    p = _poly_plan(res)
+    return None if p is None else p.trajectory
+
+
+def _set_poly_trajectory(res: PlanResult, trajectory: Any) -> None:
+    p = _poly_plan(res)
+    res._set_poly(trajectory, None if p is None else p.detail)
+
+
+def _get_jerk_limited(res: PlanResult) -> Any:
+    from planner.families import JERK_LIMITED
+
+    p = res.plans.get(JERK_LIMITED.name)
+    return None if p is None else p.detail
+
+
+# the polynomial family's TimingCheck and trajectory, the jerk-limited family's
+# JerkLimitedPlan: views of PlanResult.plans (constructor arguments too, dataclass InitVars)
+PlanResult.coupled = property(  # type: ignore[assignment]
+    _get_coupled, _set_coupled, doc="The polynomial plan's :class:`TimingCheck`."
+)
+PlanResult.poly_trajectory = property(  # type: ignore[assignment]
+    _get_poly_trajectory, _set_poly_trajectory, doc="The polynomial plan's trajectory."
+)
+PlanResult.jerk_limited = property(  # type: ignore[assignment]
+    _get_jerk_limited, PlanResult._set_jerk_limited,
+    doc="The jerk-limited family's :class:`planner.timing.knot_states.JerkLimitedPlan`.",
+)  # fmt: skip
 
 
 def finite_or_none(x: float | None) -> float | None:
