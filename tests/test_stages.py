@@ -74,3 +74,9 @@ def test_plan_result_stores_the_plans_and_its_attributes_are_views_of_them():
     assert JERK_LIMITED.name not in res.plans and res.jerk_limited is None
     res.jerk_limited = back.jerk_limited
     assert res.plans[JERK_LIMITED.name].detail is back.jerk_limited
+
+
+def test_the_plan_result_views_use_the_registry_names():
+    from planner.families import JERK_LIMITED, POLYNOMIAL
+
+    assert (POLYNOMIAL.name, JERK_LIMITED.name) == ("353", "jerk-limited")

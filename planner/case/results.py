@@ -550,50 +550,34 @@ class PlanResult:
 
 
 
-def _poly_plan(res: PlanResult) -> Plan | None:
-    from planner.families import POLYNOMIAL
+def _view(name: str, attr: str, setter: Any, doc: str) -> property:
+    """A read/write view of ``plans[name].<attr>`` (``None`` when the family is absent)."""
 
-    return res.plans.get(POLYNOMIAL.name)
+    def get(res: PlanResult) -> Any:
+        p = res.plans.get(name)
+        return None if p is None else getattr(p, attr)
 
-
-def _get_coupled(res: PlanResult) -> TimingCheck:
-    p = _poly_plan(res)
-    return None if p is None else p.detail  # type: ignore[return-value]
-
-
-def _set_coupled(res: PlanResult, check: TimingCheck) -> None:
-    p = _poly_plan(res)
-    res._set_poly(None if p is None else p.trajectory, check)
+    return property(get, setter, doc=doc)
 
 
-def _get_poly_trajectory(res: PlanResult) -> Any:
-    p = _poly_plan(res)
-    return None if p is None else p.trajectory
+def _poly(res: PlanResult, attr: str) -> Any:
+    p = res.plans.get("353")
+    return None if p is None else getattr(p, attr)
 
 
-def _set_poly_trajectory(res: PlanResult, trajectory: Any) -> None:
-    p = _poly_plan(res)
-    res._set_poly(trajectory, None if p is None else p.detail)
-
-
-def _get_jerk_limited(res: PlanResult) -> Any:
-    from planner.families import JERK_LIMITED
-
-    p = res.plans.get(JERK_LIMITED.name)
-    return None if p is None else p.detail
-
-
-# the polynomial family's TimingCheck and trajectory, the jerk-limited family's
-# JerkLimitedPlan: views of PlanResult.plans (constructor arguments too, dataclass InitVars)
-PlanResult.coupled = property(  # type: ignore[assignment]
-    _get_coupled, _set_coupled, doc="The polynomial plan's :class:`TimingCheck`."
-)
-PlanResult.poly_trajectory = property(  # type: ignore[assignment]
-    _get_poly_trajectory, _set_poly_trajectory, doc="The polynomial plan's trajectory."
-)
-PlanResult.jerk_limited = property(  # type: ignore[assignment]
-    _get_jerk_limited, PlanResult._set_jerk_limited,
-    doc="The jerk-limited family's :class:`planner.timing.knot_states.JerkLimitedPlan`.",
+# views of PlanResult.plans (and constructor arguments: dataclass InitVars); "353" and
+# "jerk-limited" are planner.families.POLYNOMIAL.name / JERK_LIMITED.name
+PlanResult.coupled = _view(  # type: ignore[assignment]
+    "353", "detail", lambda r, c: r._set_poly(_poly(r, "trajectory"), c),
+    "The polynomial plan's :class:`TimingCheck`.",
+)  # fmt: skip
+PlanResult.poly_trajectory = _view(  # type: ignore[assignment]
+    "353", "trajectory", lambda r, t: r._set_poly(t, _poly(r, "detail")),
+    "The polynomial plan's trajectory.",
+)  # fmt: skip
+PlanResult.jerk_limited = _view(  # type: ignore[assignment]
+    "jerk-limited", "detail", PlanResult._set_jerk_limited,
+    "The jerk-limited family's :class:`planner.timing.jerk_limited.JerkLimitedPlan`.",
 )  # fmt: skip
 
 
