@@ -92,7 +92,9 @@ def section_header(res: PlanResult, rd: dict[str, Any], command: str) -> list[st
             "multiple k (t1, ..., tN-1): velocity, acceleration and jerk peaks scale as 1/k, "
             "1/k^2, 1/k^3 under a uniform time scaling, so k is known in closed form. It has the "
             "same minimiser as the paper's penalty formulation (`--objective penalty`), without "
-            "the penalty cliff at the optimum (see the ablation section).",
+            "the penalty cliff at the optimum "
+            + ("(see the ablation section)." if res.ablation.rows else
+               "(`--runs 30` measures both in an optimizer ablation)."),
         ]
     for note in list(case.notes) + list(res.notes):
         L += ["", f"Note: {note}"]
