@@ -1,7 +1,7 @@
 """Every figure an output folder holds is shown in its report.md (issue 24).
 
-A plan of a task file (with the dynamics figures: the UR5 has inertias) and of the paper's case
-with an ablation, and the benchmark report rewritten from ``tests/data/study_small.json``: every
+A plan of a task file (with the dynamics figures: the UR5 has inertias), of a [[moves]] program
+and of the paper's case with an ablation, and the benchmark report rewritten from ``tests/data/study_small.json``: every
 PNG in the folder is embedded (``![...](path)``) in report.md, each with a caption line, and
 every embedded figure exists.
 """
@@ -73,3 +73,11 @@ def test_every_benchmark_figure_is_in_report_md(tmp_path):
     assert res.returncode == 0, res.stderr
     pngs = _check_folder(out)
     assert "fig4_cv.png" in pngs and any(p.startswith("fig6_convergence") for p in pngs)
+
+
+def test_every_figure_of_a_moves_program_is_in_report_md(tmp_path):
+    out = tmp_path / "moves"
+    task = robots_dir() / "tasks" / "irb2600_moves.toml"
+    res = _plan("--waypoints", str(task), "--out", str(out), cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert {"figures/tcp_speed.png", "figures/tcp_path.png"} <= _check_folder(out)

@@ -192,7 +192,14 @@ def moves_report_md(plan: MovesPlan, rd: dict[str, Any], command: str = "") -> s
         "",
         "![TCP speed](figures/tcp_speed.png)",
         "",
+        "*The tool's speed (frame Jacobian of the plan) against each move's TCP speed limit "
+        "(dashed; grey lines: the stops between segments). Where it rides the limit the tool "
+        "speed sets the time; the dips are where the joints do (the blends, the arc's ends).*",
+        "",
         "![TCP path](figures/tcp_path.png)",
+        "",
+        "*The tool path (FK of the plan) over the programmed lines and arcs (dashed). It leaves "
+        "the dashed path only inside the zones, where the blend cuts the corner.*",
         "",
     ]
     return "\n".join(lines)
