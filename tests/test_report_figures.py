@@ -1,9 +1,9 @@
 """Every figure an output folder holds is shown in its report.md (issue 24).
 
 A plan of a task file (with the dynamics figures: the UR5 has inertias), of a [[moves]] program
-and of the paper's case with an ablation, and the benchmark report rewritten from ``tests/data/study_small.json``: every
-PNG in the folder is embedded (``![...](path)``) in report.md, each with a caption line, and
-every embedded figure exists.
+and of the paper's case with an ablation, and the benchmark report rewritten from
+``tests/data/study_small.json``: every PNG in the folder is embedded (``![...](path)``) in
+report.md, each with a caption line, and every embedded figure exists.
 """
 
 from __future__ import annotations
