@@ -260,6 +260,22 @@ def test_planner_plan_routes_the_blocked_task(irb, task, tmp_path) -> None:
             assert min(d_poly, d_jl) < oracle.margin
 
 
+def test_enclosed_segment_is_disconnected(irb) -> None:
+    """The enclosed task's segment 1 has no collision-free path: joint 1 goes from -60 to +60
+    deg in an interval (no wrap-around), so every path passes q1 = 0, and there every
+    configuration is in collision (the wall cuts the joint-2 axis housing, whatever joints 2-6:
+    checked on uniform random samples of their ranges). Its waypoints keep the margin."""
+    c = case_from_spec(irb, load_waypoints(ENCLOSED))
+    lo, hi = c.limits.lower, c.limits.upper
+    W = c.waypoints
+    assert lo[0] < min(W[0, 0], W[1, 0]) and W[0, 0] < 0 < W[1, 0] < hi[0]
+    assert c.checker.min_distance(W).clearance.min() > 0
+    Q = lo + np.random.default_rng(1).random((4000, 6)) * (hi - lo)
+    Q[:, 0] = 0.0
+    r = c.checker.min_distance(Q)
+    assert r.exact.all() and r.clearance.max() < -0.05  # >= 41.6 mm into the wall
+
+
 def test_enclosed_goal_is_a_clear_error_naming_the_segment(tmp_path) -> None:
     p = _cli("--waypoints", str(ENCLOSED), "--route-budget", "2", "--out",
              str(tmp_path / "o"), "--quiet")  # fmt: skip
