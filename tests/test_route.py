@@ -286,6 +286,27 @@ def test_enclosed_goal_is_a_clear_error_naming_the_segment(tmp_path) -> None:
     assert not (tmp_path / "o" / "report.json").exists()
 
 
+def test_routed_infeasibility_names_the_user_segment(blocked_case, routed) -> None:
+    """A routed plan's clearance failure (``segment`` of the routed waypoints) is reported with
+    the user's segment that holds it, counted from the via flags; other attributes kept."""
+    from planner.case.routing import naming_user_segment, routed_case
+    from planner.errors import InfeasibleError
+
+    case = routed_case(blocked_case, routed)
+    n_user = int(np.count_nonzero(~routed.is_via))
+    for j in range(routed.waypoints.shape[0] - 1):
+        k = int(np.cumsum(~routed.is_via)[j]) - 1  # user waypoints up to routed waypoint j
+        exc = InfeasibleError("closest approach: x", 0.5, None, ["b"], segment=j, time_s=1.25)
+        out = naming_user_segment(exc, case)
+        assert str(out).startswith(f"segment {k + 1} (waypoint {k + 1} -> {k + 2}), routed")
+        assert str(out).endswith(": closest approach: x") and 0 <= k < n_user - 1
+        assert (out.segment, out.time_s, out.min_violation, out.binding) == (j, 1.25, 0.5, ["b"])
+    plain = InfeasibleError("no segment")
+    assert naming_user_segment(plain, case) is plain
+    seg1 = InfeasibleError("x", segment=0)
+    assert naming_user_segment(seg1, blocked_case) is seg1  # not routed: unchanged
+
+
 def test_route_off_keeps_the_refusal(tmp_path) -> None:
     p = _cli("--waypoints", str(BLOCKED), "--route", "off", "--fes", "200", "--out",
              str(tmp_path / "o"), "--quiet")  # fmt: skip

@@ -32,7 +32,7 @@ import numpy as np
 from planner.errors import InfeasibleError, InputError
 from planner.families import POLYNOMIAL
 
-__all__ = ["ROUTE_MODES", "plan_routed", "route_case", "routed_case"]
+__all__ = ["ROUTE_MODES", "naming_user_segment", "plan_routed", "route_case", "routed_case"]
 
 #: ``--route`` values.
 ROUTE_MODES = ("auto", "off")
@@ -155,5 +155,31 @@ def plan_routed(
             if 0 <= k < user.n_points - 1:
                 todo = {k}
         if not todo or todo <= done:
-            raise
-        return plan(route_case(user, sorted(todo | done), route_settings, progress))
+            raise naming_user_segment(exc, case) from None
+        routed = route_case(user, sorted(todo | done), route_settings, progress)
+        try:
+            return plan(routed)
+        except InfeasibleError as again:
+            raise naming_user_segment(again, routed) from None
+
+
+def naming_user_segment(exc: InfeasibleError, case: Any) -> InfeasibleError:
+    """``exc`` of a routed ``case`` with the user's segment of its closest approach
+    (``exc.segment``, 0-based, of the routed waypoints) named at the start of the message, e.g.
+    ``"segment 1 (waypoint 1 -> 2), routed through OMPL's via points: ..."``; ``exc`` itself
+    when it carries no segment or ``case`` is not routed. The attributes are kept."""
+    if exc.segment is None or case.route is None:
+        return exc
+    r = case.route
+    k = int(np.searchsorted(r.user_index, int(exc.segment), side="right") - 1)
+    n_user = r.user_index.size
+    if not 0 <= k < n_user - 1:
+        return exc
+    return InfeasibleError(
+        f"{_labels(n_user - 1)[k]}, routed through OMPL's via points: {exc}",
+        exc.min_violation,
+        exc.least_violating,
+        exc.binding,
+        segment=exc.segment,
+        time_s=exc.time_s,
+    )
