@@ -12,8 +12,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pytest
+import tomllib
 
 from planner import Robot
+from planner._io import robots_dir
 from planner.case import hooks as hooks_mod
 from planner.case.hooks import PlanConstraint, case_hooks, hook_classes
 from planner.case.plan import case_constraints, case_from_spec, plan_case
@@ -24,22 +26,8 @@ from planner.report.json import report_dict
 from planner.report.markdown import report_md
 from planner.viz.animation import static_page
 
-UR5_DOC = {
-    "robot": "ur5",
-    "waypoints": {
-        "joints_deg": [
-            [0.0, -89.954, 89.954, -89.954, -89.954, 0.0],
-            [-35.254, -137.754, 118.549, -127.61, -112.167, -43.779],
-            [-19.564, -113.475, 133.117, -100.483, -95.822, -12.074],
-            [3.707, -73.956, 114.178, -85.737, -141.749, -51.516],
-        ]
-    },
-    "limits": {
-        "velocity_rad_s": [3.15, 3.15, 3.15, 3.2, 3.2, 3.2],
-        "acceleration_rad_s2": [8, 8, 8, 12, 12, 12],
-        "jerk_rad_s3": [80, 80, 80, 150, 150, 150],
-    },
-}
+#: robots/tasks/ur5_4.toml (4 joint waypoints, v/a/j limits)
+UR5_DOC = tomllib.loads((robots_dir() / "tasks" / "ur5_4.toml").read_text(encoding="utf-8"))
 CAP = 0.6  # rad/s on joint 1 (its plan without the hook peaks near 1 rad/s)
 
 

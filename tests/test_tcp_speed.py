@@ -19,9 +19,10 @@ import sys
 import numpy as np
 import pinocchio as pin
 import pytest
+import tomllib
 
 from planner import Robot
-from planner._io import REPO_ROOT
+from planner._io import REPO_ROOT, robots_dir
 from planner.case.hooks import case_hooks
 from planner.case.hooks.tcp_speed import TcpSpeedSpec
 from planner.case.plan import case_from_spec, plan_case
@@ -33,23 +34,9 @@ from planner.report.markdown import report_md
 from planner.trajectory.batch import PolyBatch
 
 LIMIT = 0.5
-UR5_DOC = {
-    "robot": "ur5",
-    "waypoints": {
-        "joints_deg": [
-            [0.0, -89.954, 89.954, -89.954, -89.954, 0.0],
-            [-35.254, -137.754, 118.549, -127.61, -112.167, -43.779],
-            [-19.564, -113.475, 133.117, -100.483, -95.822, -12.074],
-            [3.707, -73.956, 114.178, -85.737, -141.749, -51.516],
-        ]
-    },
-    "limits": {
-        "velocity_rad_s": [3.15, 3.15, 3.15, 3.2, 3.2, 3.2],
-        "acceleration_rad_s2": [8, 8, 8, 12, 12, 12],
-        "jerk_rad_s3": [80, 80, 80, 150, 150, 150],
-        "tcp_speed_m_s": LIMIT,
-    },
-}
+#: robots/tasks/ur5_4.toml (4 joint waypoints, v/a/j limits), with the TCP speed limit
+UR5_DOC = tomllib.loads((robots_dir() / "tasks" / "ur5_4.toml").read_text(encoding="utf-8"))
+UR5_DOC["limits"]["tcp_speed_m_s"] = LIMIT
 
 
 def oracle_peak(robot, frame: str, traj, dt: float = 5e-4) -> tuple[float, float]:
@@ -222,8 +209,6 @@ def test_benchmark_script_prints_its_table():
 
 
 def test_a_default_box_too_small_for_the_limit_is_widened(ur5):
-    import tomllib
-
     from planner.timing.problem import poly_trajectory
 
     base = (REPO_ROOT / "robots/tasks/ur5_6.toml").read_text()
